@@ -1,0 +1,168 @@
+"""The messages of the lock-step protocol, one frozen dataclass each.
+
+Every message carries ``run_id``, ``episode`` and ``k`` (the control step it belongs to). Units are
+SI unless the name says otherwise; angles in radians, counter-clockwise positive. Field metadata
+(``ge``, ``gt``, ``le``, ``max_len``, ``choices``) is enforced by :func:`bus_schemas.decode`.
+
+Flow of one episode (docs/protocol.md has the full story):
+orchestrator -> ``reset`` -> plant -> ``task`` + ``world`` -> controller -> ``ready`` -> plant,
+then for k = 0, 1, ...: plant -> ``step`` (ground truth) + ``obs`` -> controller -> ``cmd`` -> plant,
+until the plant publishes ``end``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+OUTCOMES = ("reached", "collision", "timeout", "aborted")
+BEHAVIOURS = ("track", "avoid", "stop", "goal")
+
+Point = tuple[float, float]
+
+
+def spec(**limits: Any) -> Any:
+    """A dataclass field carrying validation limits for the decoder."""
+    return field(metadata=limits)
+
+
+@dataclass(frozen=True)
+class Reset:
+    """Orchestrator -> plant: start a new episode of a scenario (fully resolved) with a seed."""
+
+    TYPE: ClassVar[str] = "reset"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    seed: int = spec(ge=0, le=2**63 - 1)
+    scenario: dict = spec()
+    step_timeout_s: float = spec(gt=0.0, le=3600.0)
+
+
+@dataclass(frozen=True)
+class Task:
+    """Plant -> controller: what the robot is asked to do and what it is (never the obstacles)."""
+
+    TYPE: ClassVar[str] = "task"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    dt_s: float = spec(gt=0.0, le=10.0)
+    path: tuple[Point, ...] = spec(min_len=2, max_len=100_000)
+    path_spacing_m: float = spec(gt=0.0)
+    goal_radius_m: float = spec(gt=0.0)
+    time_limit_s: float = spec(gt=0.0)
+    robot_radius_m: float = spec(gt=0.0)
+    max_v_mps: float = spec(gt=0.0)
+    max_w_radps: float = spec(gt=0.0)
+    max_acc_v_mps2: float = spec(gt=0.0)
+    max_acc_w_radps2: float = spec(gt=0.0)
+    ray_angles_rad: tuple[float, ...] = spec(max_len=4096)
+    max_range_m: float = spec(gt=0.0)
+
+
+@dataclass(frozen=True)
+class World:
+    """Plant -> log: the environment of the episode as generated from the seed (not for controllers).
+
+    ``obstacles`` holds one map per obstacle: ``{"id", "shape": "box"|"cylinder", "x", "y", "yaw",
+    "size": [sx, sy] or [radius], "moving": bool}``. ``arena`` is ``[xmin, ymin, xmax, ymax]``.
+    """
+
+    TYPE: ClassVar[str] = "world"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    arena: tuple[float, ...] = spec(min_len=4, max_len=4)
+    obstacles: tuple[dict, ...] = spec(max_len=10_000)
+    start: tuple[float, ...] = spec(min_len=3, max_len=3)
+    config: dict = spec()
+
+
+@dataclass(frozen=True)
+class Ready:
+    """Controller -> plant: reset done for this episode; names the controller and its parameters."""
+
+    TYPE: ClassVar[str] = "ready"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    controller: str = spec(max_len=200)
+    params: dict = spec()
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Plant -> controller: what the robot senses at t = k * dt (odometry and range readings)."""
+
+    TYPE: ClassVar[str] = "obs"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    t_s: float = spec(ge=0.0)
+    x_m: float = spec()
+    y_m: float = spec()
+    theta_rad: float = spec()
+    v_mps: float = spec()
+    w_radps: float = spec()
+    ranges_m: tuple[float, ...] = spec(max_len=4096)
+    ray_angles_rad: tuple[float, ...] = spec(max_len=4096)
+
+
+@dataclass(frozen=True)
+class Command:
+    """Controller -> plant: the velocity command for step k and the behaviour that produced it."""
+
+    TYPE: ClassVar[str] = "cmd"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    v_mps: float = spec()
+    w_radps: float = spec()
+    behaviour: str = spec(choices=BEHAVIOURS)
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """Plant -> log: ground truth at t = k * dt, as judged by the referee.
+
+    ``movers`` holds the (x, y) of each moving obstacle, in the order of ``World.obstacles``
+    entries with ``moving`` true.
+    """
+
+    TYPE: ClassVar[str] = "step"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    t_s: float = spec(ge=0.0)
+    x_m: float = spec()
+    y_m: float = spec()
+    theta_rad: float = spec()
+    v_mps: float = spec()
+    w_radps: float = spec()
+    cross_track_m: float = spec()
+    heading_err_rad: float = spec()
+    segment: int = spec(ge=0)
+    min_clearance_m: float = spec()
+    collision: bool = spec()
+    movers: tuple[Point, ...] = spec(max_len=10_000)
+
+
+@dataclass(frozen=True)
+class End:
+    """Plant -> all: the episode is over at step k (k steps were commanded)."""
+
+    TYPE: ClassVar[str] = "end"
+    run_id: str
+    episode: int = spec(ge=0)
+    k: int = spec(ge=0)
+    sim_time_s: float = spec(ge=0.0)
+    outcome: str = spec(choices=OUTCOMES)
+    reason: str = spec(max_len=2000)
+    collisions: int = spec(ge=0)
+    rejected_messages: int = spec(ge=0)
+
+
+MESSAGE_TYPES: dict[str, type] = {
+    cls.TYPE: cls for cls in (Reset, Task, World, Ready, Observation, Command, StepRecord, End)
+}

@@ -1,0 +1,111 @@
+"""The controller contract, written once.
+
+A controller maps an observation to a command and does no I/O: the node shell
+(:mod:`controller.node`) does the bus. The lifecycle is enforced here, by
+:class:`OrderEnforcing`: ``act`` before ``reset`` is an error.
+
+- ``reset(task)`` is called at the start of every episode with the task (path, robot limits,
+  control period, sensor layout). It clears all episode state.
+- ``act(obs)`` is called once per control step k, in order, and returns an :class:`Action`.
+  It must be deterministic given the task and the observations so far: no wall clock, no
+  unseeded randomness.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+from bus_schemas import Observation, Task
+from bus_schemas.messages import BEHAVIOURS
+
+
+class ControllerError(Exception):
+    """Base of the controller package's errors."""
+
+
+class UnknownControllerError(ControllerError):
+    """A controller name that is neither a registered alias nor an importable ``module:Class``."""
+
+
+class LifecycleError(ControllerError):
+    """A controller used out of order (act before reset)."""
+
+
+@dataclass(frozen=True)
+class Action:
+    """A velocity command: linear speed [m/s], turn rate [rad/s] (CCW positive), its behaviour."""
+
+    v_mps: float
+    w_radps: float
+    behaviour: str = "track"
+
+    def __post_init__(self) -> None:
+        if self.behaviour not in BEHAVIOURS:
+            raise ControllerError(f"behaviour must be one of {BEHAVIOURS}, got {self.behaviour!r}")
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What every controller implements."""
+
+    def reset(self, task: Task) -> None: ...
+
+    def act(self, obs: Observation) -> Action: ...
+
+    def params(self) -> dict[str, Any]:
+        """The fully resolved parameters (recorded in the log so a run can be reproduced)."""
+        ...
+
+
+# Short aliases for the built-in controllers; anything else is "package.module:Class".
+REGISTRY: dict[str, str] = {
+    "pure_pursuit": "controller.pure_pursuit:PurePursuit",
+}
+
+
+def make(name: str, options: Mapping[str, Any] | None = None) -> Controller:
+    """Build a controller from an alias or a ``module:Class`` path, with keyword options."""
+    target = REGISTRY.get(name, name)
+    if ":" not in target:
+        known = ", ".join(sorted(REGISTRY))
+        raise UnknownControllerError(
+            f"unknown controller {name!r}: use one of {known}, or 'package.module:Class'"
+        )
+    module_name, _, attr = target.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as err:
+        raise UnknownControllerError(f"cannot import controller {target!r}: {err}") from err
+    try:
+        controller = cls(**dict(options or {}))
+    except TypeError as err:
+        raise ControllerError(f"bad options for controller {name!r}: {err}") from err
+    if not isinstance(controller, Controller):
+        raise ControllerError(f"{target} does not implement reset(task), act(obs) and params()")
+    return OrderEnforcing(controller)
+
+
+class OrderEnforcing:
+    """Wraps a controller so that act before reset raises :class:`LifecycleError`."""
+
+    def __init__(self, inner: Controller) -> None:
+        self.inner = inner
+        self._task: Task | None = None
+
+    def reset(self, task: Task) -> None:
+        self.inner.reset(task)
+        self._task = task
+
+    def act(self, obs: Observation) -> Action:
+        if self._task is None:
+            raise LifecycleError("act() called before reset(): reset the controller with a task first")
+        action = self.inner.act(obs)
+        if not isinstance(action, Action):
+            raise ControllerError(f"act() must return an Action, got {type(action).__name__}")
+        return action
+
+    def params(self) -> dict[str, Any]:
+        return self.inner.params()
