@@ -1,0 +1,111 @@
+"""The zenoh session every participant opens, and the command-line flags that shape it.
+
+Topology: the plant is the meeting point of a run. Its session runs in zenoh ``router`` mode and
+listens on one loopback endpoint; the controller and the orchestrator are zenoh ``client`` sessions
+that connect to it. Every message therefore crosses exactly one hop, and the orchestrator sees
+every message of the run in the order the plant's router forwarded it, with no mesh to form
+(peers meeting by gossip would race the first steps). Multicast and gossip scouting are off:
+nothing leaves the machine unless the user passes endpoints or a zenoh config file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+class TransportError(Exception):
+    """A zenoh configuration that cannot be used."""
+
+
+@dataclass(frozen=True)
+class BusOptions:
+    """Where a participant listens and connects; ``config_file`` is a zenoh JSON5 config."""
+
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    config_file: str | None = None
+    extra: dict[str, str] = field(default_factory=dict)
+
+
+def add_bus_flags(parser: argparse.ArgumentParser) -> None:
+    """The flags every command shares: --listen, --connect, --zenoh-config."""
+    group = parser.add_argument_group("zenoh")
+    group.add_argument(
+        "--listen", action="append", default=[], metavar="ENDPOINT",
+        help=f"zenoh endpoint to listen on (plant default {DEFAULT_ENDPOINT}); repeatable",
+    )
+    group.add_argument(
+        "--connect", action="append", default=[], metavar="ENDPOINT",
+        help=f"zenoh endpoint of the plant to connect to (default {DEFAULT_ENDPOINT}); repeatable",
+    )
+    group.add_argument("--zenoh-config", metavar="FILE", help="a zenoh JSON5 config file; flags win over it")
+
+
+def bus_options(args: argparse.Namespace) -> BusOptions:
+    return BusOptions(tuple(args.listen), tuple(args.connect), args.zenoh_config)
+
+
+def make_config(role: str, options: BusOptions):
+    """Build the zenoh Config of a participant: ``plant`` listens, the others connect."""
+    import zenoh
+
+    if options.config_file:
+        path = Path(options.config_file)
+        if not path.is_file():
+            raise TransportError(f"zenoh config file {path} does not exist")
+        try:
+            conf = zenoh.Config.from_file(str(path))
+        except Exception as err:  # zenoh raises ZError with the parser's message
+            raise TransportError(f"zenoh config file {path} is invalid: {err}") from err
+    else:
+        conf = zenoh.Config()
+    try:
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        conf.insert_json5("scouting/gossip/enabled", "false")
+        if role == "plant":
+            conf.insert_json5("mode", json.dumps("router"))
+            listen = list(options.listen) or [DEFAULT_ENDPOINT]
+            conf.insert_json5("listen/endpoints", json.dumps(listen))
+            if options.connect:
+                conf.insert_json5("connect/endpoints", json.dumps(list(options.connect)))
+        else:
+            conf.insert_json5("mode", json.dumps("client"))
+            connect = list(options.connect) or [DEFAULT_ENDPOINT]
+            conf.insert_json5("connect/endpoints", json.dumps(connect))
+            conf.insert_json5("listen/endpoints", json.dumps(list(options.listen)))
+        for key, value in options.extra.items():
+            conf.insert_json5(key, value)
+    except Exception as err:
+        raise TransportError(f"bad zenoh setting: {err}") from err
+    return conf
+
+
+def open_session(role: str, options: BusOptions, wait_s: float = 0.0):
+    """Open the participant's zenoh session, or raise TransportError with a one-line reason.
+
+    A client (controller, orchestrator) retries for up to ``wait_s`` seconds while the plant is
+    not there yet; the plant does not retry (a taken port is an error to report).
+    """
+    import time
+
+    import zenoh
+
+    conf = make_config(role, options)
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            return zenoh.open(conf)
+        except Exception as err:
+            if role != "plant" and time.monotonic() < deadline:
+                time.sleep(0.1)
+                conf = make_config(role, options)
+                continue
+            where = ", ".join(options.listen or options.connect or (DEFAULT_ENDPOINT,))
+            verb = "listen on" if role == "plant" else "connect to the plant at"
+            reason = str(err).split(" at /")[0]
+            raise TransportError(f"{role} cannot {verb} {where}: {reason}") from err

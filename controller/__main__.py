@@ -1,0 +1,5 @@
+import sys
+
+from controller.node import main
+
+sys.exit(main())

@@ -1,0 +1,139 @@
+"""The controller process: serves one controller object on the bus.
+
+The node does the I/O; the controller object only maps observations to commands. On ``task`` it
+resets the controller and answers ``ready``; on each ``obs`` for the current episode it answers the
+``cmd`` for the same step. Malformed or foreign messages are rejected and counted, never acted on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+
+from bus_schemas import Command, Keys, Observation, Ready, SchemaError, Task, decode, encode, validate_run_id
+from bus_schemas.inbox import Inbox
+from bus_schemas.transport import BusOptions, TransportError, add_bus_flags, bus_options, open_session
+from controller.base import REGISTRY, Controller, ControllerError, make
+
+
+class ControllerNode:
+    def __init__(self, session, run_id: str, controller: Controller, name: str, log=sys.stderr) -> None:
+        self.keys = Keys(run_id)
+        self.controller = controller
+        self.name = name
+        self.log = log
+        self.inbox = Inbox()
+        self.stopping = threading.Event()
+        self.rejected = 0
+        self.episode: int | None = None
+        self.next_k = 0
+        k = self.keys
+        self.pub_cmd = session.declare_publisher(k.msg("cmd"))
+        self.pub_ready = session.declare_publisher(k.msg("ready"))
+        self.subs = [session.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in ("task", "obs")]
+        # the token goes last: whoever sees it may rely on the subscriptions above
+        self.token = session.liveliness().declare_token(k.alive("controller"))
+
+    def close(self) -> None:
+        for sub in self.subs:
+            sub.undeclare()
+        self.subs = []
+        self.token.undeclare()
+        self.pub_cmd.undeclare()
+        self.pub_ready.undeclare()
+
+    def _reject(self, why: str) -> None:
+        self.rejected += 1
+        print(f"controller: rejected {why}", file=self.log)
+
+    def serve(self, once: bool = False) -> None:
+        while not self.stopping.is_set():
+            event = self.inbox.get(0.5)
+            if event is None:
+                continue
+            kind = event.kind
+            try:
+                msg = decode(event.payload, expect=Task if kind == "task" else Observation)
+            except SchemaError as err:
+                self._reject(f"a {kind} message: {err}")
+                continue
+            if msg.run_id != self.keys.run_id:
+                self._reject(f"a {kind} for run {msg.run_id}")
+                continue
+            if kind == "task":
+                self.controller.reset(msg)
+                self.episode, self.next_k = msg.episode, 0
+                self.pub_ready.put(encode(Ready(
+                    self.keys.run_id, msg.episode, 0, self.name, self.controller.params(),
+                )))
+                continue
+            if msg.episode != self.episode or msg.k != self.next_k:
+                self._reject(f"an observation for episode {msg.episode} step {msg.k}"
+                             f" (expected episode {self.episode} step {self.next_k})")
+                continue
+            action = self.controller.act(msg)
+            self.pub_cmd.put(encode(Command(
+                self.keys.run_id, msg.episode, msg.k, float(action.v_mps), float(action.w_radps), action.behaviour,
+            )))
+            self.next_k += 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cosim-controller", description="Serve a controller of a run on the bus.")
+    parser.add_argument("--run-id", required=True, help="the run's id; every key is under cosim/<run-id>/")
+    parser.add_argument(
+        "--controller", default="pure_pursuit",
+        help=f"controller alias ({', '.join(sorted(REGISTRY))}) or 'package.module:Class' (default pure_pursuit)",
+    )
+    parser.add_argument("--options", default="{}", metavar="JSON", help="keyword options of the controller, as JSON")
+    parser.add_argument("--wait-s", type=float, default=30.0, help="how long to wait for the plant (default 30)")
+    add_bus_flags(parser)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        validate_run_id(args.run_id)
+        options = json.loads(args.options)
+        if not isinstance(options, dict):
+            raise ValueError("--options must be a JSON object, e.g. '{\"lookahead_m\": 0.8}'")
+        controller = make(args.controller, options)
+    except json.JSONDecodeError as err:
+        print(f"cosim-controller: --options is not valid JSON: {err}", file=sys.stderr)
+        return 2
+    except (ValueError, ControllerError) as err:
+        print(f"cosim-controller: {err}", file=sys.stderr)
+        return 2
+    return serve(args.run_id, controller, args.controller, bus_options(args), wait_s=args.wait_s)
+
+
+def serve(run_id: str, controller: Controller, name: str, options: BusOptions, wait_s: float = 30.0) -> int:
+    try:
+        session = open_session("controller", options, wait_s=wait_s)
+    except TransportError as err:
+        print(f"cosim-controller: {err}", file=sys.stderr)
+        return 1
+    node = None
+    try:
+        node = ControllerNode(session, run_id, controller, name)
+
+        def stop(_signum, _frame) -> None:
+            node.stopping.set()
+            node.inbox.wake()
+
+        signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGINT, stop)
+        print(f"controller: serving {name} on run {run_id}", file=sys.stderr, flush=True)
+        node.serve()
+    except ControllerError as err:
+        print(f"cosim-controller: controller {name} failed: {err}", file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.close()
+        session.close()
+    return 0

@@ -1,0 +1,1 @@
+"""The orchestrator: the cosim CLI that starts, supervises and logs runs."""

@@ -1,0 +1,167 @@
+"""``cosim``: run, inspect and list co-simulation episodes.
+
+Every user error ends in one line on stderr and a non-zero exit code: 2 for bad input (arguments,
+scenario files, logs), 1 for a run that aborted or could not start, 130 for Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bus_schemas.transport import TransportError, add_bus_flags, bus_options
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+class CliError(Exception):
+    """Bad input from the user: printed as one line, exit code 2."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run one episode end to end and log it")
+    run.add_argument("--scenario", default="straight", help="built-in scenario name or a TOML file (default straight)")
+    run.add_argument("--controller", default="pure_pursuit", help="controller alias or 'package.module:Class'")
+    run.add_argument("--controller-options", default="{}", metavar="JSON", help="controller keyword options as JSON")
+    run.add_argument("--seed", type=int, default=0, help="the run seed (default 0)")
+    run.add_argument("--out", default=None, metavar="DIR", help="run directory (default runs/<run-id>)")
+    run.add_argument("--step-timeout", type=float, default=2.0, metavar="S",
+                     help="seconds the plant waits for each command before aborting (default 2)")
+    run.add_argument("--run-id", default=None, help="run id (default: a new unique one)")
+    run.add_argument("--attach", action="store_true",
+                     help="use a plant and a controller already started by hand with the same --run-id")
+    run.add_argument("--wait", type=float, default=20.0, metavar="S",
+                     help="seconds to wait for the participants to appear (default 20)")
+    run.add_argument("--quiet", action="store_true", help="no live progress line")
+    add_bus_flags(run)
+
+    inspect = sub.add_parser("inspect", help="message counts, step range and summary recomputed from a run.mcap")
+    inspect.add_argument("log", help="path to run.mcap (or its run directory)")
+    inspect.add_argument("--json", action="store_true", help="print the recomputed summary as JSON")
+
+    sub.add_parser("scenarios", help="list the built-in scenarios")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+        if args.command == "inspect":
+            return _inspect(args)
+        if args.command == "scenarios":
+            return _scenarios()
+    except CliError as err:
+        print(f"cosim {args.command}: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"cosim {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    parser.error(f"unknown command {args.command}")
+    return EXIT_USAGE
+
+
+def _json_object(text: str, flag: str) -> dict:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise CliError(f"{flag} is not valid JSON: {err}") from err
+    if not isinstance(value, dict):
+        raise CliError(f"{flag} must be a JSON object, e.g. '{{\"lookahead_m\": 0.8}}'")
+    return value
+
+
+def _run(args: argparse.Namespace) -> int:
+    from bus_schemas import validate_run_id
+    from controller.base import ControllerError, make
+    from orchestrator.run import RunConfig, RunError, new_run_id, run
+    from plant.scenario import ScenarioError, load
+
+    try:
+        scenario = load(args.scenario)
+    except ScenarioError as err:
+        raise CliError(str(err)) from err
+    options = _json_object(args.controller_options, "--controller-options")
+    try:
+        make(args.controller, options)  # fail here, not in a child process
+    except ControllerError as err:
+        raise CliError(str(err)) from err
+    if args.step_timeout <= 0:
+        raise CliError("--step-timeout must be > 0 seconds")
+    if args.seed < 0:
+        raise CliError("--seed must be >= 0")
+    if args.attach and not args.run_id:
+        raise CliError("--attach needs --run-id, the id the plant and the controller were started with")
+    run_id = args.run_id or new_run_id()
+    try:
+        validate_run_id(run_id)
+    except ValueError as err:
+        raise CliError(str(err)) from err
+    out = Path(args.out) if args.out else Path("runs") / run_id
+    cfg = RunConfig(
+        scenario=scenario, controller=args.controller, controller_options=options, seed=args.seed,
+        out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach,
+        bus=bus_options(args), wait_s=args.wait, quiet=args.quiet,
+    )
+    try:
+        summary = run(cfg)
+    except (RunError, TransportError) as err:
+        print(f"cosim run: {err}", file=sys.stderr)
+        return EXIT_FAILED
+    print(_one_line(summary, out))
+    if summary["outcome"] == "aborted":
+        return EXIT_INTERRUPTED if "Ctrl-C" in summary["reason"] else EXIT_FAILED
+    return EXIT_OK
+
+
+def _fmt(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def _one_line(s: dict, out: Path) -> str:
+    return (
+        f"{s['outcome']}: {s['scenario']} / {s['controller']} seed {s['seed']}, {s['steps']} steps, "
+        f"{s['sim_time_s']:.1f} s sim, cross-track rms {_fmt(s['cross_track_rms_m'], '.3f')} m, "
+        f"min clearance {_fmt(s['min_clearance_m'], '.2f')} m, {s['collisions']} collisions"
+        f" ({s['reason']}) -> {out}"
+    )
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    from orchestrator.inspect import inspect_log
+    from orchestrator.recorder import LogError
+
+    path = Path(args.log)
+    if path.is_dir():
+        path = path / "run.mcap"
+    try:
+        report = inspect_log(path)
+    except LogError as err:
+        raise CliError(str(err)) from err
+    if args.json:
+        print(json.dumps(report["summary"], indent=2, sort_keys=True))
+        return EXIT_OK
+    print(f"log {path}")
+    for topic, n in report["channels"].items():
+        print(f"  {n:7d}  {topic}")
+    lo, hi = report["step_range"]
+    print(f"steps {lo}..{hi}   rejected on decode: {report['undecodable']}")
+    for key, value in report["summary"].items():
+        if key != "controller_params":
+            print(f"  {key}: {value}")
+    return EXIT_OK
+
+
+def _scenarios() -> int:
+    from plant.scenario import builtin_names, describe
+
+    for name in builtin_names():
+        print(f"{name:16s} {describe(name)}")
+    return EXIT_OK

@@ -1,0 +1,87 @@
+"""Episode metrics, computed from the bus messages alone (so they can be recomputed from run.mcap).
+
+The ground truth comes from the plant's ``step`` records (one per step k = 0..N, the last being the
+state the referee judged at the end), the commands from ``cmd``, the outcome from ``end``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+from bus_schemas import Command, End, Ready, Reset, StepRecord, World
+
+DANGER_DISTANCE_M = 0.1  # time closer than this to an obstacle is reported
+
+
+def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None = None) -> dict[str, Any]:
+    """The metrics of one episode from its decoded messages, in the order they were logged.
+
+    ``fallback_outcome`` is (outcome, reason) for an episode that has no ``end`` message (the
+    orchestrator aborted it because the plant was gone).
+    """
+    steps: dict[int, StepRecord] = {}
+    cmds: dict[int, Command] = {}
+    end: End | None = None
+    reset: Reset | None = None
+    ready: Ready | None = None
+    world: World | None = None
+    for msg in messages:
+        if isinstance(msg, StepRecord):
+            steps[msg.k] = msg
+        elif isinstance(msg, Command):
+            cmds.setdefault(msg.k, msg)
+        elif isinstance(msg, End):
+            end = msg
+        elif isinstance(msg, Reset):
+            reset = msg
+        elif isinstance(msg, Ready):
+            ready = msg
+        elif isinstance(msg, World):
+            world = msg
+    records = [steps[k] for k in sorted(steps)]
+    dt = float(reset.scenario["sim"]["control_dt_s"]) if reset else 0.0
+    if end is not None:
+        outcome, reason, n_steps, sim_time = end.outcome, end.reason, end.k, end.sim_time_s
+        collisions, rejected = end.collisions, end.rejected_messages
+    else:
+        outcome, reason = fallback_outcome or ("aborted", "the episode has no end message")
+        n_steps = max(cmds) + 1 if cmds else 0
+        sim_time, collisions, rejected = n_steps * dt, sum(r.collision for r in records), 0
+    d = [r.cross_track_m for r in records]
+    h = [r.heading_err_rad for r in records]
+    clear = [r.min_clearance_m for r in records]
+    length = sum(math.hypot(b.x_m - a.x_m, b.y_m - a.y_m) for a, b in zip(records, records[1:], strict=False))
+    behaviours = [cmds[k].behaviour for k in sorted(cmds)]
+    switches = sum(1 for a, b in zip(behaviours, behaviours[1:], strict=False) if a != b)
+    effort = sum(c.v_mps**2 + c.w_radps**2 for c in cmds.values()) * dt
+    ref_length = None
+    if world is not None:
+        path = world.config["path"]["vertices"]
+        ref_length = sum(math.dist(a, b) for a, b in zip(path, path[1:], strict=False))
+    return {
+        "outcome": outcome,
+        "reason": reason,
+        "steps": n_steps,
+        "sim_time_s": sim_time,
+        "time_to_goal_s": sim_time if outcome == "reached" else None,
+        "collisions": collisions,
+        "rejected_messages": rejected,
+        "min_clearance_m": min(clear) if clear else None,
+        "time_in_danger_s": sum(1 for c in clear[:-1] if c < DANGER_DISTANCE_M) * dt if clear else 0.0,
+        "cross_track_rms_m": _rms(d),
+        "cross_track_max_m": max((abs(x) for x in d), default=None),
+        "heading_rms_rad": _rms(h),
+        "path_length_m": length,
+        "path_length_ratio": length / ref_length if ref_length else None,
+        "behaviour_switches": switches,
+        "behaviour_steps": {b: behaviours.count(b) for b in sorted(set(behaviours))},
+        "control_effort": effort,
+        "controller": ready.controller if ready else None,
+        "controller_params": ready.params if ready else None,
+    }
+
+
+def _rms(values: list[float]) -> float | None:
+    return math.sqrt(sum(v * v for v in values) / len(values)) if values else None

@@ -1,0 +1,249 @@
+"""One run: start (or attach to) the plant and the controller, drive one episode, log it, judge it."""
+
+from __future__ import annotations
+
+import json
+import math
+import secrets
+import sys
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, SchemaError, StepRecord, decode, encode
+from bus_schemas.inbox import Inbox
+from bus_schemas.transport import BusOptions, open_session
+from orchestrator.metrics import summarize
+from orchestrator.procs import Children, free_loopback_port
+from orchestrator.recorder import Recorder
+from plant.scenario import Scenario
+
+PLANT_SILENCE_MARGIN_S = 5.0  # beyond the step timeout, before the plant itself is judged gone
+
+
+class RunError(Exception):
+    """A run that could not be started; the message says what to do."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    scenario: Scenario
+    controller: str = "pure_pursuit"
+    controller_options: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    out_dir: Path = Path("runs/latest")
+    step_timeout_s: float = 2.0
+    run_id: str | None = None
+    attach: bool = False
+    bus: BusOptions = BusOptions()
+    wait_s: float = 20.0  # for the participants' liveliness tokens
+    quiet: bool = False
+    episode: int = 0
+
+
+def new_run_id() -> str:
+    return f"r{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(3)}"
+
+
+def versions() -> dict[str, str]:
+    out = {}
+    for name, dist in [("cosim", "cosim-pathtrack"), ("zenoh", "eclipse-zenoh"), ("pybullet", "pybullet"),
+                       ("msgpack", "msgpack"), ("mcap", "mcap"), ("numpy", "numpy")]:
+        try:
+            out[name] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[name] = "unknown"
+    out["python"] = sys.version.split()[0]
+    return out
+
+
+class Progress:
+    """A live line on the terminal: step, simulated time, active behaviour."""
+
+    def __init__(self, total_steps: int, quiet: bool) -> None:
+        self.bar = None
+        if not quiet:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total_steps, unit="step", file=sys.stderr, dynamic_ncols=True, leave=False)
+        self.last = 0
+
+    def update(self, k: int, t: float, behaviour: str) -> None:
+        if self.bar is not None and k > self.last:
+            self.bar.update(k - self.last)
+            self.last = k
+            self.bar.set_postfix_str(f"t={t:.1f}s {behaviour}", refresh=False)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run(cfg: RunConfig) -> dict[str, Any]:
+    """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary."""
+    run_id = cfg.run_id or new_run_id()
+    keys = Keys(run_id)
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    children = Children()
+    bus = cfg.bus
+    if not cfg.attach:
+        endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+        bus = BusOptions(listen=(endpoint,), connect=(endpoint,), config_file=cfg.bus.config_file)
+    recorder = Recorder(out / "run.mcap")
+    messages: list[Any] = []
+    session = None
+    subs: list[Any] = []
+    token = None
+    progress = None
+    outcome_override: tuple[str, str] | None = None
+    try:
+        if not cfg.attach:
+            common = ["--run-id", run_id, *_flag("--zenoh-config", cfg.bus.config_file)]
+            children.start("plant", [*common, "--listen", bus.listen[0]], out / "plant.log")
+            children.start("controller", [
+                *common, "--connect", bus.connect[0], "--controller", cfg.controller,
+                "--options", json.dumps(cfg.controller_options),
+            ], out / "controller.log")
+        try:
+            session = open_session("orchestrator", BusOptions(connect=bus.connect, config_file=bus.config_file),
+                                   wait_s=cfg.wait_s)
+        except Exception as err:
+            raise RunError(f"{err}{_child_hint(children)}") from err
+        inbox = Inbox()
+        subs.append(session.declare_subscriber(keys.all, inbox.on_sample))
+        subs.append(session.liveliness().declare_subscriber(keys.alive_all, inbox.on_alive, history=True))
+        present = {"plant": False, "controller": False}
+        deadline = time.monotonic() + cfg.wait_s
+        while not all(present.values()):
+            for child in children.items:
+                if child.exited() is not None:
+                    raise RunError(f"the {child.role} process exited with code {child.exited()} before the "
+                                   f"episode started: {child.log_tail()}")
+            if time.monotonic() > deadline:
+                missing = " and ".join(r for r, p in present.items() if not p)
+                hint = "" if not cfg.attach else f" (start it with: cosim-{missing.split()[0]} --run-id {run_id})"
+                raise RunError(f"{missing} did not appear on the bus within {cfg.wait_s:g} s{hint}")
+            event = inbox.get(0.1)
+            if event is not None and event.kind == "alive":
+                role = event.key.rsplit("/", 1)[-1]
+                if role in present:
+                    present[role] = event.present
+        token = session.liveliness().declare_token(keys.alive("orchestrator"))
+        reset = Reset(run_id, cfg.episode, 0, cfg.seed, cfg.scenario.to_dict(), cfg.step_timeout_s)
+        payload = encode(reset)
+        session.put(keys.msg("reset"), payload)
+        total = math.ceil(cfg.scenario.sim.time_limit_s / cfg.scenario.sim.control_dt_s)
+        progress = Progress(total, cfg.quiet)
+        outcome_override = _follow(cfg, keys, inbox, recorder, messages, children, progress)
+    except KeyboardInterrupt:
+        outcome_override = ("aborted", "interrupted by the user (Ctrl-C)")
+    finally:
+        if progress is not None:
+            progress.close()
+        for sub in subs:
+            sub.undeclare()
+        if token is not None:
+            token.undeclare()
+        if session is not None:
+            session.close()
+        children.stop_all()
+        summary = None
+        if recorder.count or outcome_override:
+            summary = _summary(cfg, run_id, messages, outcome_override)
+            recorder.add_metadata("summary", summary)
+        recorder.close()
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    return summary
+
+
+def _flag(name: str, value: str | None) -> list[str]:
+    return [name, value] if value else []
+
+
+def _child_hint(children: Children) -> str:
+    for child in children.items:
+        if child.exited() is not None:
+            return f" (the {child.role} exited: {child.log_tail()})"
+    return ""
+
+
+def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, messages: list,
+            children: Children, progress: Progress) -> tuple[str, str] | None:
+    """Log every message until the episode's end; None if the plant ended it, else (outcome, reason)."""
+    silence_s = cfg.step_timeout_s + PLANT_SILENCE_MARGIN_S
+    last_heard = time.monotonic()
+    k = 0
+    while True:
+        event = inbox.get(0.2)
+        now = time.monotonic()
+        if event is None:
+            for child in children.items:
+                if child.role == "plant" and child.exited() is not None:
+                    return ("aborted", f"plant process exited with code {child.exited()} at step {k}")
+            if now - last_heard > silence_s:
+                return ("aborted", f"plant sent nothing for {silence_s:g} s after step {k}")
+            continue
+        if event.kind == "alive":
+            if event.key == keys.alive("plant") and not event.present:
+                _drain(inbox, recorder, messages)
+                if any(isinstance(m, End) and m.episode == cfg.episode for m in messages):
+                    return None
+                return ("aborted", f"plant left the bus (liveliness token lost) at step {k}")
+            continue
+        publish_ns = None
+        try:
+            msg = decode(event.payload)
+        except SchemaError:
+            msg = None  # logged as sent; the plant counts and rejects it
+        if msg is not None and hasattr(msg, "t_s"):
+            publish_ns = int(round(msg.t_s * 1e9))
+        recorder.write(event.key, event.payload, event.wall_ns, publish_ns)
+        if msg is None or msg.run_id != keys.run_id:
+            continue
+        messages.append(msg)
+        if event.kind in ("step", "obs", "end", "task", "world"):
+            last_heard = now
+        if isinstance(msg, StepRecord):
+            k = msg.k
+        elif event.kind == "cmd":
+            progress.update(msg.k + 1, (msg.k + 1) * cfg.scenario.sim.control_dt_s, msg.behaviour)
+        elif isinstance(msg, End) and msg.episode == cfg.episode:
+            return None
+
+
+def _drain(inbox: Inbox, recorder: Recorder, messages: list) -> None:
+    while (event := inbox.get(0.05)) is not None:
+        if event.kind == "alive":
+            continue
+        recorder.write(event.key, event.payload, event.wall_ns)
+        try:
+            messages.append(decode(event.payload))
+        except SchemaError:
+            pass
+
+
+def _summary(cfg: RunConfig, run_id: str, messages: list, override: tuple[str, str] | None) -> dict[str, Any]:
+    metrics = summarize(messages, fallback_outcome=override)
+    if override is not None and not any(isinstance(m, End) for m in messages):
+        metrics["outcome"], metrics["reason"] = override
+    return {
+        "run_id": run_id,
+        "scenario": cfg.scenario.name,
+        "controller": cfg.controller,
+        "seed": cfg.seed,
+        "episode": cfg.episode,
+        "schema_version": SCHEMA_VERSION,
+        **{k: v for k, v in metrics.items() if k not in ("controller", "controller_params")},
+        "step_timeout_s": cfg.step_timeout_s,
+        "versions": versions(),
+        "config": {
+            "scenario": cfg.scenario.to_dict(),
+            "controller": {"name": cfg.controller, "options": cfg.controller_options,
+                           "params": metrics.get("controller_params")},
+            "seed": cfg.seed,
+            "step_timeout_s": cfg.step_timeout_s,
+        },
+    }

@@ -1,0 +1,1 @@
+"""The plant: the simulated robot, its sensors, the obstacles and the referee."""

@@ -1,0 +1,272 @@
+"""The plant process: owns simulated time and runs the lock-step protocol on the bus.
+
+For every control step k it publishes the ground truth (``step``) and the observation (``obs``),
+then waits for the command for k. It never advances without it: a missing, late or departed
+controller ends the episode as ``aborted`` with the robot stopped, never a frozen plant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import threading
+import time
+
+from bus_schemas import (
+    Command,
+    End,
+    Keys,
+    Observation,
+    Ready,
+    Reset,
+    SchemaError,
+    StepRecord,
+    Task,
+    World as WorldMsg,
+    decode,
+    encode,
+    validate_run_id,
+)
+from bus_schemas.inbox import Event, Inbox
+from bus_schemas.transport import BusOptions, TransportError, add_bus_flags, bus_options, open_session
+from plant.path import wrap_angle
+from plant.scenario import Scenario, ScenarioError
+from plant.world import World
+
+
+class Abort(Exception):
+    """The episode cannot go on; the message is the reason recorded in ``end``."""
+
+
+class PlantNode:
+    def __init__(self, session, run_id: str, log=sys.stderr) -> None:
+        self.session = session
+        self.keys = Keys(run_id)
+        self.log = log
+        self.inbox = Inbox()
+        self.stopping = threading.Event()
+        self.present = {"controller": False, "orchestrator": False}
+        self.rejected_idle = 0
+        self.world = World()
+        k = self.keys
+        self.pubs = {kind: session.declare_publisher(k.msg(kind)) for kind in ("task", "world", "obs", "step", "end")}
+        self.subs = [session.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in ("reset", "ready", "cmd")]
+        self.subs.append(session.liveliness().declare_subscriber(k.alive_all, self.inbox.on_alive, history=True))
+        self.token = session.liveliness().declare_token(k.alive("plant"))
+
+    def close(self) -> None:
+        for sub in self.subs:
+            sub.undeclare()
+        self.subs = []
+        self.token.undeclare()
+        for pub in self.pubs.values():
+            pub.undeclare()
+        self.world.close()
+
+    def _publish(self, kind: str, msg) -> None:
+        self.pubs[kind].put(encode(msg))
+
+    def _track_alive(self, event: Event) -> str | None:
+        role = event.key.rsplit("/", 1)[-1]
+        if role in self.present:
+            self.present[role] = event.present
+            return role
+        return None
+
+    # -- serving -----------------------------------------------------------------------------
+
+    def serve(self, once: bool = False) -> None:
+        """Answer resets until stopped (or after one episode with ``once``)."""
+        while not self.stopping.is_set():
+            event = self.inbox.get(0.5)
+            if event is None:
+                continue
+            if event.kind == "alive":
+                self._track_alive(event)
+                continue
+            if event.kind != "reset":
+                continue  # stale ready or cmd from an ended episode
+            try:
+                reset = decode(event.payload, expect=Reset)
+            except SchemaError as err:
+                self.rejected_idle += 1
+                print(f"plant: rejected a reset message: {err}", file=self.log)
+                continue
+            if reset.run_id != self.keys.run_id:
+                self.rejected_idle += 1
+                continue
+            pending = reset
+            while pending is not None:
+                pending = self.run_episode(pending)
+            if once:
+                return
+
+    def run_episode(self, reset: Reset) -> Reset | None:
+        """Run one episode to its end; returns a newer reset that superseded it, if any."""
+        self.rejected = 0
+        self.superseding: Reset | None = None
+        k, dt = 0, 0.0
+        try:
+            try:
+                scenario = Scenario.from_dict(reset.scenario, source="reset message")
+                self.world.reset(scenario, reset.seed)
+            except ScenarioError as err:
+                raise Abort(f"plant rejected the scenario: {err}") from err
+            world, dt = self.world, scenario.sim.control_dt_s
+            self._start(reset, scenario)
+            while True:
+                t = k * dt  # simulated time is k * dt, never accumulated
+                outcome, reason = self._judge(reset, scenario, k, t)
+                if outcome is not None:
+                    self._end(reset, k, t, outcome, reason)
+                    return None
+                s = world.state
+                self._publish("obs", Observation(
+                    self.keys.run_id, reset.episode, k, t, s.x, s.y, wrap_angle(s.theta), s.v, s.w,
+                    tuple(world.ranges().tolist()), tuple(world.angles.tolist()),
+                ))
+                cmd = self._wait_command(reset, k)
+                world.apply(cmd.v_mps, cmd.w_radps)
+                k += 1
+        except Abort as err:
+            self.world.stop()
+            self._end(reset, k, k * dt, "aborted", str(err))
+            return self.superseding
+
+    def _start(self, reset: Reset, sc: Scenario) -> None:
+        w, r = self.world, sc.robot
+        self._publish("world", WorldMsg(
+            self.keys.run_id, reset.episode, 0, tuple(sc.arena.bounds),
+            tuple(o.as_map() for o in w.obstacles),
+            (w.state.x, w.state.y, w.state.theta), sc.to_dict(),
+        ))
+        if not self.present["controller"]:
+            raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")
+        self._publish("task", Task(
+            self.keys.run_id, reset.episode, 0, sc.sim.control_dt_s,
+            tuple((float(x), float(y)) for x, y in w.path), sc.path.spacing_m, sc.sim.goal_radius_m,
+            sc.sim.time_limit_s, r.radius_m, r.max_v_mps, r.max_w_radps, r.max_acc_v_mps2,
+            r.max_acc_w_radps2, tuple(w.angles.tolist()), sc.sensor.max_range_m,
+        ))
+        self._wait_for(reset, 0, Ready, "a ready")
+
+    def _judge(self, reset: Reset, sc: Scenario, k: int, t: float) -> tuple[str | None, str]:
+        w, s = self.world, self.world.state
+        d, heading, seg = w.tracking()
+        clearance = w.min_clearance()
+        collided = w.collided_last if k > 0 else clearance < 0.0
+        self._publish("step", StepRecord(
+            self.keys.run_id, reset.episode, k, t, s.x, s.y, wrap_angle(s.theta), s.v, s.w,
+            d, heading, seg, clearance, collided, tuple(w.movers()),
+        ))
+        if collided and k == 0:
+            w.collisions += 1
+        if collided and sc.sim.end_on_collision:
+            return "collision", f"robot touched an obstacle before step {k} (t = {t:.2f} s)"
+        if w.goal_distance() <= sc.sim.goal_radius_m:
+            return "reached", f"within {sc.sim.goal_radius_m} m of the last path point at step {k}"
+        if t >= sc.sim.time_limit_s - 1e-9:
+            return "timeout", f"time limit of {sc.sim.time_limit_s} s reached at step {k}"
+        return None, ""
+
+    def _end(self, reset: Reset, k: int, t: float, outcome: str, reason: str) -> None:
+        collisions = self.world.collisions
+        self._publish("end", End(self.keys.run_id, reset.episode, k, t, outcome, reason, collisions, self.rejected))
+        print(f"plant: episode {reset.episode} ended at step {k}: {outcome} ({reason})", file=self.log)
+
+    def _wait_command(self, reset: Reset, k: int) -> Command:
+        return self._wait_for(reset, k, Command, f"a valid command for step {k}")
+
+    def _wait_for(self, reset: Reset, k: int, cls: type, what: str):
+        """Block until the message of kind ``cls`` for (episode, k) arrives; Abort otherwise."""
+        timeout = reset.step_timeout_s
+        deadline = time.monotonic() + timeout
+        while True:
+            if self.stopping.is_set():
+                raise Abort(f"plant was shut down at step {k}")
+            event = self.inbox.get(deadline - time.monotonic())
+            if event is None:
+                if time.monotonic() >= deadline:
+                    raise Abort(f"controller sent no {what} within the step timeout of {timeout:g} s")
+                continue
+            if event.kind == "alive":
+                role = self._track_alive(event)
+                if role in ("controller", "orchestrator") and not event.present:
+                    raise Abort(f"{role} left the bus (liveliness token lost) while the plant waited for step {k}")
+                continue
+            if event.kind == "reset":
+                try:
+                    newer = decode(event.payload, expect=Reset)
+                except SchemaError:
+                    self.rejected += 1
+                    continue
+                if newer.run_id == self.keys.run_id:
+                    self.superseding = newer
+                    raise Abort(f"superseded by a reset for episode {newer.episode} at step {k}")
+                self.rejected += 1
+                continue
+            if event.kind != cls.TYPE:
+                self.rejected += 1  # a ready during the steps, or a command before ready
+                continue
+            try:
+                msg = decode(event.payload, expect=cls)
+            except SchemaError as err:
+                self.rejected += 1
+                print(f"plant: rejected a {event.kind} message at step {k}: {err}", file=self.log)
+                continue
+            if msg.run_id != self.keys.run_id or msg.episode != reset.episode or msg.k != k:
+                self.rejected += 1
+                print(
+                    f"plant: rejected a {event.kind} for run {msg.run_id} episode {msg.episode} step {msg.k}"
+                    f" while waiting for episode {reset.episode} step {k}", file=self.log,
+                )
+                continue
+            if cls is Command and not (math.isfinite(msg.v_mps) and math.isfinite(msg.w_radps)):
+                self.rejected += 1
+                continue
+            return msg
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cosim-plant", description="Serve the simulated plant of a run on the bus.")
+    parser.add_argument("--run-id", required=True, help="the run's id; every key is under cosim/<run-id>/")
+    parser.add_argument("--once", action="store_true", help="exit after one episode")
+    add_bus_flags(parser)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        validate_run_id(args.run_id)
+    except ValueError as err:
+        print(f"cosim-plant: {err}", file=sys.stderr)
+        return 2
+    return serve(args.run_id, bus_options(args), once=args.once)
+
+
+def serve(run_id: str, options: BusOptions, once: bool = False) -> int:
+    try:
+        session = open_session("plant", options)
+    except TransportError as err:
+        print(f"cosim-plant: {err}", file=sys.stderr)
+        return 1
+    node = None
+    try:
+        node = PlantNode(session, run_id)
+
+        def stop(_signum, _frame) -> None:
+            node.stopping.set()
+            node.inbox.wake()
+
+        signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGINT, stop)
+        print(f"plant: serving run {run_id}", file=sys.stderr, flush=True)
+        node.serve(once=once)
+    finally:
+        if node is not None:
+            node.close()
+        session.close()
+    return 0
