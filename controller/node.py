@@ -129,8 +129,9 @@ def serve(run_id: str, controller: Controller, name: str, options: BusOptions, w
         signal.signal(signal.SIGINT, stop)
         print(f"controller: serving {name} on run {run_id}", file=sys.stderr, flush=True)
         node.serve()
-    except ControllerError as err:
-        print(f"cosim-controller: controller {name} failed: {err}", file=sys.stderr)
+    except Exception as err:  # a controller's own failure: one line, then the plant aborts the episode
+        where = f" at step {node.next_k}" if node is not None else ""
+        print(f"cosim-controller: controller {name} failed{where}: {type(err).__name__}: {err}", file=sys.stderr)
         return 1
     finally:
         if node is not None:

@@ -24,11 +24,11 @@ from bus_schemas import (
     SchemaError,
     StepRecord,
     Task,
-    World as WorldMsg,
     decode,
     encode,
     validate_run_id,
 )
+from bus_schemas import World as WorldMsg
 from bus_schemas.inbox import Event, Inbox
 from bus_schemas.transport import BusOptions, TransportError, add_bus_flags, bus_options, open_session
 from plant.path import wrap_angle
@@ -52,7 +52,9 @@ class PlantNode:
         self.world = World()
         k = self.keys
         self.pubs = {kind: session.declare_publisher(k.msg(kind)) for kind in ("task", "world", "obs", "step", "end")}
-        self.subs = [session.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in ("reset", "ready", "cmd")]
+        self.subs = [
+            session.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in ("reset", "ready", "cmd")
+        ]
         self.subs.append(session.liveliness().declare_subscriber(k.alive_all, self.inbox.on_alive, history=True))
         self.token = session.liveliness().declare_token(k.alive("plant"))
 
@@ -150,7 +152,7 @@ class PlantNode:
             sc.sim.time_limit_s, r.radius_m, r.max_v_mps, r.max_w_radps, r.max_acc_v_mps2,
             r.max_acc_w_radps2, tuple(w.angles.tolist()), sc.sensor.max_range_m,
         ))
-        self._wait_for(reset, 0, Ready, "a ready")
+        self._wait_for(reset, 0, Ready, "ready message")
 
     def _judge(self, reset: Reset, sc: Scenario, k: int, t: float) -> tuple[str | None, str]:
         w, s = self.world, self.world.state
@@ -177,7 +179,7 @@ class PlantNode:
         print(f"plant: episode {reset.episode} ended at step {k}: {outcome} ({reason})", file=self.log)
 
     def _wait_command(self, reset: Reset, k: int) -> Command:
-        return self._wait_for(reset, k, Command, f"a valid command for step {k}")
+        return self._wait_for(reset, k, Command, f"valid command for step {k}")
 
     def _wait_for(self, reset: Reset, k: int, cls: type, what: str):
         """Block until the message of kind ``cls`` for (episode, k) arrives; Abort otherwise."""

@@ -178,7 +178,7 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
             source, prefix + unknown[0], f"is not known here; known keys: {', '.join(sorted(fields))}"
         )
     values: dict[str, Any] = {}
-    for name, f in fields.items():
+    for name in fields:
         if name not in data:
             continue
         key, raw = prefix + name, data[name]

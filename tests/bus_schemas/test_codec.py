@@ -1,0 +1,116 @@
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import msgpack
+import pytest
+
+from bus_schemas import (
+    MESSAGE_TYPES,
+    SCHEMA_VERSION,
+    Command,
+    End,
+    Keys,
+    Observation,
+    Ready,
+    Reset,
+    SchemaError,
+    StepRecord,
+    Task,
+    World,
+    decode,
+    encode,
+    validate_run_id,
+)
+
+EXAMPLES = [
+    Reset("r1", 0, 0, 42, {"sim": {"control_dt_s": 0.1}, "name": "x"}, 2.0),
+    Task("r1", 0, 0, 0.1, ((0.0, 0.0), (1.0, 0.0)), 0.25, 0.2, 60.0, 0.2, 0.5, 1.5, 1.0, 4.0, (0.0, 1.5), 3.0),
+    World("r1", 0, 0, (-1.0, -1.0, 1.0, 1.0), ({"id": 3, "shape": "box", "size": [1.0, 2.0]},), (0.0, 0.0, 0.0),
+          {"path": {"vertices": [[0, 0], [1, 0]]}}),
+    Ready("r1", 0, 0, "pure_pursuit", {"lookahead_m": 0.6}),
+    Observation("r1", 0, 5, 0.5, 1.0, -2.0, 0.3, 0.4, -0.1, (1.0, 2.5, 3.0), (0.0, 1.0, 2.0)),
+    Command("r1", 0, 5, 0.4, -0.2, "track"),
+    StepRecord("r1", 0, 5, 0.5, 1.0, -2.0, 0.3, 0.4, -0.1, 0.05, -0.02, 3, 0.7, False, ((1.0, 2.0),)),
+    End("r1", 0, 230, 23.0, "reached", "within the goal radius", 0, 1),
+]
+
+
+def test_every_message_type_has_an_example():
+    assert {type(m) for m in EXAMPLES} == set(MESSAGE_TYPES.values())
+
+
+@pytest.mark.parametrize("msg", EXAMPLES, ids=lambda m: m.TYPE)
+def test_round_trip(msg):
+    payload = encode(msg)
+    assert decode(payload) == msg
+    assert decode(payload, expect=type(msg)) == msg
+    raw = msgpack.unpackb(payload)
+    assert raw["v"] == SCHEMA_VERSION and raw["type"] == msg.TYPE
+
+
+def _raw(msg) -> dict:
+    return msgpack.unpackb(encode(msg))
+
+
+def _pack(raw: dict) -> bytes:
+    return msgpack.packb(raw, use_bin_type=True)
+
+
+CMD = EXAMPLES[5]
+
+
+@pytest.mark.parametrize(
+    "payload, message",
+    [
+        (b"\xc1garbage", "not a msgpack message"),
+        (b"", "not a msgpack message"),
+        (msgpack.packb([1, 2, 3]), "must be a msgpack map"),
+        (_pack({**_raw(CMD), "v": 99}), "schema version 99 is not supported"),
+        (_pack({k: v for k, v in _raw(CMD).items() if k != "v"}), "schema version None"),
+        (_pack({**_raw(CMD), "type": "teleport"}), "unknown message type 'teleport'"),
+        (_pack({k: v for k, v in _raw(CMD).items() if k != "w_radps"}), "missing field(s): w_radps"),
+        (_pack({**_raw(CMD), "extra": 1}), "unknown field(s): extra"),
+        (_pack({**_raw(CMD), "v_mps": math.nan}), "'v_mps' must be finite"),
+        (_pack({**_raw(CMD), "v_mps": math.inf}), "'v_mps' must be finite"),
+        (_pack({**_raw(CMD), "v_mps": "fast"}), "'v_mps' must be a number"),
+        (_pack({**_raw(CMD), "k": -1}), "'k' must be >= 0"),
+        (_pack({**_raw(CMD), "k": 1.5}), "'k' must be an integer"),
+        (_pack({**_raw(CMD), "k": True}), "'k' must be an integer"),
+        (_pack({**_raw(CMD), "behaviour": "dance"}), "'behaviour' must be one of"),
+        (_pack({**_raw(EXAMPLES[4]), "ranges_m": [1.0, math.nan]}), "'ranges_m[1]' must be finite"),
+        (_pack({**_raw(EXAMPLES[4]), "ranges_m": 3.0}), "'ranges_m' must be an array"),
+        (_pack({**_raw(EXAMPLES[0]), "scenario": {"x": math.nan}}), "'scenario.x' must be finite"),
+        (_pack({**_raw(EXAMPLES[0]), "step_timeout_s": 0.0}), "'step_timeout_s' must be > 0"),
+        (_pack({**_raw(EXAMPLES[1]), "path": [[0.0, 0.0]]}), "'path' needs at least 2 items"),
+        (_pack({**_raw(EXAMPLES[1]), "path": [[0.0, 0.0], [1.0]]}), "'path[1]' must be an array of 2 items"),
+    ],
+)
+def test_malformed_payloads_are_rejected_with_a_clear_error(payload, message):
+    with pytest.raises(SchemaError) as info:
+        decode(payload)
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_decode_pins_the_expected_kind():
+    with pytest.raises(SchemaError, match="expected a cmd message, got obs"):
+        decode(encode(EXAMPLES[4]), expect=Command)
+
+
+def test_encode_refuses_invalid_values():
+    with pytest.raises(SchemaError, match="must be finite"):
+        encode(dataclasses.replace(CMD, w_radps=math.nan))
+    with pytest.raises(SchemaError, match="not a bus message"):
+        encode({"type": "cmd"})
+
+
+def test_keys_are_namespaced_by_run_id():
+    keys = Keys("run-7")
+    assert keys.msg("obs") == "cosim/run-7/obs"
+    assert keys.alive("plant") == "cosim/run-7/alive/plant"
+    assert keys.all == "cosim/run-7/**"
+    for bad in ["", "a/b", "x*", "a b", "r" * 65]:
+        with pytest.raises(ValueError, match="invalid run id"):
+            validate_run_id(bad)
