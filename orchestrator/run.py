@@ -67,7 +67,8 @@ class Progress:
         if not quiet:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total_steps, unit="step", file=sys.stderr, dynamic_ncols=True, leave=False)
+            self.bar = tqdm(total=total_steps, unit="step", file=sys.stderr, dynamic_ncols=True, leave=False,
+                            disable=None)  # None: off when stderr is not a terminal
         self.last = 0
 
     def update(self, k: int, t: float, behaviour: str) -> None:

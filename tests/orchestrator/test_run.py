@@ -238,3 +238,15 @@ def test_malformed_commands_on_the_bus_are_counted_and_do_not_move_the_simulatio
     noisy, clean = _results(summary), _results(read_summary(ref))
     noisy.pop("rejected_messages"), clean.pop("rejected_messages")
     assert noisy == clean
+
+
+def test_same_seed_gives_identical_bytes_however_slowly_the_controller_answers(tmp_path):
+    fast, slow = tmp_path / "fast", tmp_path / "slow"
+    assert cosim("run", "--run-id", "det", "--seed", "5", "--out", str(fast), "--quiet").returncode == 0
+    done = cosim("run", "--run-id", "det", "--seed", "5", "--out", str(slow), "--quiet", "--controller",
+                 "controller.faults:Delayed", "--controller-options", json.dumps({"delay_s": 0.004, "every": 3}))
+    assert done.returncode == 0, done.stderr
+    for kind in ("obs", "step", "cmd", "end", "task", "world"):
+        a = [p for t, p in _log(fast) if t.endswith("/" + kind)]
+        b = [p for t, p in _log(slow) if t.endswith("/" + kind)]
+        assert a and a == b, kind
