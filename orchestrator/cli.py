@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -48,9 +49,16 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(_signum, _frame) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+    # Ctrl-C and a polite kill both end the run cleanly: children stopped, log and summary written
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         if args.command == "run":
             return _run(args)
@@ -81,7 +89,7 @@ def _json_object(text: str, flag: str) -> dict:
 def _run(args: argparse.Namespace) -> int:
     from bus_schemas import validate_run_id
     from controller.base import ControllerError, make
-    from orchestrator.run import RunConfig, RunError, new_run_id, run
+    from orchestrator.run import INTERRUPTED_REASON, RunConfig, RunError, new_run_id, run
     from plant.scenario import ScenarioError, load
 
     try:
@@ -117,7 +125,7 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_FAILED
     print(_one_line(summary, out))
     if summary["outcome"] == "aborted":
-        return EXIT_INTERRUPTED if "Ctrl-C" in summary["reason"] else EXIT_FAILED
+        return EXIT_INTERRUPTED if summary["reason"] == INTERRUPTED_REASON else EXIT_FAILED
     return EXIT_OK
 
 

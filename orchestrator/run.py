@@ -20,6 +20,7 @@ from orchestrator.procs import Children, free_loopback_port
 from orchestrator.recorder import Recorder
 from plant.scenario import Scenario
 
+INTERRUPTED_REASON = "interrupted by the user (Ctrl-C or SIGTERM)"
 PLANT_SILENCE_MARGIN_S = 5.0  # beyond the step timeout, before the plant itself is judged gone
 
 
@@ -140,7 +141,7 @@ def run(cfg: RunConfig) -> dict[str, Any]:
         progress = Progress(total, cfg.quiet)
         outcome_override = _follow(cfg, keys, inbox, recorder, messages, children, progress)
     except KeyboardInterrupt:
-        outcome_override = ("aborted", "interrupted by the user (Ctrl-C)")
+        outcome_override = ("aborted", INTERRUPTED_REASON)
     finally:
         if progress is not None:
             progress.close()

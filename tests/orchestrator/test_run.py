@@ -250,3 +250,24 @@ def test_same_seed_gives_identical_bytes_however_slowly_the_controller_answers(t
         a = [p for t, p in _log(fast) if t.endswith("/" + kind)]
         b = [p for t, p in _log(slow) if t.endswith("/" + kind)]
         assert a and a == b, kind
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_run_cleans_up_and_keeps_its_log(tmp_path, procs, sig):
+    out = tmp_path / "out"
+    run = procs.start("-m", "orchestrator", "run", "--controller", "controller.faults:Delayed",
+                      "--controller-options", json.dumps({"delay_s": 0.02}), "--out", str(out), "--quiet",
+                      "--run-id", f"int{int(sig)}", log="run.log")
+    wait_for(lambda: (out / "controller.log").exists() and "serving" in (out / "controller.log").read_text(), 20,
+             "the controller to start")
+    time.sleep(1.5)
+    pids = _children_of(run.pid)
+    assert len(pids) == 2
+    os.kill(run.pid, sig)
+    assert run.wait(timeout=20) == 130
+    summary = read_summary(out)
+    assert summary["outcome"] == "aborted" and "interrupted" in summary["reason"]
+    ks = [decode(p).k for t, p in _log(out) if t.endswith("/obs")]
+    assert ks and ks == list(range(len(ks)))
+    for pid in pids:
+        assert not os.path.exists(f"/proc/{pid}") or _zombie(pid), f"process {pid} left behind"
