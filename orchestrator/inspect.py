@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -11,16 +12,25 @@ from orchestrator.metrics import summarize
 from orchestrator.recorder import read_messages
 
 
+def decode_all(payloads: Iterable[bytes]) -> list[Any]:
+    """The valid messages among payloads, in order (undecodable ones are left out)."""
+    out = []
+    for payload in payloads:
+        try:
+            out.append(decode(payload))
+        except SchemaError:
+            pass
+    return out
+
+
 def load_log(path: Path) -> tuple[Counter, list[Any], int]:
     channels: Counter = Counter()
-    messages, bad = [], 0
+    payloads = []
     for topic, payload, _t in read_messages(path):
         channels[topic] += 1
-        try:
-            messages.append(decode(payload))
-        except SchemaError:
-            bad += 1
-    return channels, messages, bad
+        payloads.append(payload)
+    messages = decode_all(payloads)
+    return channels, messages, len(payloads) - len(messages)
 
 
 def inspect_log(path: Path) -> dict[str, Any]:

@@ -1,8 +1,8 @@
 """run.mcap: every bus message of a run, exactly the bytes sent, one channel per key.
 
-Messages are msgpack (MCAP message encoding ``msgpack``, schemaless). ``log_time`` is the wall
-time the orchestrator received the message; ``publish_time`` is the simulated time of the step
-the message belongs to when it has one (obs, cmd, step), otherwise the log time.
+Messages are msgpack (MCAP message encoding ``msgpack``, schemaless). ``log_time`` and
+``publish_time`` are the wall time the orchestrator received the message; the simulated time is
+in the messages themselves (``k`` and ``t_s``).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ class Recorder:
         self._seq: dict[str, int] = {}
         self.count = 0
 
-    def write(self, key: str, payload: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+    def write(self, key: str, payload: bytes, log_time_ns: int) -> None:
         channel = self._channels.get(key)
         if channel is None:
             channel = self._writer.register_channel(
@@ -43,7 +43,7 @@ class Recorder:
             self._seq[key] = 0
         self._writer.add_message(
             channel_id=channel, log_time=log_time_ns, data=payload,
-            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            publish_time=log_time_ns,
             sequence=self._seq[key],
         )
         self._seq[key] += 1

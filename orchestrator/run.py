@@ -12,9 +12,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, SchemaError, StepRecord, decode, encode
+from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, SchemaError, decode, encode
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, open_session
+from orchestrator.inspect import decode_all
 from orchestrator.metrics import summarize
 from orchestrator.procs import Children, free_loopback_port
 from orchestrator.recorder import Recorder
@@ -95,7 +96,7 @@ def run(cfg: RunConfig) -> dict[str, Any]:
         endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
         bus = BusOptions(listen=(endpoint,), connect=(endpoint,), config_file=cfg.bus.config_file)
     recorder = Recorder(out / "run.mcap")
-    messages: list[Any] = []
+    raw: list[bytes] = []
     session = None
     subs: list[Any] = []
     token = None
@@ -139,7 +140,7 @@ def run(cfg: RunConfig) -> dict[str, Any]:
         session.put(keys.msg("reset"), payload)
         total = math.ceil(cfg.scenario.sim.time_limit_s / cfg.scenario.sim.control_dt_s)
         progress = Progress(total, cfg.quiet)
-        outcome_override = _follow(cfg, keys, inbox, recorder, messages, children, progress)
+        outcome_override = _follow(cfg, keys, inbox, recorder, raw, children, progress)
     except KeyboardInterrupt:
         outcome_override = ("aborted", INTERRUPTED_REASON)
     finally:
@@ -154,7 +155,7 @@ def run(cfg: RunConfig) -> dict[str, Any]:
         children.stop_all()
         summary = None
         if recorder.count or outcome_override:
-            summary = _summary(cfg, run_id, messages, outcome_override)
+            summary = _summary(cfg, run_id, raw, outcome_override)
             recorder.add_metadata("summary", summary)
         recorder.close()
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
@@ -172,9 +173,14 @@ def _child_hint(children: Children) -> str:
     return ""
 
 
-def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, messages: list,
+def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, raw: list,
             children: Children, progress: Progress) -> tuple[str, str] | None:
-    """Log every message until the episode's end; None if the plant ended it, else (outcome, reason)."""
+    """Log every message until the episode's end; None if the plant ended it, else (outcome, reason).
+
+    Only commands (small) and the end are decoded here, for the progress line and the stop; the
+    rest is decoded once the episode is over, so the orchestrator takes little CPU from the
+    participants during the lock-step.
+    """
     silence_s = cfg.step_timeout_s + PLANT_SILENCE_MARGIN_S
     last_heard = time.monotonic()
     k = 0
@@ -190,44 +196,48 @@ def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, messag
             continue
         if event.kind == "alive":
             if event.key == keys.alive("plant") and not event.present:
-                _drain(inbox, recorder, messages)
-                if any(isinstance(m, End) and m.episode == cfg.episode for m in messages):
+                if _drain(inbox, recorder, raw, cfg.episode):
                     return None
                 return ("aborted", f"plant left the bus (liveliness token lost) at step {k}")
             continue
-        publish_ns = None
-        try:
-            msg = decode(event.payload)
-        except SchemaError:
-            msg = None  # logged as sent; the plant counts and rejects it
-        if msg is not None and hasattr(msg, "t_s"):
-            publish_ns = int(round(msg.t_s * 1e9))
-        recorder.write(event.key, event.payload, event.wall_ns, publish_ns)
-        if msg is None or msg.run_id != keys.run_id:
-            continue
-        messages.append(msg)
-        if event.kind in ("step", "obs", "end", "task", "world"):
+        recorder.write(event.key, event.payload, event.wall_ns)
+        raw.append(event.payload)
+        if event.kind in ("step", "obs", "task", "world"):
             last_heard = now
-        if isinstance(msg, StepRecord):
-            k = msg.k
         elif event.kind == "cmd":
-            progress.update(msg.k + 1, (msg.k + 1) * cfg.scenario.sim.control_dt_s, msg.behaviour)
-        elif isinstance(msg, End) and msg.episode == cfg.episode:
-            return None
+            msg = _decode_or_none(event.payload)
+            if msg is not None and msg.run_id == keys.run_id:
+                k = msg.k + 1
+                progress.update(k, k * cfg.scenario.sim.control_dt_s, msg.behaviour)
+        elif event.kind == "end":
+            msg = _decode_or_none(event.payload)
+            if msg is not None and msg.run_id == keys.run_id and msg.episode == cfg.episode:
+                return None
 
 
-def _drain(inbox: Inbox, recorder: Recorder, messages: list) -> None:
+def _decode_or_none(payload: bytes):
+    try:
+        return decode(payload)
+    except SchemaError:
+        return None  # logged as sent; the plant counts and rejects what it was sent
+
+
+def _drain(inbox: Inbox, recorder: Recorder, raw: list, episode: int) -> bool:
+    """Log what is still queued; True if it holds the end of the episode."""
+    ended = False
     while (event := inbox.get(0.05)) is not None:
         if event.kind == "alive":
             continue
         recorder.write(event.key, event.payload, event.wall_ns)
-        try:
-            messages.append(decode(event.payload))
-        except SchemaError:
-            pass
+        raw.append(event.payload)
+        if event.kind == "end":
+            msg = _decode_or_none(event.payload)
+            ended = ended or (msg is not None and msg.episode == episode)
+    return ended
 
 
-def _summary(cfg: RunConfig, run_id: str, messages: list, override: tuple[str, str] | None) -> dict[str, Any]:
+def _summary(cfg: RunConfig, run_id: str, raw: list, override: tuple[str, str] | None) -> dict[str, Any]:
+    messages = [m for m in decode_all(raw) if m.run_id == run_id]
     metrics = summarize(messages, fallback_outcome=override)
     if override is not None and not any(isinstance(m, End) for m in messages):
         metrics["outcome"], metrics["reason"] = override
