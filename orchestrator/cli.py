@@ -45,6 +45,10 @@ def _parser() -> argparse.ArgumentParser:
     inspect.add_argument("log", help="path to run.mcap (or its run directory)")
     inspect.add_argument("--json", action="store_true", help="print the recomputed summary as JSON")
 
+    plot = sub.add_parser("plot", help="draw trajectory.png and errors.png of a run from its run.mcap")
+    plot.add_argument("log", help="path to run.mcap (or its run directory)")
+    plot.add_argument("--out", default=None, metavar="DIR", help="where to write the figures (default: beside the log)")
+
     sub.add_parser("scenarios", help="list the built-in scenarios")
     return parser
 
@@ -64,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "inspect":
             return _inspect(args)
+        if args.command == "plot":
+            return _plot(args)
         if args.command == "scenarios":
             return _scenarios()
     except CliError as err:
@@ -142,13 +148,30 @@ def _one_line(s: dict, out: Path) -> str:
     )
 
 
+def _log_path(arg: str) -> Path:
+    path = Path(arg)
+    return path / "run.mcap" if path.is_dir() else path
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from orchestrator.plot import plot_run
+    from orchestrator.recorder import LogError
+
+    path = _log_path(args.log)
+    try:
+        written = plot_run(path, Path(args.out) if args.out else path.parent)
+    except LogError as err:
+        raise CliError(str(err)) from err
+    for p in written:
+        print(p)
+    return EXIT_OK
+
+
 def _inspect(args: argparse.Namespace) -> int:
     from orchestrator.inspect import inspect_log
     from orchestrator.recorder import LogError
 
-    path = Path(args.log)
-    if path.is_dir():
-        path = path / "run.mcap"
+    path = _log_path(args.log)
     try:
         report = inspect_log(path)
     except LogError as err:

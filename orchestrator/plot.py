@@ -1,0 +1,91 @@
+"""Figures of a run, drawn from run.mcap alone, after the paper's Figs. 4 to 7.
+
+- ``trajectory.png``: the reference path, the robot's trajectory (coloured where avoidance drove
+  it), static obstacles, moving obstacles' tracks, start and goal (Figs. 4 and 6).
+- ``errors.png``: cross-track error d and heading error against simulated time, with the steps
+  where avoidance drove shaded (Figs. 5 and 7).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from bus_schemas import Command, End, StepRecord, World
+from orchestrator.inspect import load_log
+
+
+def plot_run(log: Path, out_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    _channels, messages, _bad = load_log(log)
+    steps = sorted((m for m in messages if isinstance(m, StepRecord)), key=lambda m: m.k)
+    cmds = {m.k: m for m in messages if isinstance(m, Command)}
+    world = next((m for m in messages if isinstance(m, World)), None)
+    end = next((m for m in messages if isinstance(m, End)), None)
+    if world is None or not steps:
+        from orchestrator.recorder import LogError
+
+        raise LogError(f"{log} holds no episode to plot (no world or step messages)")
+    title = f"{world.config.get('name', '')}: {end.outcome if end else 'no end'} at step {end.k if end else '-'}"
+
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    xmin, ymin, xmax, ymax = world.arena
+    ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, lw=2, color="0.3"))
+    path = world.config["path"]["vertices"]
+    ax.plot([p[0] for p in path], [p[1] for p in path], "-", color="k", lw=1.5, label="specified path")
+    for o in world.obstacles:
+        if o.get("moving"):
+            continue
+        if o["shape"] == "cylinder":
+            ax.add_patch(Circle((o["x"], o["y"]), o["size"][0], color="0.55"))
+        else:
+            sx, sy = o["size"]
+            c, s = math.cos(o["yaw"]), math.sin(o["yaw"])
+            corner = (o["x"] - (c * sx - s * sy) / 2, o["y"] - (s * sx + c * sy) / 2)
+            ax.add_patch(Rectangle(corner, sx, sy, angle=math.degrees(o["yaw"]), color="0.55"))
+    movers = [o for o in world.obstacles if o.get("moving")]
+    for i, o in enumerate(movers):
+        track = [s.movers[i] for s in steps if len(s.movers) > i]
+        if track:
+            ax.plot([p[0] for p in track], [p[1] for p in track], ":", color="tab:red", lw=1)
+            ax.add_patch(Circle(track[-1], o["size"][0], color="tab:red", alpha=0.5))
+    xs, ys = [s.x_m for s in steps], [s.y_m for s in steps]
+    ax.plot(xs, ys, "--", color="tab:blue", lw=1.5, label="robot")
+    avoid = [s for s in steps if s.k in cmds and cmds[s.k].behaviour == "avoid"]
+    if avoid:
+        ax.plot([s.x_m for s in avoid], [s.y_m for s in avoid], ".", color="tab:orange", ms=3, label="avoiding")
+    ax.plot(xs[0], ys[0], "o", color="tab:green", label="start")
+    ax.plot(path[-1][0], path[-1][1], "*", color="tab:purple", ms=12, label="goal")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "trajectory.png", out_dir / "errors.png"]
+    fig.tight_layout()
+    fig.savefig(paths[0], dpi=120)
+    plt.close(fig)
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    t = [s.t_s for s in steps]
+    a1.plot(t, [s.cross_track_m for s in steps], color="tab:blue")
+    a1.set_ylabel("cross-track d [m]")
+    a2.plot(t, [s.heading_err_rad for s in steps], color="tab:green")
+    a2.set_ylabel("heading error [rad]")
+    a2.set_xlabel("simulated time [s]")
+    for a in (a1, a2):
+        a.axhline(0.0, color="0.6", lw=0.8)
+        for s in avoid:
+            a.axvspan(s.t_s, s.t_s + (t[1] - t[0] if len(t) > 1 else 0.1), color="tab:orange", alpha=0.15, lw=0)
+        a.grid(alpha=0.3)
+    a1.set_title(f"tracking errors ({title}); shaded: avoidance active")
+    fig.tight_layout()
+    fig.savefig(paths[1], dpi=120)
+    plt.close(fig)
+    return paths
