@@ -45,6 +45,15 @@ def _parser() -> argparse.ArgumentParser:
     inspect.add_argument("log", help="path to run.mcap (or its run directory)")
     inspect.add_argument("--json", action="store_true", help="print the recomputed summary as JSON")
 
+    batch = sub.add_parser("batch", help="many seeded episodes of several controllers and scenarios, in parallel")
+    batch.add_argument("--scenario", action="append", default=[], help="scenario name or file; repeatable")
+    batch.add_argument("--controller", action="append", default=[], help="controller name; repeatable")
+    batch.add_argument("--seeds", default="0-9", help="seeds, e.g. 0-99 or 1,5,7 (default 0-9)")
+    batch.add_argument("--jobs", type=int, default=2, help="episodes at once (default 2)")
+    batch.add_argument("--out", default=None, metavar="DIR", help="batch directory (default runs/batch-<time>)")
+    batch.add_argument("--step-timeout", type=float, default=2.0, metavar="S", help="as for run (default 2)")
+    batch.add_argument("--quiet", action="store_true", help="no progress bar")
+
     plot = sub.add_parser("plot", help="draw trajectory.png and errors.png of a run from its run.mcap")
     plot.add_argument("log", help="path to run.mcap (or its run directory)")
     plot.add_argument("--out", default=None, metavar="DIR", help="where to write the figures (default: beside the log)")
@@ -68,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "inspect":
             return _inspect(args)
+        if args.command == "batch":
+            return _batch(args)
         if args.command == "plot":
             return _plot(args)
         if args.command == "scenarios":
@@ -146,6 +157,38 @@ def _one_line(s: dict, out: Path) -> str:
         f"min clearance {_fmt(s['min_clearance_m'], '.2f')} m, {s['collisions']} collisions"
         f" ({s['reason']}) -> {out}"
     )
+
+
+def _batch(args: argparse.Namespace) -> int:
+    import time
+
+    from controller.base import ControllerError, make
+    from orchestrator.batch import Episode, format_table, parse_seeds, run_batch
+    from orchestrator.run import RunConfig
+    from plant.scenario import ScenarioError, load
+
+    try:
+        scenarios = [load(s) for s in (args.scenario or ["straight"])]
+        seeds = parse_seeds(args.seeds)
+    except (ScenarioError, ValueError) as err:
+        raise CliError(str(err)) from err
+    controllers = args.controller or ["pure_pursuit"]
+    for name in controllers:
+        try:
+            make(name)
+        except ControllerError as err:
+            raise CliError(str(err)) from err
+    if args.jobs < 1:
+        raise CliError("--jobs must be >= 1")
+    if args.step_timeout <= 0:
+        raise CliError("--step-timeout must be > 0 seconds")
+    out = Path(args.out) if args.out else Path("runs") / f"batch-{time.strftime('%Y%m%d-%H%M%S')}"
+    episodes = [Episode(sc, c, seed) for sc in scenarios for c in controllers for seed in seeds]
+    base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
+    report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)
+    print(format_table(report["table"]))
+    print(f"-> {out / 'batch.json'}")
+    return EXIT_FAILED if any(r["aborted"] > 0 for r in report["table"]) else EXIT_OK
 
 
 def _log_path(arg: str) -> Path:

@@ -6,6 +6,7 @@ import json
 import math
 import secrets
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -84,8 +85,12 @@ class Progress:
             self.bar.close()
 
 
-def run(cfg: RunConfig) -> dict[str, Any]:
-    """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary."""
+def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]:
+    """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
+
+    Setting ``cancel`` (from another thread) ends the run as an interrupted one.
+    """
+    cancel = cancel or threading.Event()
     run_id = cfg.run_id or new_run_id()
     keys = Keys(run_id)
     out = Path(cfg.out_dir)
@@ -121,6 +126,8 @@ def run(cfg: RunConfig) -> dict[str, Any]:
         present = {"plant": False, "controller": False}
         deadline = time.monotonic() + cfg.wait_s
         while not all(present.values()):
+            if cancel.is_set():
+                raise KeyboardInterrupt
             for child in children.items:
                 if child.exited() is not None:
                     raise RunError(f"the {child.role} process exited with code {child.exited()} before the "
@@ -140,7 +147,7 @@ def run(cfg: RunConfig) -> dict[str, Any]:
         session.put(keys.msg("reset"), payload)
         total = math.ceil(cfg.scenario.sim.time_limit_s / cfg.scenario.sim.control_dt_s)
         progress = Progress(total, cfg.quiet)
-        outcome_override = _follow(cfg, keys, inbox, recorder, raw, children, progress)
+        outcome_override = _follow(cfg, keys, inbox, recorder, raw, children, progress, cancel)
     except KeyboardInterrupt:
         outcome_override = ("aborted", INTERRUPTED_REASON)
     finally:
@@ -174,7 +181,7 @@ def _child_hint(children: Children) -> str:
 
 
 def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, raw: list,
-            children: Children, progress: Progress) -> tuple[str, str] | None:
+            children: Children, progress: Progress, cancel: threading.Event) -> tuple[str, str] | None:
     """Log every message until the episode's end; None if the plant ended it, else (outcome, reason).
 
     Only commands (small) and the end are decoded here, for the progress line and the stop; the
@@ -187,6 +194,8 @@ def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, raw: l
     while True:
         event = inbox.get(0.2)
         now = time.monotonic()
+        if cancel.is_set():
+            return ("aborted", INTERRUPTED_REASON)
         if event is None:
             for child in children.items:
                 if child.role == "plant" and child.exited() is not None:

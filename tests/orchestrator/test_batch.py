@@ -1,0 +1,39 @@
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from orchestrator.batch import parse_seeds
+from tests.helpers import cosim
+
+
+def test_parse_seeds():
+    assert parse_seeds("0-3") == [0, 1, 2, 3]
+    assert parse_seeds("5,1,1-2") == [1, 2, 5]
+    for bad in ["", "a-b", "3-1", "-2"]:
+        with pytest.raises(ValueError):
+            parse_seeds(bad)
+
+
+def test_batch_table_lists_rates_and_failed_seeds(tmp_path):
+    out = tmp_path / "batch"
+    done = cosim("batch", "--seeds", "0-1", "--controller", "pure_pursuit", "--controller",
+                 "controller.faults:Crashing", "--jobs", "2", "--out", str(out), "--quiet")
+    assert done.returncode == 1, done.stderr  # the crashing controller's episodes are aborted
+    report = json.loads((out / "batch.json").read_text())
+    rows = {r["controller"]: r for r in report["table"]}
+    assert rows["pure_pursuit"]["success"] == 1.0 and rows["pure_pursuit"]["failed_seeds"] == []
+    crash = rows["controller.faults:Crashing"]
+    assert crash["aborted"] == 1.0 and crash["failed_seeds"] == [0, 1]
+    assert len(report["episodes"]) == 4
+    for ep in report["episodes"]:
+        assert (ep["dir"] + "/run.mcap") and json.loads(open(ep["dir"] + "/summary.json").read())["seed"] == ep["seed"]
+    assert "failed seeds" in done.stdout and "0,1" in done.stdout
+
+
+def test_batch_bad_input(tmp_path):
+    for args, message in [(["--seeds", "x"], "seeds 'x'"), (["--jobs", "0"], "--jobs must be >= 1"),
+                          (["--controller", "nope"], "unknown controller")]:
+        done = cosim("batch", *args, "--out", str(tmp_path / "b"), "--quiet")
+        assert done.returncode == 2 and message in done.stderr and len(done.stderr.strip().splitlines()) == 1
