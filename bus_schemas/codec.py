@@ -28,6 +28,7 @@ class SchemaError(ValueError):
 
 
 Check = Callable[[str, Any], Any]
+_FLOAT_ONLY = {float}
 
 
 def _check_float(name: str, value: Any) -> float:
@@ -105,7 +106,7 @@ def _checker_for(tp: Any) -> Check:
             if not isinstance(value, (list, tuple)):
                 raise SchemaError(f"field {name!r} must be an array, got {type(value).__name__}")
             value = tuple(value)
-            if item is _check_float and all(type(v) is float for v in value):
+            if item is _check_float and set(map(type, value)) <= _FLOAT_ONLY:
                 if math.isfinite(sum(value)):  # fast path: a finite sum means every item is finite
                     return value
             return tuple(item(f"{name}[{i}]", v) for i, v in enumerate(value))
@@ -126,6 +127,16 @@ def _checker_for(tp: Any) -> Check:
 def _limits(name: str, meta: typing.Mapping[str, Any], check: Check) -> Check:
     ge, gt, le = meta.get("ge"), meta.get("gt"), meta.get("le")
     min_len, max_len, choices = meta.get("min_len"), meta.get("max_len"), meta.get("choices")
+    if not meta:
+        return check
+    if check is _check_float and max_len is None and min_len is None and choices is None:
+
+        def limited_float(field_name: str, value: Any) -> float:
+            if type(value) is not float or not math.isfinite(value):  # fast path for the common case
+                value = _check_float(field_name, value)
+            if (ge is not None and value < ge) or (gt is not None and value <= gt) or (le is not None and value > le):
+                return limited(field_name, value)  # for the message
+            return value
 
     def limited(field_name: str, value: Any) -> Any:
         if max_len is not None and isinstance(value, (str, list, tuple)) and len(value) > max_len:
@@ -143,6 +154,8 @@ def _limits(name: str, meta: typing.Mapping[str, Any], check: Check) -> Check:
             raise SchemaError(f"field {field_name!r} must be one of {', '.join(choices)}, got {value!r}")
         return value
 
+    if check is _check_float and max_len is None and min_len is None and choices is None:
+        return limited_float
     return limited
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,6 +31,12 @@ class BusOptions:
     connect: tuple[str, ...] = ()
     config_file: str | None = None
     extra: dict[str, str] = field(default_factory=dict)
+
+
+def zenoh_reason(err: Exception) -> str:
+    """zenoh's error text on one line, without the location in zenoh's own sources."""
+    text = " ".join(str(err).split())
+    return re.sub(r" at /\S+\.rs:\d+\.?", "", text).strip()
 
 
 def add_bus_flags(parser: argparse.ArgumentParser) -> None:
@@ -61,7 +68,7 @@ def make_config(role: str, options: BusOptions):
         try:
             conf = zenoh.Config.from_file(str(path))
         except Exception as err:  # zenoh raises ZError with the parser's message
-            raise TransportError(f"zenoh config file {path} is invalid: {err}") from err
+            raise TransportError(f"zenoh config file {path} is invalid: {zenoh_reason(err)}") from err
     else:
         conf = zenoh.Config()
     try:
@@ -81,7 +88,7 @@ def make_config(role: str, options: BusOptions):
         for key, value in options.extra.items():
             conf.insert_json5(key, value)
     except Exception as err:
-        raise TransportError(f"bad zenoh setting: {err}") from err
+        raise TransportError(f"bad zenoh setting: {zenoh_reason(err)}") from err
     return conf
 
 
@@ -107,5 +114,5 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0):
                 continue
             where = ", ".join(options.listen or options.connect or (DEFAULT_ENDPOINT,))
             verb = "listen on" if role == "plant" else "connect to the plant at"
-            reason = str(err).split(" at /")[0]
+            reason = zenoh_reason(err)
             raise TransportError(f"{role} cannot {verb} {where}: {reason}") from err

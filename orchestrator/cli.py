@@ -12,7 +12,7 @@ import signal
 import sys
 from pathlib import Path
 
-from bus_schemas.transport import TransportError, add_bus_flags, bus_options
+from bus_schemas.transport import TransportError, add_bus_flags, bus_options, make_config
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -128,6 +128,10 @@ def _run(args: argparse.Namespace) -> int:
     try:
         validate_run_id(run_id)
     except ValueError as err:
+        raise CliError(str(err)) from err
+    try:
+        make_config("orchestrator", bus_options(args))  # a bad --zenoh-config fails here, once
+    except TransportError as err:
         raise CliError(str(err)) from err
     out = Path(args.out) if args.out else Path("runs") / run_id
     cfg = RunConfig(

@@ -271,3 +271,33 @@ def test_interrupted_run_cleans_up_and_keeps_its_log(tmp_path, procs, sig):
     assert ks and ks == list(range(len(ks)))
     for pid in pids:
         assert not os.path.exists(f"/proc/{pid}") or _zombie(pid), f"process {pid} left behind"
+
+
+def test_bad_zenoh_config_file(tmp_path):
+    bad = tmp_path / "z.json5"
+    bad.write_text("{ mode: ")
+    for path, message in [(str(bad), "is invalid"), (str(tmp_path / "none.json5"), "does not exist")]:
+        done = cosim("run", "--zenoh-config", path, "--quiet", "--out", str(tmp_path / "o"))
+        assert done.returncode == 2, done.stderr
+        assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_killed_plant_aborts_the_run_and_names_the_plant(tmp_path, procs):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    plant = procs.start("-m", "plant", "--run-id", "noplant", "--listen", endpoint, log="plant.log")
+    procs.start("-m", "controller", "--run-id", "noplant", "--connect", endpoint, "--controller",
+                "controller.faults:Delayed", "--options", json.dumps({"delay_s": 0.02}), log="controller.log")
+    out = tmp_path / "out"
+    run = procs.start("-m", "orchestrator", "run", "--attach", "--run-id", "noplant", "--connect", endpoint,
+                      "--out", str(out), "--quiet", log="run.log")
+    wait_for(lambda: "serving" in (tmp_path / "plant.log").read_text(errors="replace")
+             and "serving" in (tmp_path / "controller.log").read_text(errors="replace"), 20, "the participants")
+    time.sleep(2.0)
+    t0 = time.monotonic()
+    os.kill(plant.pid, signal.SIGKILL)
+    assert run.wait(timeout=30) == 1
+    assert time.monotonic() - t0 < 3.0
+    summary = read_summary(out)
+    assert summary["outcome"] == "aborted" and "plant" in summary["reason"]
+    ks = [decode(p).k for t, p in _log(out) if t.endswith("/obs")]
+    assert ks == list(range(len(ks))) and len(ks) > 10
