@@ -30,6 +30,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", default="pure_pursuit", help="controller alias or 'package.module:Class'")
     run.add_argument("--controller-options", default="{}", metavar="JSON", help="controller keyword options as JSON")
     run.add_argument("--seed", type=int, default=0, help="the run seed (default 0)")
+    run.add_argument("--dynamics", choices=("kinematic", "wheeled"), default=None,
+                     help="robot dynamics; wins over the scenario's robot.dynamics")
     run.add_argument("--out", default=None, metavar="DIR", help="run directory (default runs/<run-id>)")
     run.add_argument("--step-timeout", type=float, default=2.0, metavar="S",
                      help="seconds the plant waits for each command before aborting (default 2)")
@@ -49,6 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("--scenario", action="append", default=[], help="scenario name or file; repeatable")
     batch.add_argument("--controller", action="append", default=[], help="controller name; repeatable")
     batch.add_argument("--seeds", default="0-9", help="seeds, e.g. 0-99 or 1,5,7 (default 0-9)")
+    batch.add_argument("--dynamics", choices=("kinematic", "wheeled"), default=None,
+                       help="robot dynamics; wins over the scenarios' robot.dynamics")
     batch.add_argument("--jobs", type=int, default=2, help="episodes at once (default 2)")
     batch.add_argument("--out", default=None, metavar="DIR", help="batch directory (default runs/batch-<time>)")
     batch.add_argument("--step-timeout", type=float, default=2.0, metavar="S", help="as for run (default 2)")
@@ -93,6 +97,15 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_USAGE
 
 
+def _load_scenario(name: str, dynamics: str | None):
+    from plant.scenario import load
+
+    scenario = load(name)
+    if dynamics is not None:
+        scenario = scenario.with_overrides(robot={"dynamics": dynamics})
+    return scenario
+
+
 def _json_object(text: str, flag: str) -> dict:
     try:
         value = json.loads(text)
@@ -107,10 +120,10 @@ def _run(args: argparse.Namespace) -> int:
     from bus_schemas import validate_run_id
     from controller.base import ControllerError, make
     from orchestrator.run import INTERRUPTED_REASON, RunConfig, RunError, new_run_id, run
-    from plant.scenario import ScenarioError, load
+    from plant.scenario import ScenarioError
 
     try:
-        scenario = load(args.scenario)
+        scenario = _load_scenario(args.scenario, args.dynamics)
     except ScenarioError as err:
         raise CliError(str(err)) from err
     options = _json_object(args.controller_options, "--controller-options")
@@ -169,10 +182,10 @@ def _batch(args: argparse.Namespace) -> int:
     from controller.base import ControllerError, make
     from orchestrator.batch import Episode, format_table, parse_seeds, run_batch
     from orchestrator.run import RunConfig
-    from plant.scenario import ScenarioError, load
+    from plant.scenario import ScenarioError
 
     try:
-        scenarios = [load(s) for s in (args.scenario or ["straight"])]
+        scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or ["straight"])]
         seeds = parse_seeds(args.seeds)
     except (ScenarioError, ValueError) as err:
         raise CliError(str(err)) from err
