@@ -97,6 +97,17 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_USAGE
 
 
+def _out_dir(path: Path) -> Path:
+    """The output directory, created now, so that an unusable one is a usage error, not a crash."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError as err:
+        raise CliError(f"--out {path} exists and is not a directory") from err
+    except OSError as err:
+        raise CliError(f"cannot create the output directory {path}: {err.strerror}") from err
+    return path
+
+
 def _load_scenario(name: str, dynamics: str | None):
     from plant.scenario import load
 
@@ -146,7 +157,7 @@ def _run(args: argparse.Namespace) -> int:
         make_config("orchestrator", bus_options(args))  # a bad --zenoh-config fails here, once
     except TransportError as err:
         raise CliError(str(err)) from err
-    out = Path(args.out) if args.out else Path("runs") / run_id
+    out = _out_dir(Path(args.out) if args.out else Path("runs") / run_id)
     cfg = RunConfig(
         scenario=scenario, controller=args.controller, controller_options=options, seed=args.seed,
         out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach,
@@ -199,7 +210,7 @@ def _batch(args: argparse.Namespace) -> int:
         raise CliError("--jobs must be >= 1")
     if args.step_timeout <= 0:
         raise CliError("--step-timeout must be > 0 seconds")
-    out = Path(args.out) if args.out else Path("runs") / f"batch-{time.strftime('%Y%m%d-%H%M%S')}"
+    out = _out_dir(Path(args.out) if args.out else Path("runs") / f"batch-{time.strftime('%Y%m%d-%H%M%S')}")
     episodes = [Episode(sc, c, seed) for sc in scenarios for c in controllers for seed in seeds]
     base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
     report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)

@@ -301,3 +301,11 @@ def test_killed_plant_aborts_the_run_and_names_the_plant(tmp_path, procs):
     assert summary["outcome"] == "aborted" and "plant" in summary["reason"]
     ks = [decode(p).k for t, p in _log(out) if t.endswith("/obs")]
     assert ks == list(range(len(ks))) and len(ks) > 10
+
+
+def test_unusable_output_directory_is_a_usage_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    done = cosim("run", "--out", str(blocker), "--quiet")
+    assert done.returncode == 2 and "exists and is not a directory" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
