@@ -51,3 +51,30 @@ def tracking_error(points: np.ndarray, x: float, y: float, theta: float) -> tupl
 
 def length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def arc_lengths(points: np.ndarray) -> np.ndarray:
+    """Distance along the polyline from its first point to each point [m]."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+def project(points: np.ndarray, x: float, y: float) -> float:
+    """Distance along the polyline [m] of the point of the path nearest to (x, y)."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    p = np.array([x, y], dtype=float)
+    s = np.clip(np.einsum("ij,ij->i", p - a, ab) / length2, 0.0, 1.0)
+    nearest = a + ab * s[:, None]
+    i = int(np.argmin(np.einsum("ij,ij->i", p - nearest, p - nearest)))
+    return float(arc_lengths(points)[i] + s[i] * math.sqrt(length2[i]))
+
+
+def point_at(points: np.ndarray, s_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(point, unit tangent) at distance ``s_m`` along the polyline, clamped to its ends."""
+    along = arc_lengths(points)
+    s_m = min(max(s_m, 0.0), float(along[-1]))
+    i = min(int(np.searchsorted(along, s_m, side="right")) - 1, len(points) - 2)
+    ab = points[i + 1] - points[i]
+    seg = float(np.linalg.norm(ab))
+    return points[i] + ab * ((s_m - along[i]) / seg), ab / seg

@@ -4,7 +4,7 @@ Loaded from TOML files (``cosim run --scenario FILE``) or by name from the built
 ``plant/scenarios/``. Every key is validated on load; an error names the file, the key and the fix.
 The fully resolved scenario travels in the ``reset`` message as a plain map (:meth:`Scenario.to_dict`)
 and is validated again by the plant (:meth:`Scenario.from_dict`), so a run is reproducible from its
-log alone. README.md documents every key.
+log alone. plant/SCENARIOS.md documents every key.
 """
 
 from __future__ import annotations
@@ -17,7 +17,16 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from plant.path import arc_lengths as path_arc_lengths
+from plant.path import point_at as path_point_at
+from plant.path import project as path_project
+
 Point = tuple[float, float]
+
+
+WHEEL_WIDTH_M = 0.03  # of each wheel of the wheeled robot
 
 
 class ScenarioError(ValueError):
@@ -40,6 +49,15 @@ class RobotSpec:
     max_acc_v_mps2: float = 1.0
     max_acc_w_radps2: float = 4.0
     dynamics: str = "kinematic"  # kinematic | wheeled
+    # wheeled mode only (plant/urdf/diffbot.urdf, rewritten to these dimensions)
+    track_width_m: float = 0.3  # distance between the wheel contact points
+    wheel_radius_m: float = 0.05
+    max_wheel_torque_nm: float = 1.0  # motor torque limit of each wheel
+    mass_kg: float = 5.0  # whole robot
+    wheel_friction: float = 1.0  # lateral friction coefficient of the wheels (the caster has none)
+    # odometry (both modes): white Gaussian noise on the reported pose, from the seed
+    odometry_noise_std_m: float = 0.0
+    odometry_noise_std_rad: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -50,6 +68,9 @@ class SensorSpec:
     height_m: float = 0.1
     noise_std_m: float = 0.0
     dropout: float = 0.0  # probability a ray reads max_range_m
+    mount_x_m: float = 0.0  # sensor origin in the robot frame (x forward, y left); ranges are from it
+    mount_y_m: float = 0.0
+    mount_yaw_deg: float = 0.0  # added to every ray angle
 
 
 @dataclass(frozen=True)
@@ -83,6 +104,48 @@ class RandomStatic:
     max_size_m: float = 0.5
     keep_clear_m: float = 1.0  # around the start and the goal
     path_clear_m: float = 2.0  # first metres of the path kept free
+    min_gap_m: float = 0.5  # between the bounding circles of any two obstacles
+
+
+@dataclass(frozen=True)
+class MovingObstacle:
+    """A moving cylinder; ``mode`` says how it moves (plant/obstacles.py)."""
+
+    mode: str = "straight"  # straight | wander | waypoints | cross_path
+    x: float = 0.0  # start [m] (straight, wander)
+    y: float = 0.0
+    radius_m: float = 0.3
+    speed_mps: float = 0.3  # straight, wander, cross_path
+    heading_deg: float = 0.0  # start heading (straight, wander)
+    turn_rate_max_degps: float = 30.0  # wander: bound on the heading change per second
+    waypoints: tuple[Point, ...] = ()  # waypoints: [[x_m, y_m], ...], visited at times_s
+    times_s: tuple[float, ...] = ()
+    cross_at_m: float = 5.0  # cross_path: where it crosses, as distance along the path [m]
+    side: str = "right"  # cross_path: the side of the path (seen along its direction) it comes from
+    lead_m: float = 1.0  # cross_path: reaches the path when a robot at max_v_mps would be this far before it
+
+
+@dataclass(frozen=True)
+class RandomMoving:
+    count: int = 0
+    mode: str = "wander"  # straight | wander
+    min_radius_m: float = 0.2
+    max_radius_m: float = 0.4
+    min_speed_mps: float = 0.1
+    max_speed_mps: float = 0.3
+    turn_rate_max_degps: float = 30.0
+    keep_clear_m: float = 1.5  # around the start and the goal
+    path_clear_m: float = 2.0  # first metres of the path kept free at the start
+    min_gap_m: float = 0.5  # at the start, from every other obstacle
+
+
+@dataclass(frozen=True)
+class MovingLimits:
+    """The paper's section VI bounds on moving obstacles, checked on load."""
+
+    speed_frac_max: float = 1.0  # speed <= speed_frac_max * robot.max_v_mps
+    turn_rate_max_degps: float = 90.0  # bound on every turn_rate_max_degps
+    allow_exceeding: bool = False  # true: skip both checks (an explicit opt-out)
 
 
 @dataclass(frozen=True)
@@ -96,6 +159,9 @@ class Scenario:
     arena: ArenaSpec = ArenaSpec()
     static: tuple[StaticObstacle, ...] = ()
     random_static: RandomStatic = RandomStatic()
+    moving: tuple[MovingObstacle, ...] = ()
+    random_moving: RandomMoving = RandomMoving()
+    moving_limits: MovingLimits = MovingLimits()
 
     @property
     def substeps(self) -> int:
@@ -127,13 +193,26 @@ def _plain(value: Any) -> Any:
 
 # ---- validation ---------------------------------------------------------------------------------
 
-_CHOICES = {"dynamics": ("kinematic", "wheeled"), "shape": ("box", "cylinder")}
+OBSTACLE_HEIGHT_M = 0.5  # every obstacle is this tall; rays must pass below it
+_CHOICES = {
+    "dynamics": ("kinematic", "wheeled"),
+    "shape": ("box", "cylinder"),
+    "mode": ("straight", "wander", "waypoints", "cross_path"),
+    "side": ("left", "right"),
+}
 _POSITIVE = {
     "spacing_m", "radius_m", "max_v_mps", "max_w_radps", "max_acc_v_mps2", "max_acc_w_radps2",
     "fov_deg", "max_range_m", "control_dt_s", "physics_hz", "time_limit_s", "goal_radius_m",
-    "wall_height_m", "min_size_m", "max_size_m", "rays",
+    "wall_height_m", "min_size_m", "max_size_m", "rays", "height_m", "track_width_m", "wheel_radius_m",
+    "max_wheel_torque_nm", "mass_kg", "min_radius_m", "max_radius_m", "speed_frac_max",
 }
-_NON_NEGATIVE = {"noise_std_m", "dropout", "keep_clear_m", "path_clear_m", "count", "height_m"}
+_NON_NEGATIVE = {
+    "noise_std_m", "dropout", "keep_clear_m", "path_clear_m", "count", "wheel_friction",
+    "odometry_noise_std_m", "odometry_noise_std_rad", "speed_mps", "turn_rate_max_degps", "cross_at_m",
+    "lead_m", "min_speed_mps", "max_speed_mps", "min_gap_m",
+}
+_TABLE_ARRAYS = {"static": StaticObstacle, "moving": MovingObstacle}
+_POINT_LISTS = {"vertices", "waypoints"}
 
 
 def _fail(source: str, key: str, problem: str) -> ScenarioError:
@@ -185,13 +264,13 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
         default = getattr(cls(), name)
         if dataclasses.is_dataclass(default):
             values[name] = _build(type(default), raw, source, key + ".")
-        elif name == "static":
+        elif name in _TABLE_ARRAYS:
             if not isinstance(raw, (list, tuple)):
-                raise _fail(source, key, "must be an array of tables ([[static]] in TOML)")
+                raise _fail(source, key, f"must be an array of tables ([[{name}]] in TOML)")
             values[name] = tuple(
-                _build(StaticObstacle, item, source, f"{key}[{i}].") for i, item in enumerate(raw)
+                _build(_TABLE_ARRAYS[name], item, source, f"{key}[{i}].") for i, item in enumerate(raw)
             )
-        elif name == "vertices":
+        elif name in _POINT_LISTS:
             values[name] = _points(raw, source, key, 2)
         elif isinstance(default, tuple):
             values[name] = _points(raw, source, key, None)
@@ -218,6 +297,7 @@ def _build(cls: type, data: Any, source: str, prefix: str) -> Any:
 
 
 def _check_object(obj: Any, source: str, prefix: str) -> None:
+    """Checks within one table."""
     if isinstance(obj, PathSpec):
         if len(obj.vertices) < 2:
             raise _fail(source, prefix + "vertices", "needs at least 2 points")
@@ -227,6 +307,18 @@ def _check_object(obj: Any, source: str, prefix: str) -> None:
     elif isinstance(obj, RobotSpec):
         if len(obj.start) != 2:
             raise _fail(source, prefix + "start", "must be [x_m, y_m]")
+        if obj.track_width_m / 2.0 + obj.wheel_radius_m > obj.radius_m + 1e-9:
+            raise _fail(
+                source, prefix + "track_width_m",
+                f"puts the wheels outside the body: track_width_m / 2 + wheel_radius_m must be <= "
+                f"radius_m ({obj.radius_m}), got {obj.track_width_m} / 2 + {obj.wheel_radius_m}",
+            )
+        if not 0.01 <= obj.wheel_radius_m <= 0.15:
+            raise _fail(source, prefix + "wheel_radius_m", f"must be in [0.01, 0.15] m, got {obj.wheel_radius_m}")
+        if obj.mass_kg < 0.5:
+            raise _fail(
+                source, prefix + "mass_kg", f"must be >= 0.5 kg (wheels and caster weigh 0.35), got {obj.mass_kg}"
+            )
     elif isinstance(obj, SensorSpec):
         if obj.fov_deg > 360.0:
             raise _fail(source, prefix + "fov_deg", f"must be <= 360, got {obj.fov_deg}")
@@ -234,6 +326,11 @@ def _check_object(obj: Any, source: str, prefix: str) -> None:
             raise _fail(source, prefix + "dropout", f"is a probability, must be <= 1, got {obj.dropout}")
         if obj.rays > 4096:
             raise _fail(source, prefix + "rays", f"must be <= 4096, got {obj.rays}")
+        if obj.height_m >= OBSTACLE_HEIGHT_M:
+            raise _fail(
+                source, prefix + "height_m",
+                f"must be below the obstacles' height {OBSTACLE_HEIGHT_M} m, got {obj.height_m}",
+            )
     elif isinstance(obj, ArenaSpec):
         if len(obj.bounds) != 4 or obj.bounds[2] <= obj.bounds[0] or obj.bounds[3] <= obj.bounds[1]:
             raise _fail(source, prefix + "bounds", "must be [xmin, ymin, xmax, ymax] with xmax > xmin, ymax > ymin")
@@ -245,19 +342,137 @@ def _check_object(obj: Any, source: str, prefix: str) -> None:
     elif isinstance(obj, RandomStatic):
         if obj.max_size_m < obj.min_size_m:
             raise _fail(source, prefix + "max_size_m", "must be >= min_size_m")
+    elif isinstance(obj, MovingObstacle):
+        if obj.mode == "waypoints":
+            if not obj.waypoints:
+                raise _fail(source, prefix + "waypoints", "needs at least 1 point in mode 'waypoints'")
+            if len(obj.times_s) != len(obj.waypoints):
+                raise _fail(
+                    source, prefix + "times_s",
+                    f"must give one time per waypoint ({len(obj.waypoints)}), got {len(obj.times_s)}",
+                )
+            if obj.times_s[0] < 0:
+                raise _fail(source, prefix + "times_s[0]", f"must be >= 0, got {obj.times_s[0]}")
+            for i in range(1, len(obj.times_s)):
+                if not obj.times_s[i] > obj.times_s[i - 1]:
+                    raise _fail(source, f"{prefix}times_s[{i}]", "must be greater than the time before it")
+        elif obj.waypoints or obj.times_s:
+            raise _fail(source, prefix + "waypoints", f"is only used with mode = \"waypoints\", not {obj.mode!r}")
+    elif isinstance(obj, RandomMoving):
+        if obj.mode not in ("straight", "wander"):
+            raise _fail(source, prefix + "mode", f"must be one of straight, wander, got {obj.mode!r}")
+        if obj.max_radius_m < obj.min_radius_m:
+            raise _fail(source, prefix + "max_radius_m", "must be >= min_radius_m")
+        if obj.max_speed_mps < obj.min_speed_mps:
+            raise _fail(source, prefix + "max_speed_mps", "must be >= min_speed_mps")
     elif isinstance(obj, Scenario):
-        sub = obj.sim.control_dt_s * obj.sim.physics_hz
-        if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
+        _check_scenario(obj, source)
+
+
+def _check_scenario(obj: Scenario, source: str) -> None:
+    """Checks across tables."""
+    sub = obj.sim.control_dt_s * obj.sim.physics_hz
+    if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
+        raise _fail(
+            source, "sim.control_dt_s",
+            f"times sim.physics_hz must be a whole number of substeps, got {sub:g}",
+        )
+    xmin, ymin, xmax, ymax = obj.arena.bounds
+    for name, (x, y) in [("robot.start", obj.robot.start)] + [
+        (f"path.vertices[{i}]", v) for i, v in enumerate(obj.path.vertices)
+    ]:
+        if not (xmin < x < xmax and ymin < y < ymax):
+            raise _fail(source, name, f"({x}, {y}) lies outside arena.bounds {list(obj.arena.bounds)}")
+    if obj.sensor.height_m >= obj.arena.wall_height_m:
+        raise _fail(
+            source, "sensor.height_m",
+            f"must be below arena.wall_height_m ({obj.arena.wall_height_m}), or the rays pass over the walls",
+        )
+    if math.hypot(obj.sensor.mount_x_m, obj.sensor.mount_y_m) >= obj.robot.radius_m:
+        raise _fail(
+            source, "sensor.mount_x_m",
+            "puts the sensor outside the body: |(mount_x_m, mount_y_m)| must be < robot.radius_m "
+            f"({obj.robot.radius_m})",
+        )
+    reach = obj.robot.radius_m + math.hypot(obj.sensor.mount_x_m, obj.sensor.mount_y_m)
+    if obj.sensor.max_range_m <= reach:
+        raise _fail(
+            source, "sensor.max_range_m",
+            f"must reach beyond the body: > robot.radius_m + |mount| = {reach:g} m, got {obj.sensor.max_range_m}",
+        )
+    lim, v_robot = obj.moving_limits, obj.robot.max_v_mps
+    v_max = lim.speed_frac_max * v_robot
+
+    def check_speed(key: str, speed: float) -> None:
+        if not lim.allow_exceeding and speed > v_max + 1e-9:
             raise _fail(
-                source, "sim.control_dt_s",
-                f"times sim.physics_hz must be a whole number of substeps, got {sub:g}",
+                source, key,
+                f"asks for {speed:g} m/s, above moving_limits.speed_frac_max ({lim.speed_frac_max:g}) x "
+                f"robot.max_v_mps ({v_robot:g}) = {v_max:g} m/s; lower it or set moving_limits.allow_exceeding = true",
             )
-        xmin, ymin, xmax, ymax = obj.arena.bounds
-        for name, (x, y) in [("robot.start", obj.robot.start)] + [
-            (f"path.vertices[{i}]", v) for i, v in enumerate(obj.path.vertices)
-        ]:
-            if not (xmin < x < xmax and ymin < y < ymax):
-                raise _fail(source, name, f"({x}, {y}) lies outside arena.bounds {list(obj.arena.bounds)}")
+
+    def check_turn(key: str, rate: float) -> None:
+        if not lim.allow_exceeding and rate > lim.turn_rate_max_degps + 1e-9:
+            raise _fail(
+                source, key,
+                f"asks for {rate:g} deg/s, above moving_limits.turn_rate_max_degps ({lim.turn_rate_max_degps:g}); "
+                f"lower it or set moving_limits.allow_exceeding = true",
+            )
+
+    check_speed("random_moving.max_speed_mps", obj.random_moving.max_speed_mps)
+    check_turn("random_moving.turn_rate_max_degps", obj.random_moving.turn_rate_max_degps)
+    for i, m in enumerate(obj.moving):
+        key = f"moving[{i}]."
+        r = m.radius_m
+        inside = (xmin + r, ymin + r, xmax - r, ymax - r)
+
+        def check_inside(name: str, x: float, y: float, r=r, inside=inside) -> None:
+            if not (inside[0] <= x <= inside[2] and inside[1] <= y <= inside[3]):
+                raise _fail(
+                    source, name,
+                    f"puts the obstacle (radius {r} m) at ({x:.3g}, {y:.3g}), not wholly inside arena.bounds "
+                    f"{list(obj.arena.bounds)}",
+                )
+
+        if m.mode == "waypoints":
+            for j, (x, y) in enumerate(m.waypoints):
+                check_inside(f"{key}waypoints[{j}]", x, y)
+            for j in range(1, len(m.waypoints)):
+                leg = math.dist(m.waypoints[j - 1], m.waypoints[j]) / (m.times_s[j] - m.times_s[j - 1])
+                check_speed(f"{key}times_s[{j}]", leg)
+            start = m.waypoints[0]
+        else:
+            check_speed(key + "speed_mps", m.speed_mps)
+            if m.mode == "wander":
+                check_turn(key + "turn_rate_max_degps", m.turn_rate_max_degps)
+            if m.mode == "cross_path":
+                total = float(path_arc_lengths(np.array(obj.path.vertices, dtype=float))[-1])
+                if m.cross_at_m > total:
+                    raise _fail(
+                        source, key + "cross_at_m", f"must be <= the path's length {total:.3g} m, got {m.cross_at_m}"
+                    )
+                x, y, _h = cross_path_start(obj, m)
+                check_inside(key + "lead_m", x, y)
+                start = (x, y)
+            else:
+                check_inside(key + "x", m.x, m.y)
+                start = (m.x, m.y)
+        if math.dist(start, obj.robot.start) < r + obj.robot.radius_m:
+            raise _fail(source, key[:-1], f"starts on the robot (at {start[0]:.3g}, {start[1]:.3g})")
+
+
+def cross_path_start(sc: Scenario, m: MovingObstacle) -> tuple[float, float, float]:
+    """(x, y, heading [rad]) from which a ``cross_path`` mover, driving straight at ``speed_mps``,
+    reaches the path point at ``cross_at_m`` when a robot driving along the path at ``max_v_mps``
+    from the projection of its start would still be ``lead_m`` before that point (paper Fig. 6)."""
+    pts = np.array(sc.path.vertices, dtype=float)
+    s0 = path_project(pts, *sc.robot.start)
+    arrive_s = max(0.0, m.cross_at_m - s0 - m.lead_m) / sc.robot.max_v_mps
+    point, tangent = path_point_at(pts, m.cross_at_m)
+    left = np.array([-tangent[1], tangent[0]])
+    outward = left if m.side == "left" else -left
+    start = point + outward * m.speed_mps * arrive_s
+    return float(start[0]), float(start[1]), math.atan2(-outward[1], -outward[0])
 
 
 # ---- loading ------------------------------------------------------------------------------------

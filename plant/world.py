@@ -1,49 +1,50 @@
-"""The simulated world of one episode: a pybullet DIRECT client with the arena, the obstacles and
-the robot, the range sensor, and the referee's measurements.
+"""The simulated world of one episode: a pybullet DIRECT client with the walled arena, static and
+moving obstacles and the robot, the range sensor, odometry, and the referee's measurements.
 
-Robot model (the paper's eq. (1)): x' = v cos(theta), y' = v sin(theta), theta' = w, w CCW
-positive. In ``kinematic`` mode the commanded (v, w) is limited in magnitude and rate, then eq. (1)
-is integrated exactly (constant v, w over each physics substep) at the physics rate. The body is a
-cylinder that collides with obstacles: a substep that would make it penetrate is not taken and
-the speed drops to zero.
+Robot (the paper's eq. (1), section II): x' = v cos(theta), y' = v sin(theta), theta' = w, w CCW
+positive. The commanded (v, w) is clipped to the robot's limits and rate-limited per physics
+substep; then ``robot.dynamics`` decides what moves the body (plant/robot.py): ``kinematic``
+integrates eq. (1) exactly, ``wheeled`` drives the URDF's wheel motors and lets pybullet step.
+The controller cannot tell the modes apart except by how well the body follows the command.
 
-Simulated time is t = k * control_dt_s; nothing here reads the wall clock. All randomness comes
-from numpy Generators derived from the one episode seed.
+One control period (:meth:`World.apply`): the moving obstacles advance (plant/obstacles.py, paper
+section VI), then the robot runs all physics substeps. Range readings come from one rayTestBatch
+(seeded Gaussian noise and dropout), odometry from the true state (optionally seeded white noise).
+The referee's measurements (tracking, clearance, goal distance) use the true state.
+
+Simulated time is t = k * control_dt_s; nothing here reads the wall clock. Every random draw comes
+from numpy Generators spawned from the one episode seed (numpy SeedSequence), one per purpose, so
+the same scenario and seed give bit-identical results.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from plant.bullet import connect_direct
+from plant.obstacles import Mover, MoverField, Shapes, wall_distance
 from plant.path import resample, tracking_error
-from plant.scenario import Scenario, ScenarioError
+from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
+from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError, cross_path_start
+
+__all__ = ["World", "Obstacle", "RobotState", "ray_angles", "unicycle_step", "CLEARANCE_CAP_M"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
-_PENETRATION_TOL_M = 1e-6
 _PLACEMENT_TRIES = 2000
-
-
-@dataclass
-class RobotState:
-    x: float
-    y: float
-    theta: float
-    v: float = 0.0
-    w: float = 0.0
 
 
 @dataclass(frozen=True)
 class Obstacle:
     id: int  # pybullet body id
     shape: str
-    x: float
+    x: float  # at the start of the episode [m]
     y: float
-    yaw: float
-    size: tuple[float, ...]
+    yaw: float  # [rad]; the start heading of a moving obstacle
+    size: tuple[float, ...]  # cylinder: (radius,), box: (size_x, size_y) [m]
     moving: bool = False
 
     def as_map(self) -> dict:
@@ -58,7 +59,7 @@ class Obstacle:
 
 
 def ray_angles(rays: int, fov_deg: float) -> np.ndarray:
-    """Ray directions in the robot frame [rad], centred on the heading (0 = straight ahead)."""
+    """Ray directions in the sensor frame [rad], centred on its heading (0 = straight ahead)."""
     fov = math.radians(fov_deg)
     if rays == 1:
         return np.zeros(1)
@@ -72,10 +73,17 @@ class World:
 
     def __init__(self) -> None:
         self._p, self.client = connect_direct()
+        self._urdf_dir = make_urdf_dir()
         self.scenario: Scenario | None = None
-        self.state = RobotState(0.0, 0.0, 0.0)
+        self._truth = self._odom = RobotState(0.0, 0.0, 0.0)
         self.collisions = 0
         self.collided_last = False
+        self.obstacles: list[Obstacle] = []
+        self.path = np.zeros((0, 2))
+        self.angles = np.zeros(0)
+        self.k = 0
+        self.shapes = Shapes.empty()
+        self.field = MoverField([], self.shapes, (0.0, 0.0, 1.0, 1.0))
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -83,39 +91,70 @@ class World:
         if self.client is not None:
             self._p.disconnect(physicsClientId=self.client)
             self.client = None
+        if self._urdf_dir is not None:
+            self._urdf_dir.cleanup()
+            self._urdf_dir = None
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def reset(self, scenario: Scenario, seed: int) -> None:
-        if scenario.robot.dynamics != "kinematic":
-            raise ScenarioError(f"robot.dynamics {scenario.robot.dynamics!r} is not available in this build")
+        """Rebuild everything for a new episode (fresh resetSimulation); t = 0 afterwards."""
+        if self.client is None:
+            raise RuntimeError("World.reset after close()")
         p, c = self._p, self.client
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(1.0 / scenario.sim.physics_hz, physicsClientId=c)
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
         self.scenario = scenario
-        seeds = np.random.SeedSequence(seed).spawn(3)
-        self.rng_place = np.random.default_rng(seeds[0])
-        self.rng_noise = np.random.default_rng(seeds[1])
-        self.rng_motion = np.random.default_rng(seeds[2])
+        seeds = np.random.SeedSequence(seed).spawn(5)
+        self.rng_place = np.random.default_rng(seeds[0])  # random static obstacles
+        self.rng_noise = np.random.default_rng(seeds[1])  # range noise and dropout
+        self.rng_motion = np.random.default_rng(seeds[2])  # wandering obstacles
+        self.rng_odom = np.random.default_rng(seeds[3])  # odometry noise
+        self.rng_place_moving = np.random.default_rng(seeds[4])  # random moving obstacles
         self.path = resample(scenario.path.vertices, scenario.path.spacing_m)
-        self.angles = ray_angles(scenario.sensor.rays, scenario.sensor.fov_deg)
+        self._setup_sensor()
         self.dt = scenario.sim.control_dt_s
         self.substeps = scenario.substeps
         self.h = self.dt / self.substeps
+        self.k = 0
         self.collisions = 0
         self.collided_last = False
+        self._v_ref = self._w_ref = 0.0
         self._build_arena()
-        self.obstacles: list[Obstacle] = []
+        self.obstacles = []
+        self.shapes = Shapes.empty()
         for spec in scenario.static:
-            self.obstacles.append(self._add_obstacle(spec.shape, spec.x, spec.y, spec.size,
-                                                     math.radians(spec.yaw_deg)))
-        self._place_random_static()
+            self._add_static(spec.shape, spec.x, spec.y, spec.size, math.radians(spec.yaw_deg))
+        movers = self._explicit_movers()
+        self._place_random_static(movers)
+        movers += self._random_movers(movers)
+        self.field = MoverField(movers, self.shapes, scenario.arena.bounds)
+        self.mover_ids = []
+        for m in movers:
+            body = self._body("cylinder", m.x, m.y, (m.radius_m,), 0.0)
+            self.mover_ids.append(body)
+            self.obstacles.append(Obstacle(body, "cylinder", m.x, m.y, m.heading, (m.radius_m,), True))
         r = scenario.robot
-        self.state = RobotState(r.start[0], r.start[1], math.radians(r.start_heading_deg))
-        shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=r.radius_m, height=0.2, physicsClientId=c)
-        self.robot = p.createMultiBody(0, shape, basePosition=[*r.start, 0.1], physicsClientId=c)
-        self._set_pose()
+        x, y, th = r.start[0], r.start[1], math.radians(r.start_heading_deg)
+        if r.dynamics == "kinematic":
+            self.body: KinematicRobot | WheeledRobot = KinematicRobot(p, c, r, x, y, th)
+        elif r.dynamics == "wheeled":
+            self.body = WheeledRobot(p, c, r, x, y, th, self._urdf_path(), scenario.sim.physics_hz, self.ground)
+        else:
+            raise ScenarioError(f"robot.dynamics {r.dynamics!r} is not available in this build")
+        self.robot = self.body.id
         self.blocking_ids = [*self.wall_ids, *(o.id for o in self.obstacles)]
+        self._truth = self.body.truth()
+        self._odom = self._odometry()
+
+    def _urdf_path(self) -> Path:
+        return Path(self._urdf_dir.name)
 
     # -- building ----------------------------------------------------------------------------
 
@@ -134,21 +173,25 @@ class World:
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[*half, hz], physicsClientId=c)
             self.wall_ids.append(p.createMultiBody(0, shape, basePosition=[*pos, hz], physicsClientId=c))
 
-    def _add_obstacle(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float,
-                      moving: bool = False) -> Obstacle:
-        p, c = self._p, self.client
-        height = 0.5
+    def _body(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float) -> int:
+        p, c, height = self._p, self.client, OBSTACLE_HEIGHT_M
         if shape == "cylinder":
             col = p.createCollisionShape(p.GEOM_CYLINDER, radius=size[0], height=height, physicsClientId=c)
         else:
             col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[size[0] / 2, size[1] / 2, height / 2],
                                          physicsClientId=c)
         orn = p.getQuaternionFromEuler([0, 0, yaw])
-        body = p.createMultiBody(0, col, basePosition=[x, y, height / 2], baseOrientation=orn,
-                                 physicsClientId=c)
-        return Obstacle(body, shape, x, y, yaw, tuple(size), moving)
+        return p.createMultiBody(0, col, basePosition=[x, y, height / 2], baseOrientation=orn, physicsClientId=c)
 
-    def _place_random_static(self) -> None:
+    def _add_static(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float) -> None:
+        body = self._body(shape, x, y, size, yaw)
+        self.obstacles.append(Obstacle(body, shape, x, y, yaw, tuple(size)))
+        if shape == "cylinder":
+            self.shapes = self.shapes.add_circle(x, y, size[0])
+        else:
+            self.shapes = self.shapes.add_box(x, y, yaw, size[0], size[1])
+
+    def _place_random_static(self, movers: list[Mover]) -> None:
         spec, sc = self.scenario.random_static, self.scenario
         if spec.count == 0:
             return
@@ -170,10 +213,12 @@ class World:
                     continue
                 if len(clear_pts) and np.min(np.linalg.norm(clear_pts - q, axis=1)) < br + margin:
                     continue
-                if any(math.hypot(o.x - x, o.y - y) < br + o.bounding_radius + 2 * margin
+                if any(math.hypot(o.x - x, o.y - y) < br + o.bounding_radius + spec.min_gap_m
                        for o in self.obstacles):
                     continue
-                self.obstacles.append(self._add_obstacle(shape, x, y, size, yaw))
+                if any(math.hypot(m.x - x, m.y - y) < br + m.radius_m + spec.min_gap_m for m in movers):
+                    continue
+                self._add_static(shape, x, y, size, yaw)
                 break
             else:
                 raise ScenarioError(
@@ -181,71 +226,152 @@ class World:
                     f"after {_PLACEMENT_TRIES} tries; lower random_static.count or the sizes, or enlarge arena.bounds"
                 )
 
+    def _explicit_movers(self) -> list[Mover]:
+        sc, out = self.scenario, []
+        for spec in sc.moving:
+            turn = math.radians(spec.turn_rate_max_degps) if spec.mode == "wander" else 0.0
+            if spec.mode == "waypoints":
+                pts, times = np.array(spec.waypoints, dtype=float), np.array(spec.times_s, dtype=float)
+                m = Mover("waypoints", spec.radius_m, 0.0, 0.0, float(pts[0, 0]), float(pts[0, 1]), 0.0, pts, times)
+                if len(pts) > 1:
+                    d = pts[1] - pts[0]
+                    m.heading = math.atan2(d[1], d[0])
+                out.append(m)
+                continue
+            if spec.mode == "cross_path":
+                x, y, heading = cross_path_start(sc, spec)
+            else:
+                x, y, heading = spec.x, spec.y, math.radians(spec.heading_deg)
+            out.append(Mover(spec.mode, spec.radius_m, spec.speed_mps, turn, x, y, heading))
+        return out
+
+    def _random_movers(self, placed: list[Mover]) -> list[Mover]:
+        spec, sc, rng = self.scenario.random_moving, self.scenario, self.rng_place_moving
+        xmin, ymin, xmax, ymax = sc.arena.bounds
+        clear_pts = self._path_prefix(spec.path_clear_m)
+        keep = [np.array(sc.robot.start), self.path[-1]]
+        margin = sc.robot.radius_m + 0.05
+        out: list[Mover] = []
+        for n in range(spec.count):
+            for _ in range(_PLACEMENT_TRIES):
+                r = rng.uniform(spec.min_radius_m, spec.max_radius_m)
+                x, y = rng.uniform(xmin + r, xmax - r), rng.uniform(ymin + r, ymax - r)
+                speed = rng.uniform(spec.min_speed_mps, spec.max_speed_mps)
+                heading = rng.uniform(-math.pi, math.pi)
+                q = np.array([x, y])
+                if any(np.linalg.norm(q - k) < r + spec.keep_clear_m for k in keep):
+                    continue
+                if len(clear_pts) and np.min(np.linalg.norm(clear_pts - q, axis=1)) < r + margin:
+                    continue
+                gap, _ = self.shapes.distance(q[None, :], np.array([r]))
+                if gap[0] < spec.min_gap_m:
+                    continue
+                if any(math.hypot(m.x - x, m.y - y) < r + m.radius_m + spec.min_gap_m for m in placed + out):
+                    continue
+                turn = math.radians(spec.turn_rate_max_degps) if spec.mode == "wander" else 0.0
+                out.append(Mover(spec.mode, r, speed, turn, x, y, heading))
+                break
+            else:
+                raise ScenarioError(
+                    f"scenario {sc.name}: cannot place random moving obstacle {n + 1} of {spec.count} after "
+                    f"{_PLACEMENT_TRIES} tries; lower random_moving.count or the radii, or enlarge arena.bounds"
+                )
+        return out
+
     def _path_prefix(self, metres: float) -> np.ndarray:
         seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
         along = np.concatenate([[0.0], np.cumsum(seg)])
         return self.path[along <= metres]
 
+    def _setup_sensor(self) -> None:
+        sen, r = self.scenario.sensor, self.scenario.robot
+        self.angles = math.radians(sen.mount_yaw_deg) + ray_angles(sen.rays, sen.fov_deg)
+        self._mount = np.array([sen.mount_x_m, sen.mount_y_m])
+        # each ray starts where it leaves the body: |mount + t * dir| = radius
+        d = np.stack([np.cos(self.angles), np.sin(self.angles)], axis=1)
+        md = d @ self._mount
+        r0 = r.radius_m + 1e-3
+        self._ray_start = -md + np.sqrt(md * md - self._mount @ self._mount + r0 * r0)
+
     # -- stepping ----------------------------------------------------------------------------
 
-    def _set_pose(self) -> None:
-        s = self.state
-        self._p.resetBasePositionAndOrientation(
-            self.robot, [s.x, s.y, 0.1], self._p.getQuaternionFromEuler([0, 0, s.theta]),
-            physicsClientId=self.client,
-        )
-
-    def _penetrating(self) -> bool:
-        s, r = self.state, self.scenario.robot.radius_m
-        near = self._p.getOverlappingObjects(
-            [s.x - r, s.y - r, 0.0], [s.x + r, s.y + r, 0.2], physicsClientId=self.client
-        ) or ()
-        for body, _link in near:
-            if body in (self.robot, self.ground):
-                continue
-            for cp in self._p.getClosestPoints(self.robot, body, 0.0, physicsClientId=self.client):
-                if cp[8] < -_PENETRATION_TOL_M:
-                    return True
-        return False
-
     def apply(self, v_cmd: float, w_cmd: float) -> None:
-        """Drive with the command for one control period (all physics substeps)."""
-        r, s, h = self.scenario.robot, self.state, self.h
+        """Drive with the command for one control period: the movers advance, then all physics substeps."""
+        if self.scenario is None:
+            raise RuntimeError("World.apply before reset()")
+        if not (math.isfinite(v_cmd) and math.isfinite(w_cmd)):
+            raise ValueError(f"command must be finite, got v = {v_cmd}, w = {w_cmd}")
+        r, h = self.scenario.robot, self.h
         v_cmd = min(max(v_cmd, -r.max_v_mps), r.max_v_mps)
         w_cmd = min(max(w_cmd, -r.max_w_radps), r.max_w_radps)
         hit = False
+        if self.field.movers:
+            s = self._truth
+            hit = self.field.advance(self.k * self.dt, self.dt, self.rng_motion, (s.x, s.y), r.radius_m)
+            for body, m in zip(self.mover_ids, self.field.movers, strict=True):
+                self._p.resetBasePositionAndOrientation(
+                    body, [m.x, m.y, OBSTACLE_HEIGHT_M / 2], [0, 0, 0, 1], physicsClientId=self.client
+                )
+            self.body.refresh()
+        dv, dw = r.max_acc_v_mps2 * h, r.max_acc_w_radps2 * h
+        kinematic = isinstance(self.body, KinematicRobot)
         for _ in range(self.substeps):
-            s.v += min(max(v_cmd - s.v, -r.max_acc_v_mps2 * h), r.max_acc_v_mps2 * h)
-            s.w += min(max(w_cmd - s.w, -r.max_acc_w_radps2 * h), r.max_acc_w_radps2 * h)
-            prev = (s.x, s.y, s.theta)
-            s.x, s.y, s.theta = unicycle_step(s.x, s.y, s.theta, s.v, s.w, h)
-            self._set_pose()
-            if self._penetrating():
-                s.x, s.y, s.theta = prev
-                s.v = 0.0
-                self._set_pose()
+            self._v_ref += min(max(v_cmd - self._v_ref, -dv), dv)
+            self._w_ref += min(max(w_cmd - self._w_ref, -dw), dw)
+            if self.body.substep(self._v_ref, self._w_ref, h):
                 hit = True
+                if kinematic:
+                    self._v_ref = self.body.v  # a blocked kinematic body stops
+        self.k += 1
         if hit:
             self.collisions += 1
         self.collided_last = hit
+        self._truth = self.body.truth()
+        self._odom = self._odometry()
 
     def stop(self) -> None:
-        self.state.v = self.state.w = 0.0
+        """Stop the robot where it is (v = w = 0)."""
+        self.body.halt()
+        self._v_ref = self._w_ref = 0.0
+        self._truth = self.body.truth()
+        o = self._odom
+        self._odom = RobotState(o.x, o.y, o.theta, 0.0, 0.0)
+
+    def _odometry(self) -> RobotState:
+        s, r = self._truth, self.scenario.robot
+        if r.odometry_noise_std_m == 0.0 and r.odometry_noise_std_rad == 0.0:
+            return s
+        nx, ny = self.rng_odom.normal(0.0, r.odometry_noise_std_m, 2) if r.odometry_noise_std_m else (0.0, 0.0)
+        nt = self.rng_odom.normal(0.0, r.odometry_noise_std_rad) if r.odometry_noise_std_rad else 0.0
+        return RobotState(s.x + float(nx), s.y + float(ny), s.theta + float(nt), s.v, s.w)
 
     # -- sensing and judging -----------------------------------------------------------------
 
+    @property
+    def state(self) -> RobotState:
+        """Odometry: what the robot believes (the true state plus robot.odometry_noise_*)."""
+        return self._odom
+
+    @property
+    def truth(self) -> RobotState:
+        """The true state of the body, which the referee judges."""
+        return self._truth
+
     def ranges(self) -> np.ndarray:
-        """Range from the robot centre along each ray [m]; max_range_m where nothing is hit."""
-        sen, s = self.scenario.sensor, self.state
-        r0 = self.scenario.robot.radius_m + 1e-3
+        """Range from the sensor origin along each ray [m]; max_range_m where nothing is hit."""
+        sen, s = self.scenario.sensor, self._truth
+        c0, s0 = math.cos(s.theta), math.sin(s.theta)
+        ox = s.x + c0 * self._mount[0] - s0 * self._mount[1]
+        oy = s.y + s0 * self._mount[0] + c0 * self._mount[1]
         dirs = s.theta + self.angles
         c, si = np.cos(dirs), np.sin(dirs)
-        z = sen.height_m
-        starts = np.stack([s.x + r0 * c, s.y + r0 * si, np.full_like(c, z)], axis=1)
-        ends = np.stack([s.x + sen.max_range_m * c, s.y + sen.max_range_m * si, np.full_like(c, z)], axis=1)
+        z = np.full_like(c, sen.height_m)
+        t0 = self._ray_start
+        starts = np.stack([ox + t0 * c, oy + t0 * si, z], axis=1)
+        ends = np.stack([ox + sen.max_range_m * c, oy + sen.max_range_m * si, z], axis=1)
         hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self.client)
         frac = np.array([hit[2] if hit[0] >= 0 else 1.0 for hit in hits])
-        out = r0 + frac * (sen.max_range_m - r0)
+        out = t0 + frac * (sen.max_range_m - t0)
         if sen.noise_std_m > 0:
             out = out + self.rng_noise.normal(0.0, sen.noise_std_m, out.shape)
         if sen.dropout > 0:
@@ -253,27 +379,26 @@ class World:
         return np.clip(out, 0.0, sen.max_range_m)
 
     def min_clearance(self) -> float:
-        """Distance from the robot's body to the nearest wall or obstacle [m], capped."""
-        best = CLEARANCE_CAP_M
-        for body in self.blocking_ids:
-            for cp in self._p.getClosestPoints(self.robot, body, best, physicsClientId=self.client):
-                best = min(best, cp[8])
+        """Gap between the robot's body (a disc of robot.radius_m) and the nearest wall, static or
+        moving obstacle [m], negative when overlapping, capped at CLEARANCE_CAP_M. Exact plane geometry."""
+        s, r = self._truth, self.scenario.robot.radius_m
+        q, rad = np.array([[s.x, s.y]]), np.array([r])
+        best = min(CLEARANCE_CAP_M, float(self.shapes.distance(q, rad)[0][0]),
+                   float(wall_distance(q, rad, self.scenario.arena.bounds)[0][0]))
+        if self.field.movers:
+            pos = self.field.positions()
+            gaps = np.hypot(pos[:, 0] - s.x, pos[:, 1] - s.y) - self.field.radii - r
+            best = min(best, float(gaps.min()))
         return float(best)
 
     def tracking(self) -> tuple[float, float, int]:
-        s = self.state
+        """(cross-track [m], heading error [rad], segment) of the true pose (plant/path.py)."""
+        s = self._truth
         return tracking_error(self.path, s.x, s.y, s.theta)
 
     def goal_distance(self) -> float:
-        return math.hypot(self.state.x - self.path[-1, 0], self.state.y - self.path[-1, 1])
+        return math.hypot(self._truth.x - self.path[-1, 0], self._truth.y - self.path[-1, 1])
 
     def movers(self) -> list[tuple[float, float]]:
-        return []
-
-
-def unicycle_step(x: float, y: float, theta: float, v: float, w: float, h: float) -> tuple[float, float, float]:
-    """Exact solution of eq. (1) over h seconds for constant v, w."""
-    if abs(w) < 1e-9:
-        return x + v * h * math.cos(theta), y + v * h * math.sin(theta), theta
-    th = theta + w * h
-    return x + v / w * (math.sin(th) - math.sin(theta)), y - v / w * (math.cos(th) - math.cos(theta)), th
+        """(x, y) of each moving obstacle, in the order of the moving entries of ``obstacles``."""
+        return [(m.x, m.y) for m in self.field.movers]
