@@ -116,3 +116,37 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0):
             verb = "listen on" if role == "plant" else "connect to the plant at"
             reason = zenoh_reason(err)
             raise TransportError(f"{role} cannot {verb} {where}: {reason}") from err
+
+
+def serve_node(prog: str, role: str, options: BusOptions, factory, wait_s: float = 0.0) -> int:
+    """Open the participant's session, build its node with ``factory(session)`` and serve until
+    SIGTERM or SIGINT; always undeclares and closes. The exit code: 0, or 1 with one line on
+    stderr if the bus cannot be reached or the node fails."""
+    import signal
+    import sys
+
+    try:
+        session = open_session(role, options, wait_s=wait_s)
+    except TransportError as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        return 1
+    node = None
+    try:
+        node = factory(session)
+
+        def stop(_signum, _frame) -> None:
+            node.stopping.set()
+            node.inbox.wake()
+
+        signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGINT, stop)
+        node.serve()
+    except Exception as err:  # a participant's own failure: one line; the others see its token vanish
+        print(f"{prog}: {role} failed: {node.describe_failure() if node else ''}{type(err).__name__}: {err}",
+              file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.close()
+        session.close()
+    return 0

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import threading
 
 from bus_schemas import Command, Keys, Observation, Ready, SchemaError, Task, decode, encode, validate_run_id
 from bus_schemas.inbox import Inbox
-from bus_schemas.transport import BusOptions, TransportError, add_bus_flags, bus_options, open_session
+from bus_schemas.transport import BusOptions, add_bus_flags, bus_options, serve_node
 from controller.base import REGISTRY, Controller, ControllerError, make
 
 
@@ -45,11 +44,14 @@ class ControllerNode:
         self.pub_cmd.undeclare()
         self.pub_ready.undeclare()
 
+    def describe_failure(self) -> str:
+        return f"controller {self.name} at step {self.next_k}: "
+
     def _reject(self, why: str) -> None:
         self.rejected += 1
         print(f"controller: rejected {why}", file=self.log)
 
-    def serve(self, once: bool = False) -> None:
+    def serve(self) -> None:
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
             if event is None:
@@ -112,29 +114,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def serve(run_id: str, controller: Controller, name: str, options: BusOptions, wait_s: float = 30.0) -> int:
-    try:
-        session = open_session("controller", options, wait_s=wait_s)
-    except TransportError as err:
-        print(f"cosim-controller: {err}", file=sys.stderr)
-        return 1
-    node = None
-    try:
+    def build(session) -> ControllerNode:
         node = ControllerNode(session, run_id, controller, name)
-
-        def stop(_signum, _frame) -> None:
-            node.stopping.set()
-            node.inbox.wake()
-
-        signal.signal(signal.SIGTERM, stop)
-        signal.signal(signal.SIGINT, stop)
         print(f"controller: serving {name} on run {run_id}", file=sys.stderr, flush=True)
-        node.serve()
-    except Exception as err:  # a controller's own failure: one line, then the plant aborts the episode
-        where = f" at step {node.next_k}" if node is not None else ""
-        print(f"cosim-controller: controller {name} failed{where}: {type(err).__name__}: {err}", file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.close()
-        session.close()
-    return 0
+        return node
+
+    return serve_node("cosim-controller", "controller", options, build, wait_s=wait_s)

@@ -169,6 +169,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"cosim run: {err}", file=sys.stderr)
         return EXIT_FAILED
     print(_one_line(summary, out))
+    for role, info in summary.get("failed_participants", {}).items():
+        print(f"cosim run: the {role} exited with code {info['exit_code']}: {info['log_tail']}", file=sys.stderr)
     if summary["outcome"] == "aborted":
         return EXIT_INTERRUPTED if summary["reason"] == INTERRUPTED_REASON else EXIT_FAILED
     return EXIT_OK

@@ -160,9 +160,12 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]
         if session is not None:
             session.close()
         children.stop_all()
+        failed = {c.role: {"exit_code": c.exited(), "log_tail": c.log_tail(1)}
+                  for c in children.items if c.exited() != 0}  # participants exit 0 when asked to stop
         summary = None
         if recorder.count or outcome_override:
             summary = _summary(cfg, run_id, raw, outcome_override)
+            summary["failed_participants"] = failed
             recorder.add_metadata("summary", summary)
         recorder.close()
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")

@@ -8,8 +8,6 @@ controller ends the episode as ``aborted`` with the robot stopped, never a froze
 from __future__ import annotations
 
 import argparse
-import math
-import signal
 import sys
 import threading
 import time
@@ -30,7 +28,7 @@ from bus_schemas import (
 )
 from bus_schemas import World as WorldMsg
 from bus_schemas.inbox import Event, Inbox
-from bus_schemas.transport import BusOptions, TransportError, add_bus_flags, bus_options, open_session
+from bus_schemas.transport import BusOptions, add_bus_flags, bus_options, serve_node
 from plant.path import wrap_angle
 from plant.scenario import Scenario, ScenarioError
 from plant.world import World
@@ -41,8 +39,9 @@ class Abort(Exception):
 
 
 class PlantNode:
-    def __init__(self, session, run_id: str, log=sys.stderr) -> None:
+    def __init__(self, session, run_id: str, once: bool = False, log=sys.stderr) -> None:
         self.session = session
+        self.once = once
         self.keys = Keys(run_id)
         self.log = log
         self.inbox = Inbox()
@@ -79,7 +78,10 @@ class PlantNode:
 
     # -- serving -----------------------------------------------------------------------------
 
-    def serve(self, once: bool = False) -> None:
+    def describe_failure(self) -> str:
+        return ""
+
+    def serve(self) -> None:
         """Answer resets until stopped (or after one episode with ``once``)."""
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
@@ -102,7 +104,7 @@ class PlantNode:
             pending = reset
             while pending is not None:
                 pending = self.run_episode(pending)
-            if once:
+            if self.once:
                 return
 
     def run_episode(self, reset: Reset) -> Reset | None:
@@ -225,9 +227,6 @@ class PlantNode:
                     f" while waiting for episode {reset.episode} step {k}", file=self.log,
                 )
                 continue
-            if cls is Command and not (math.isfinite(msg.v_mps) and math.isfinite(msg.w_radps)):
-                self.rejected += 1
-                continue
             return msg
 
 
@@ -250,25 +249,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def serve(run_id: str, options: BusOptions, once: bool = False) -> int:
-    try:
-        session = open_session("plant", options)
-    except TransportError as err:
-        print(f"cosim-plant: {err}", file=sys.stderr)
-        return 1
-    node = None
-    try:
-        node = PlantNode(session, run_id)
-
-        def stop(_signum, _frame) -> None:
-            node.stopping.set()
-            node.inbox.wake()
-
-        signal.signal(signal.SIGTERM, stop)
-        signal.signal(signal.SIGINT, stop)
+    def build(session) -> PlantNode:
+        node = PlantNode(session, run_id, once=once)
         print(f"plant: serving run {run_id}", file=sys.stderr, flush=True)
-        node.serve(once=once)
-    finally:
-        if node is not None:
-            node.close()
-        session.close()
-    return 0
+        return node
+
+    return serve_node("cosim-plant", "plant", options, build)

@@ -309,3 +309,15 @@ def test_unusable_output_directory_is_a_usage_error(tmp_path):
     done = cosim("run", "--out", str(blocker), "--quiet")
     assert done.returncode == 2 and "exists and is not a directory" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_failing_controller_is_named_with_its_error(tmp_path):
+    out = tmp_path / "out"
+    done = cosim("run", "--controller", "controller.faults:Crashing", "--controller-options", '{"at_step": 7}',
+                 "--out", str(out), "--quiet")
+    assert done.returncode == 1
+    summary = read_summary(out)
+    assert summary["outcome"] == "aborted" and summary["steps"] == 7
+    assert summary["failed_participants"]["controller"]["exit_code"] == 1
+    assert "deliberate failure at step 7" in done.stderr
+    assert "Traceback" not in done.stderr + (out / "controller.log").read_text()
