@@ -419,8 +419,10 @@ def _check_scenario(obj: Scenario, source: str) -> None:
                 f"lower it or set moving_limits.allow_exceeding = true",
             )
 
-    check_speed("random_moving.max_speed_mps", obj.random_moving.max_speed_mps)
-    check_turn("random_moving.turn_rate_max_degps", obj.random_moving.turn_rate_max_degps)
+    if obj.random_moving.count:
+        check_speed("random_moving.max_speed_mps", obj.random_moving.max_speed_mps)
+        if obj.random_moving.mode == "wander":
+            check_turn("random_moving.turn_rate_max_degps", obj.random_moving.turn_rate_max_degps)
     for i, m in enumerate(obj.moving):
         key = f"moving[{i}]."
         r = m.radius_m

@@ -1,0 +1,108 @@
+"""Building worlds: every built-in in both modes, random placement rules, the referee's readings."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from plant.path import arc_lengths, point_at, project, resample
+from plant.scenario import ScenarioError, builtin_names, load
+from plant.world import World
+from tests.plant.conftest import scenario
+
+
+@pytest.mark.parametrize("dynamics", ["kinematic", "wheeled"])
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_builds_in_both_modes(world, name, dynamics):
+    sc = load(name).with_overrides(robot={"dynamics": dynamics})
+    world.reset(sc, seed=0)
+    s = world.state
+    assert math.hypot(s.x - sc.robot.start[0], s.y - sc.robot.start[1]) < 1e-3
+    assert world.min_clearance() > 0.0 and not world.collided_last
+    assert len(world.ranges()) == sc.sensor.rays
+    assert len(world.movers()) == len(sc.moving) + sc.random_moving.count
+    assert len(world.obstacles) == len(sc.static) + sc.random_static.count + len(world.movers())
+    world.apply(0.2, 0.1)
+    assert world.state.x != s.x
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_placement_keeps_start_goal_and_path_start_clear(world, seed):
+    sc = load("random_dynamic")
+    world.reset(sc, seed=seed)
+    start, goal = np.array(sc.robot.start), world.path[-1]
+    prefix = world.path[arc_lengths(world.path) <= sc.random_static.path_clear_m]
+    for o in world.obstacles:
+        centre = np.array([o.x, o.y])
+        keep = sc.random_moving.keep_clear_m if o.moving else sc.random_static.keep_clear_m
+        assert np.linalg.norm(centre - start) >= o.bounding_radius + keep
+        assert np.linalg.norm(centre - goal) >= o.bounding_radius + keep
+        assert np.min(np.linalg.norm(prefix - centre, axis=1)) >= o.bounding_radius + sc.robot.radius_m
+    statics = [o for o in world.obstacles if not o.moving]
+    for i, a in enumerate(statics):
+        for b in statics[i + 1:]:
+            gap = math.hypot(a.x - b.x, a.y - b.y) - a.bounding_radius - b.bounding_radius
+            assert gap >= sc.random_static.min_gap_m
+
+
+def test_random_layout_follows_the_seed(world):
+    sc = load("random_dynamic")
+    layouts = []
+    for seed in (1, 1, 2):
+        world.reset(sc, seed=seed)
+        layouts.append([(o.shape, o.x, o.y, o.size) for o in world.obstacles])
+    assert layouts[0] == layouts[1] != layouts[2]
+
+
+@pytest.mark.parametrize(("section", "words"), [
+    ("random_static", "cannot place random obstacle"),
+    ("random_moving", "cannot place random moving obstacle"),
+])
+def test_impossible_placement_is_a_scenario_error(world, section, words):
+    sc = scenario(**{section: {"count": 200}}, arena={"bounds": [-1.0, -1.0, 11.0, 1.0]})
+    with pytest.raises(ScenarioError, match=words):
+        world.reset(sc, seed=0)
+    world.reset(load("straight"), seed=0)  # the client is still usable
+
+
+def test_tracking_and_goal_distance(world):
+    world.reset(scenario(robot={"start": [2.0, -0.5], "start_heading_deg": 30.0}), seed=0)
+    d, heading, seg = world.tracking()
+    assert d == pytest.approx(-0.5) and heading == pytest.approx(math.radians(-30.0))
+    assert world.path[seg][0] <= 2.0 <= world.path[seg + 1][0]
+    assert world.goal_distance() == pytest.approx(math.hypot(8.0, 0.5))
+
+
+def test_stop_zeroes_the_speeds(world):
+    for dynamics in ("kinematic", "wheeled"):
+        world.reset(scenario(robot={"dynamics": dynamics}), seed=0)
+        for _ in range(10):
+            world.apply(0.5, 0.5)
+        world.stop()
+        assert (world.state.v, world.state.w) == (0.0, 0.0)
+        assert abs(world.truth.v) < 1e-9 and abs(world.truth.w) < 1e-9
+
+
+def test_lifecycle_errors():
+    w = World()
+    with pytest.raises(RuntimeError, match="before reset"):
+        w.apply(0.1, 0.0)
+    w.reset(load("straight"), seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        w.apply(float("nan"), 0.0)
+    w.close()
+    w.close()  # safe twice
+    with pytest.raises(RuntimeError, match="after close"):
+        w.reset(load("straight"), seed=0)
+
+
+def test_path_helpers():
+    pts = resample(((0.0, 0.0), (1.0, 0.0), (1.0, 0.55)), 0.25)
+    steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert steps[:4] == pytest.approx([0.25] * 4) and steps[4:] == pytest.approx([0.55 / 3] * 3)
+    assert project(pts, 1.3, 0.2) == pytest.approx(1.2)
+    p, t = point_at(pts, 1.2)
+    assert p == pytest.approx([1.0, 0.2]) and t == pytest.approx([0.0, 1.0])
+    assert arc_lengths(pts)[-1] == pytest.approx(1.55)
