@@ -49,58 +49,50 @@ class Shapes:
         row = [x, y, math.cos(yaw), math.sin(yaw), size_x / 2.0, size_y / 2.0]
         return Shapes(self.circles, np.vstack([self.boxes, row]))
 
-    def distance(self, points: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(signed gap [m], unit normal pointing away from the shape) of discs at ``points`` (N, 2) with
-        ``radii`` (N,) to the nearest shape; +inf and a zero normal without shapes."""
-        n = len(points)
-        best = np.full(n, np.inf)
-        normal = np.zeros((n, 2))
+    def gaps(self, points: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Signed gap [m] of discs at ``points`` (N, 2) with ``radii`` (N,) to the nearest shape; +inf if none."""
+        best = np.full(len(points), np.inf)
         if len(self.circles):
-            diff = points[:, None, :] - self.circles[None, :, :2]
-            centre = np.hypot(diff[..., 0], diff[..., 1])
-            gap = centre - self.circles[None, :, 2] - radii[:, None]
-            j = np.argmin(gap, axis=1)
-            rows = np.arange(n)
-            best = gap[rows, j]
-            d = diff[rows, j]
-            norm = np.maximum(centre[rows, j], 1e-12)[:, None]
-            normal = np.where(centre[rows, j][:, None] > 1e-12, d / norm, np.array([1.0, 0.0]))
+            c = self.circles
+            gap = np.hypot(points[:, 0:1] - c[:, 0], points[:, 1:2] - c[:, 1]) - c[:, 2]
+            best = gap.min(axis=1)
         if len(self.boxes):
             b = self.boxes
-            dx = points[:, None, 0] - b[None, :, 0]
-            dy = points[:, None, 1] - b[None, :, 1]
-            qx = b[None, :, 2] * dx + b[None, :, 3] * dy  # box frame
-            qy = -b[None, :, 3] * dx + b[None, :, 2] * dy
-            ax, ay = np.abs(qx) - b[None, :, 4], np.abs(qy) - b[None, :, 5]
-            ox, oy = np.maximum(ax, 0.0), np.maximum(ay, 0.0)
-            outside = np.hypot(ox, oy)
-            gap = outside + np.minimum(np.maximum(ax, ay), 0.0) - radii[:, None]
-            j = np.argmin(gap, axis=1)
-            rows = np.arange(n)
-            g = gap[rows, j]
-            sx, sy = np.sign(qx[rows, j]), np.sign(qy[rows, j])
-            sx, sy = np.where(sx == 0, 1.0, sx), np.where(sy == 0, 1.0, sy)
-            out = outside[rows, j] > 1e-12
-            x_axis = ax[rows, j] >= ay[rows, j]
-            nx = np.where(out, sx * ox[rows, j] / np.maximum(outside[rows, j], 1e-12), np.where(x_axis, sx, 0.0))
-            ny = np.where(out, sy * oy[rows, j] / np.maximum(outside[rows, j], 1e-12), np.where(x_axis, 0.0, sy))
-            c, s = b[j, 2], b[j, 3]
-            box_normal = np.stack([c * nx - s * ny, s * nx + c * ny], axis=1)
-            better = g < best
-            best = np.where(better, g, best)
-            normal = np.where(better[:, None], box_normal, normal)
+            dx, dy = points[:, 0:1] - b[:, 0], points[:, 1:2] - b[:, 1]
+            ax = np.abs(b[:, 2] * dx + b[:, 3] * dy) - b[:, 4]  # box frame
+            ay = np.abs(b[:, 2] * dy - b[:, 3] * dx) - b[:, 5]
+            gap = np.hypot(np.maximum(ax, 0.0), np.maximum(ay, 0.0)) + np.minimum(np.maximum(ax, ay), 0.0)
+            best = np.minimum(best, gap.min(axis=1))
+        return best - radii
+
+    def nearest(self, x: float, y: float, radius: float) -> tuple[float, np.ndarray]:
+        """(signed gap [m], unit normal pointing from the shape to the disc) of one disc."""
+        best, normal = math.inf, np.array([1.0, 0.0])
+        for cx, cy, r in self.circles:
+            centre = math.hypot(x - cx, y - cy)
+            if centre - r - radius < best:
+                best = centre - r - radius
+                normal = np.array([x - cx, y - cy]) / centre if centre > 1e-12 else np.array([1.0, 0.0])
+        for bx, by, c, s, hx, hy in self.boxes:
+            qx, qy = c * (x - bx) + s * (y - by), c * (y - by) - s * (x - bx)
+            ax, ay = abs(qx) - hx, abs(qy) - hy
+            ox, oy = max(ax, 0.0), max(ay, 0.0)
+            outside = math.hypot(ox, oy)
+            gap = outside + min(max(ax, ay), 0.0) - radius
+            if gap < best:
+                best = gap
+                sx, sy = math.copysign(1.0, qx), math.copysign(1.0, qy)
+                if outside > 1e-12:
+                    nx, ny = sx * ox / outside, sy * oy / outside
+                else:
+                    nx, ny = (sx, 0.0) if ax >= ay else (0.0, sy)
+                normal = np.array([c * nx - s * ny, s * nx + c * ny])
         return best, normal
 
-
-def wall_distance(points: np.ndarray, radii: np.ndarray, bounds: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(gap [m], inward unit normal) of discs to the nearest wall of the arena ``bounds``."""
-    xmin, ymin, xmax, ymax = bounds
-    gaps = np.stack(
-        [points[:, 0] - xmin, xmax - points[:, 0], points[:, 1] - ymin, ymax - points[:, 1]], axis=1
-    ) - radii[:, None]
-    normals = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-    j = np.argmin(gaps, axis=1)
-    return gaps[np.arange(len(points)), j], normals[j]
+    def distance(self, points: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(signed gap [m], unit normal pointing away from the shape) of each disc to the nearest shape."""
+        out = [self.nearest(float(x), float(y), float(r)) for (x, y), r in zip(points, radii, strict=True)]
+        return np.array([g for g, _ in out]), np.array([n for _, n in out]).reshape(-1, 2)
 
 
 @dataclass
@@ -144,7 +136,11 @@ class MoverField:
         self.statics = statics
         self.bounds = bounds
         self.radii = np.array([m.radius_m for m in movers], dtype=float)
+        self.speeds = np.array([m.speed_mps if m.mode != "waypoints" else 0.0 for m in movers], dtype=float)
         self.bouncing = np.array([m.mode != "waypoints" for m in movers], dtype=bool)
+        self.scripted = [j for j, m in enumerate(movers) if m.mode == "waypoints"]
+        self.wandering = [j for j, m in enumerate(movers) if m.mode == "wander"]
+        self._walls = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
 
     def positions(self) -> np.ndarray:
         return np.array([[m.x, m.y] for m in self.movers], dtype=float).reshape(-1, 2)
@@ -154,67 +150,68 @@ class MoverField:
         """Move every mover from time t_s to t_s + dt_s; True if one of them touched the robot."""
         if not self.movers:
             return False
-        touched = False
+        kicks = iter(rng.standard_normal(len(self.wandering)).tolist()) if self.wandering else iter(())
         for m in self.movers:
             m.bounced = False
             if m.mode == "wander":  # bounded random walk of the turn rate, then the heading
-                m.turn_rate = float(np.clip(m.turn_rate + rng.normal(0.0, 0.5 * m.turn_rate_max_radps),
-                                            -m.turn_rate_max_radps, m.turn_rate_max_radps))
+                top = m.turn_rate_max_radps
+                m.turn_rate = min(max(m.turn_rate + 0.5 * top * next(kicks), -top), top)
                 m.heading = math.remainder(m.heading + m.turn_rate * dt_s, math.tau)
-        fastest = max(m.speed_mps for m in self.movers)
-        n_sub = max(1, math.ceil(fastest * dt_s / SUBMOVE_M))
+        n_sub = max(1, math.ceil(float(self.speeds.max()) * dt_s / SUBMOVE_M))
         robot = np.array(robot_xy, dtype=float)
+        pos = self.positions()
+        heading = np.array([m.heading for m in self.movers])
+        step = self.speeds * (dt_s / n_sub)
+        touched = False
         for i in range(1, n_sub + 1):
-            pos = self.positions()
-            cand = pos.copy()
-            for j, m in enumerate(self.movers):
-                if m.mode == "waypoints":
-                    cand[j] = m.scripted_at(t_s + dt_s * i / n_sub)
-                else:
-                    step = m.speed_mps * dt_s / n_sub
-                    cand[j] += step * np.array([math.cos(m.heading), math.sin(m.heading)])
-            touched |= self._resolve(pos, cand, robot, robot_radius_m)
-            for j, m in enumerate(self.movers):
-                if m.mode == "waypoints" and (cand[j] != pos[j]).any():
-                    m.heading = math.atan2(cand[j, 1] - pos[j, 1], cand[j, 0] - pos[j, 0])
-                m.x, m.y = float(cand[j, 0]), float(cand[j, 1])
+            cand = pos + step[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+            for j in self.scripted:
+                cand[j] = self.movers[j].scripted_at(t_s + dt_s * i / n_sub)
+            touched |= self._resolve(pos, cand, heading, robot, robot_radius_m)
+            for j in self.scripted:
+                if (cand[j] != pos[j]).any():
+                    heading[j] = math.atan2(cand[j, 1] - pos[j, 1], cand[j, 0] - pos[j, 0])
+            pos = cand
+        for j, m in enumerate(self.movers):
+            m.x, m.y, m.heading = float(pos[j, 0]), float(pos[j, 1]), float(heading[j])
         return touched
 
-    def _resolve(self, pos: np.ndarray, cand: np.ndarray, robot: np.ndarray, robot_r: float) -> bool:
+    def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
+                 robot_r: float) -> bool:
         """Undo and mirror the candidate moves that make contact (in place); True if one touched the robot."""
         r = self.radii
-        gaps, normals = [], []
-        g, n = self.statics.distance(cand, r)
-        gaps.append(g), normals.append(n)
-        g, n = wall_distance(cand, r, self.bounds)
-        gaps.append(g), normals.append(n)
-        diff = cand - robot
-        centre = np.maximum(np.hypot(diff[:, 0], diff[:, 1]), 1e-12)
+        xmin, ymin, xmax, ymax = self.bounds
+        walls = np.stack([cand[:, 0] - xmin, xmax - cand[:, 0], cand[:, 1] - ymin, ymax - cand[:, 1]], axis=1)
+        walls -= r[:, None]
+        to_robot = cand - robot
+        centre = np.hypot(to_robot[:, 0], to_robot[:, 1])
         robot_gap = centre - r - robot_r
-        gaps.append(robot_gap), normals.append(diff / centre[:, None])
-        gaps, normals = np.stack(gaps, axis=1), np.stack(normals, axis=1)  # (M, 3), (M, 3, 2)
+        static_gap = self.statics.gaps(cand, r)
         touched = bool((robot_gap < 0.0).any())
-        hit = (gaps < 0.0).any(axis=1)
-        for j in np.flatnonzero(hit & self.bouncing):
-            k = int(np.argmin(gaps[j]))
-            self._bounce(j, normals[j, k], pos, cand)
-        # mover against mover, repeated until no pair overlaps (an undone move can uncover a new pair)
-        for _ in range(len(self.movers) + 1):
-            diff = cand[:, None, :] - cand[None, :, :]
-            centre = np.hypot(diff[..., 0], diff[..., 1])
-            overlap = centre - r[:, None] - r[None, :] < 0.0
-            np.fill_diagonal(overlap, False)
-            moved = (cand != pos).any(axis=1) & self.bouncing
-            pairs = np.argwhere(overlap & moved[:, None])
-            if not len(pairs):
-                break
-            for j, other in pairs:
-                if (cand[j] != pos[j]).any():
-                    self._bounce(j, diff[j, other] / max(centre[j, other], 1e-12), pos, cand)
+        hit = self.bouncing & ((static_gap < 0.0) | (walls.min(axis=1) < 0.0) | (robot_gap < 0.0))
+        for j in np.flatnonzero(hit):
+            options = [(float(walls[j].min()), self._walls[int(np.argmin(walls[j]))])]
+            if robot_gap[j] < 0.0:
+                options.append((float(robot_gap[j]), to_robot[j] / max(centre[j], 1e-12)))
+            if static_gap[j] < 0.0:
+                options.append(self.statics.nearest(float(cand[j, 0]), float(cand[j, 1]), float(r[j])))
+            self._bounce(j, min(options, key=lambda o: o[0])[1], pos, cand, heading)
+        if len(self.movers) > 1:  # mover against mover, until no pair overlaps (an undone move can uncover one)
+            for _ in range(len(self.movers) + 1):
+                diff = cand[:, None, :] - cand[None, :, :]
+                dist = np.hypot(diff[..., 0], diff[..., 1])
+                overlap = dist - r[:, None] - r[None, :] < 0.0
+                np.fill_diagonal(overlap, False)
+                moved = (cand != pos).any(axis=1) & self.bouncing
+                pairs = np.argwhere(overlap & moved[:, None])
+                if not len(pairs):
+                    break
+                for j, other in pairs:
+                    if (cand[j] != pos[j]).any():
+                        self._bounce(j, diff[j, other] / max(dist[j, other], 1e-12), pos, cand, heading)
         return touched
 
-    def _bounce(self, j: int, normal: np.ndarray, pos: np.ndarray, cand: np.ndarray) -> None:
-        m = self.movers[j]
+    def _bounce(self, j: int, normal: np.ndarray, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray) -> None:
         cand[j] = pos[j]
-        m.heading, changed = _mirror(m.heading, normal)
-        m.bounced |= changed
+        heading[j], changed = _mirror(float(heading[j]), normal)
+        self.movers[j].bounced |= changed

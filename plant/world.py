@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from plant.bullet import connect_direct
-from plant.obstacles import Mover, MoverField, Shapes, wall_distance
+from plant.obstacles import Mover, MoverField, Shapes
 from plant.path import resample, tracking_error
 from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
 from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError, cross_path_start
@@ -263,8 +263,7 @@ class World:
                     continue
                 if len(clear_pts) and np.min(np.linalg.norm(clear_pts - q, axis=1)) < r + margin:
                     continue
-                gap, _ = self.shapes.distance(q[None, :], np.array([r]))
-                if gap[0] < spec.min_gap_m:
+                if self.shapes.gaps(q[None, :], np.array([r]))[0] < spec.min_gap_m:
                     continue
                 if any(math.hypot(m.x - x, m.y - y) < r + m.radius_m + spec.min_gap_m for m in placed + out):
                     continue
@@ -382,13 +381,13 @@ class World:
         """Gap between the robot's body (a disc of robot.radius_m) and the nearest wall, static or
         moving obstacle [m], negative when overlapping, capped at CLEARANCE_CAP_M. Exact plane geometry."""
         s, r = self._truth, self.scenario.robot.radius_m
-        q, rad = np.array([[s.x, s.y]]), np.array([r])
-        best = min(CLEARANCE_CAP_M, float(self.shapes.distance(q, rad)[0][0]),
-                   float(wall_distance(q, rad, self.scenario.arena.bounds)[0][0]))
+        xmin, ymin, xmax, ymax = self.scenario.arena.bounds
+        best = min(CLEARANCE_CAP_M, s.x - xmin - r, xmax - s.x - r, s.y - ymin - r, ymax - s.y - r)
+        if len(self.shapes.circles) or len(self.shapes.boxes):
+            best = min(best, float(self.shapes.gaps(np.array([[s.x, s.y]]), np.array([r]))[0]))
         if self.field.movers:
             pos = self.field.positions()
-            gaps = np.hypot(pos[:, 0] - s.x, pos[:, 1] - s.y) - self.field.radii - r
-            best = min(best, float(gaps.min()))
+            best = min(best, float((np.hypot(pos[:, 0] - s.x, pos[:, 1] - s.y) - self.field.radii).min()) - r)
         return float(best)
 
     def tracking(self) -> tuple[float, float, int]:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from plant.obstacles import Shapes, wall_distance
+from plant.obstacles import Shapes
 from plant.scenario import load
 from plant.world import World
 from tests.plant.conftest import scenario
@@ -49,10 +49,10 @@ def test_movers_keep_their_speed_and_turn_rate_bounds_and_stay_in_the_arena(worl
         assert (change[~bounced] <= turn_max * dt + 1e-9).all(), f"step {k}"
         bounces += int(bounced.sum())
         turns += int((change[~bounced] > 1e-6).sum())
-        gap, _ = wall_distance(pos, field.radii, sc.arena.bounds)
-        assert (gap >= -1e-9).all()
-        gap, _ = field.statics.distance(pos, field.radii)
-        assert (gap >= -1e-9).all()
+        xmin, ymin, xmax, ymax = sc.arena.bounds
+        assert (pos - field.radii[:, None] >= np.array([xmin, ymin]) - 1e-9).all()
+        assert (pos + field.radii[:, None] <= np.array([xmax, ymax]) + 1e-9).all()
+        assert (field.statics.gaps(pos, field.radii) >= -1e-9).all()
         centre = np.hypot(*(pos[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
         np.fill_diagonal(centre, np.inf)
         assert (centre - field.radii[:, None] - field.radii[None, :] >= -1e-9).all()
@@ -142,8 +142,12 @@ def test_min_clearance_includes_moving_obstacles_and_matches_pybullet(world):
 def test_box_distance_and_normal():
     shapes = Shapes.empty().add_box(0.0, 0.0, math.radians(90.0), 2.0, 1.0)  # 1 wide along x, 2 along y
     pts = np.array([[1.0, 0.0], [0.0, 1.5], [1.0, 2.0], [0.1, 0.0]])
-    gap, normal = shapes.distance(pts, np.array([0.1, 0.1, 0.0, 0.0]))
+    radii = np.array([0.1, 0.1, 0.0, 0.0])
+    gap, normal = shapes.distance(pts, radii)
     assert gap == pytest.approx([0.4, 0.4, math.hypot(0.5, 1.0), -0.4])
+    assert shapes.gaps(pts, radii) == pytest.approx(gap)
+    both = shapes.add_circle(0.0, 3.0, 0.5)
+    assert both.gaps(pts, radii) == pytest.approx([0.4, 0.4, math.hypot(1.0, 1.0) - 0.5, -0.4])
     assert normal[0] == pytest.approx([1.0, 0.0]) and normal[1] == pytest.approx([0.0, 1.0], abs=1e-12)
     assert normal[3] == pytest.approx([1.0, 0.0], abs=1e-12)
 

@@ -160,3 +160,40 @@ def test_a_file_copied_from_a_builtin_can_switch_to_wheeled(tmp_path):
     path.write_text(text.replace("[robot]\n", '[robot]\ndynamics = "wheeled"\n'))
     sc = load(str(path))
     assert sc.robot.dynamics == "wheeled" and sc.name == "mine" and sc.static == load("fig4_static").static
+
+
+def _doc() -> str:
+    from tests.helpers import REPO
+
+    return (REPO / "plant" / "SCENARIOS.md").read_text()
+
+
+def test_scenarios_md_documents_every_key():
+    import dataclasses
+
+    from plant.scenario import MovingObstacle, StaticObstacle
+
+    doc = _doc()
+    missing = []
+    for cls in (Scenario, StaticObstacle, MovingObstacle):
+        for f in dataclasses.fields(cls):
+            default = getattr(cls(), f.name)
+            if dataclasses.is_dataclass(default) or f.name in ("static", "moving"):
+                missing += [] if f"[{f.name}]" in doc else [f"[{f.name}]"]  # a section, [x] or [[x]]
+            names = [g.name for g in dataclasses.fields(default)] if dataclasses.is_dataclass(default) else [f.name]
+            missing += [n for n in names if f"`{n}`" not in doc and n not in ("static", "moving")]
+    assert not missing
+
+
+def test_scenarios_md_example_loads_and_builds(tmp_path):
+    from plant.world import World
+
+    text = _doc().split("```toml\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "example.toml"
+    path.write_text(text)
+    sc = load(str(path))
+    assert sc.robot.dynamics == "wheeled" and len(sc.moving) == 1 and sc.random_moving.count == 2
+    with World() as w:
+        w.reset(sc, seed=0)
+        w.apply(0.3, 0.0)
+        assert len(w.movers()) == 3
