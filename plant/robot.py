@@ -116,7 +116,7 @@ class KinematicRobot:
         self.ignore: tuple[int, ...] = (self.id,)
         self.x, self.y, self.theta, self.v, self.w = x, y, theta, 0.0, 0.0
         self._place()
-        self._depth = 0.0  # penetration at the current pose
+        self._depth = self.penetration()  # at the current pose; a move may not make it deeper
 
     def _place(self) -> None:
         self._p.resetBasePositionAndOrientation(

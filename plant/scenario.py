@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from plant.obstacles import Shapes
 from plant.path import arc_lengths as path_arc_lengths
 from plant.path import point_at as path_point_at
 from plant.path import project as path_project
@@ -423,6 +424,13 @@ def _check_scenario(obj: Scenario, source: str) -> None:
         check_speed("random_moving.max_speed_mps", obj.random_moving.max_speed_mps)
         if obj.random_moving.mode == "wander":
             check_turn("random_moving.turn_rate_max_degps", obj.random_moving.turn_rate_max_degps)
+    statics = Shapes.empty()
+    for o in obj.static:
+        if o.shape == "cylinder":
+            statics = statics.add_circle(o.x, o.y, o.size[0])
+        else:
+            statics = statics.add_box(o.x, o.y, math.radians(o.yaw_deg), o.size[0], o.size[1])
+    starts: list[tuple[tuple[float, float], float]] = []
     for i, m in enumerate(obj.moving):
         key = f"moving[{i}]."
         r = m.radius_m
@@ -461,6 +469,13 @@ def _check_scenario(obj: Scenario, source: str) -> None:
                 start = (m.x, m.y)
         if math.dist(start, obj.robot.start) < r + obj.robot.radius_m:
             raise _fail(source, key[:-1], f"starts on the robot (at {start[0]:.3g}, {start[1]:.3g})")
+        gap = float(statics.gaps(np.array([start]), np.array([r]))[0])
+        if gap < 0.0:
+            raise _fail(source, key[:-1], f"starts inside a static obstacle (at {start[0]:.3g}, {start[1]:.3g})")
+        for j, (other, other_r) in enumerate(starts):
+            if math.dist(start, other) < r + other_r:
+                raise _fail(source, key[:-1], f"starts on moving[{j}] (at {start[0]:.3g}, {start[1]:.3g})")
+        starts.append((start, r))
 
 
 def cross_path_start(sc: Scenario, m: MovingObstacle) -> tuple[float, float, float]:

@@ -57,3 +57,13 @@ def test_body_is_blocked_by_a_box_and_counts_a_collision(world):
     for _ in range(10):
         world.apply(-0.5, 0.0)
     assert world.state.x < 1.5 and not world.collided_last
+
+
+def test_a_body_starting_inside_an_obstacle_can_back_out(world):
+    world.reset(scenario(static=[{"shape": "cylinder", "x": 0.35, "y": 0.0, "size": [0.2]}]), seed=0)
+    assert world.min_clearance() == pytest.approx(-0.05)
+    world.apply(0.3, 0.0)  # deeper: refused
+    assert world.state.x == 0.0 and world.collided_last
+    for _ in range(5):
+        world.apply(-0.3, 0.0)  # out: allowed
+    assert world.state.x < -0.05 and world.min_clearance() > 0.0 and not world.collided_last

@@ -76,6 +76,7 @@ CASES = [
     ("moving", [{**MOVER, "x": 11.9}], "moving[0].x", "not wholly inside arena.bounds"),
     ("moving", [{**MOVER, "x": 0.3, "y": 0.0}], "moving[0]", "starts on the robot"),
     ("moving", [{**MOVER, "radius_m": 0.0}], "moving[0].radius_m", "must be > 0"),
+    ("moving", [MOVER, {**MOVER, "x": 5.5}], "moving[1]", "starts on moving[0]"),
     ("moving", [{**MOVER, "waypoints": [[1.0, 1.0]]}], "moving[0].waypoints", "is only used with mode = \"waypoints\""),
     ("moving", [{"mode": "waypoints"}], "moving[0].waypoints", "needs at least 1 point in mode 'waypoints'"),
     ("moving", [{"mode": "waypoints", "waypoints": [[5.0, 2.0], [6.0, 2.0]], "times_s": [0.0]}],
@@ -197,3 +198,16 @@ def test_scenarios_md_example_loads_and_builds(tmp_path):
         w.reset(sc, seed=0)
         w.apply(0.3, 0.0)
         assert len(w.movers()) == 3
+
+
+def test_a_mover_starting_inside_a_static_obstacle_is_rejected():
+    data = copy.deepcopy(BASE)
+    data["static"] = [{"shape": "box", "x": 5.0, "y": 2.5, "size": [1.0, 0.5], "yaw_deg": 90.0}]
+    data["moving"] = [MOVER]
+    with pytest.raises(ScenarioError, match=r"^case.toml: key 'moving\[0\]' starts inside a static obstacle"):
+        Scenario.from_dict(data, source="case.toml")
+    data["static"][0]["yaw_deg"] = 0.0  # now it ends at y = 2.25: a gap of -0.05 still
+    with pytest.raises(ScenarioError, match="inside a static obstacle"):
+        Scenario.from_dict(data, source="case.toml")
+    data["static"][0]["y"] = 2.6
+    assert Scenario.from_dict(data, source="case.toml").moving[0] == Scenario.from_dict(data).moving[0]
