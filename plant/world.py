@@ -102,9 +102,19 @@ class World:
         self.close()
 
     def reset(self, scenario: Scenario, seed: int) -> None:
-        """Rebuild everything for a new episode (fresh resetSimulation); t = 0 afterwards."""
+        """Rebuild everything for a new episode (fresh resetSimulation); t = 0 afterwards.
+
+        Raises ScenarioError when the scenario cannot be built (e.g. no room for its random
+        obstacles); the world then needs another reset before it can be used."""
         if self.client is None:
             raise RuntimeError("World.reset after close()")
+        try:
+            self._build(scenario, seed)
+        except BaseException:
+            self.scenario = None
+            raise
+
+    def _build(self, scenario: Scenario, seed: int) -> None:
         p, c = self._p, self.client
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)

@@ -64,7 +64,10 @@ def test_impossible_placement_is_a_scenario_error(world, section, words):
     sc = scenario(**{section: {"count": 200}}, arena={"bounds": [-1.0, -1.0, 11.0, 1.0]})
     with pytest.raises(ScenarioError, match=words):
         world.reset(sc, seed=0)
+    with pytest.raises(RuntimeError, match="before reset"):
+        world.apply(0.1, 0.0)
     world.reset(load("straight"), seed=0)  # the client is still usable
+    world.apply(0.1, 0.0)
 
 
 def test_tracking_and_goal_distance(world):
