@@ -1,5 +1,10 @@
 """The robot's body in pybullet, in the two dynamics modes of ``robot.dynamics``.
 
+Sources: the paper's section II (a wheeled robot of two driving wheels and one caster, whose
+kinematics are eq. (1)); the differential-drive relation as in Siegwart and Nourbakhsh,
+"Introduction to Autonomous Mobile Robots", section 3.2; pybullet's quickstart guide for
+VELOCITY_CONTROL motors and for the base frame being the centre of mass.
+
 - ``kinematic``: a mass-0 cylinder moved by the paper's eq. (1), integrated exactly over each physics
   substep for the (rate-limited) command. A substep that would make it penetrate deeper into
   anything is not taken and the forward speed drops to zero (getClosestPoints: pybullet reports no
