@@ -146,6 +146,10 @@ def serve_node(prog: str, role: str, options: BusOptions, factory, wait_s: float
               file=sys.stderr)
         return 1
     finally:
+        # from here on the exit code is decided: a stop request during the close (or during the
+        # interpreter's shutdown, where Python restores the default handlers) must not turn it into -15
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             node.close()
         session.close()

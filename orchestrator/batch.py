@@ -2,9 +2,11 @@
 table that compares them (success, collision, timeout rates over seeds, in the style of the BARN
 and CrowdNav benchmarks), with the failed seeds listed so each can be re-run alone.
 
-Each episode is an ordinary run (its own plant and controller processes, its own run directory
-with run.mcap and summary.json), so any one of them can be inspected, plotted or re-run with
-``cosim run --scenario S --controller C --seed N``.
+Each episode gets its own directory with run.mcap and summary.json, so any one of them can be
+inspected, plotted or re-run alone with ``cosim run --scenario S --controller C --seed N`` (same
+results; the run id and episode number in the messages differ). Each worker keeps one plant and
+controller pair per controller and runs its episodes through it one after the other; a pair whose
+participant failed is replaced before the next episode.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from orchestrator.run import RunConfig, RunError, run
+from orchestrator.run import Host, RunConfig, RunError
 from plant.scenario import Scenario
 
 
@@ -66,22 +68,36 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
         bar = tqdm(total=len(episodes), unit="episode", disable=None)
 
     def worker() -> None:
-        while True:
-            with lock:
-                if not queue or cancel.is_set():
-                    return
-                index, ep = queue.pop(0)
-            cfg = replace(base, scenario=ep.scenario, controller=ep.controller, seed=ep.seed,
-                          out_dir=out / ep.label, run_id=None, attach=False, quiet=True)
-            try:
-                summary = run(cfg, cancel)
-            except RunError as err:
-                summary = {"outcome": "aborted", "reason": str(err), "scenario": ep.scenario.name,
-                           "controller": ep.controller, "seed": ep.seed}
-            with lock:
-                results[index] = {**summary, "dir": str(out / ep.label)}
-                if bar is not None:
-                    bar.update(1)
+        hosts: dict[str, Host] = {}  # one plant + controller pair per controller, reused across episodes
+        try:
+            while True:
+                with lock:
+                    if not queue or cancel.is_set():
+                        return
+                    index, ep = queue.pop(0)
+                summary = None
+                try:
+                    host = hosts.get(ep.controller)
+                    if host is None or host.broken:
+                        if host is not None:
+                            host.close()
+                        cfg = replace(base, controller=ep.controller, run_id=None, attach=False, quiet=True)
+                        host = Host(cfg, out / "hosts" / f"{ep.controller.replace(':', '.')}-{index}", cancel)
+                        hosts[ep.controller] = host
+                        host.start()
+                    summary = host.episode(ep.scenario, ep.seed, out / ep.label)
+                except (RunError, KeyboardInterrupt) as err:
+                    if host is not None:
+                        host.broken = True
+                    summary = {"outcome": "aborted", "reason": str(err) or "interrupted",
+                               "scenario": ep.scenario.name, "controller": ep.controller, "seed": ep.seed}
+                with lock:
+                    results[index] = {**summary, "dir": str(out / ep.label)}
+                    if bar is not None:
+                        bar.update(1)
+        finally:
+            for host in hosts.values():
+                host.close()
 
     threads = [threading.Thread(target=worker, daemon=True) for _ in range(max(1, jobs))]
     for t in threads:

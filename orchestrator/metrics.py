@@ -27,6 +27,10 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     reset: Reset | None = None
     ready: Ready | None = None
     world: World | None = None
+    messages = list(messages)
+    first = next((m for m in messages if isinstance(m, (Reset, End))), None)
+    if first is not None:  # one episode: leave out anything late from an earlier one
+        messages = [m for m in messages if m.episode == first.episode]
     for msg in messages:
         if isinstance(msg, StepRecord):
             steps[msg.k] = msg

@@ -8,7 +8,7 @@ import secrets
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -85,50 +85,55 @@ class Progress:
             self.bar.close()
 
 
-def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]:
-    """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
+class Host:
+    """A plant and a controller (started here, or attached to), the orchestrator's zenoh session to
+    them, and the episodes run through them one after the other (episode ids 0, 1, 2, ...).
 
-    Setting ``cancel`` (from another thread) ends the run as an interrupted one.
+    Starting the processes costs about a second; a batch reuses one host for many episodes.
     """
-    cancel = cancel or threading.Event()
-    run_id = cfg.run_id or new_run_id()
-    keys = Keys(run_id)
-    out = Path(cfg.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    children = Children()
-    bus = cfg.bus
-    if not cfg.attach:
-        endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
-        bus = BusOptions(listen=(endpoint,), connect=(endpoint,), config_file=cfg.bus.config_file)
-    recorder = Recorder(out / "run.mcap")
-    raw: list[bytes] = []
-    session = None
-    subs: list[Any] = []
-    token = None
-    progress = None
-    outcome_override: tuple[str, str] | None = None
-    try:
+
+    def __init__(self, cfg: RunConfig, log_dir: Path, cancel: threading.Event | None = None) -> None:
+        self.cfg = cfg
+        self.run_id = cfg.run_id or new_run_id()
+        self.keys = Keys(self.run_id)
+        self.log_dir = log_dir
+        self.cancel = cancel or threading.Event()
+        self.children = Children()
+        self.session = None
+        self.subs: list[Any] = []
+        self.token = None
+        self.inbox = Inbox()
+        self.next_episode = cfg.episode
+        self.broken = False  # a participant failed: the host serves no further episode
+
+    def start(self) -> None:
+        cfg, run_id = self.cfg, self.run_id
+        bus = cfg.bus
         if not cfg.attach:
+            endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+            bus = BusOptions(listen=(endpoint,), connect=(endpoint,), config_file=cfg.bus.config_file)
             common = ["--run-id", run_id, *_flag("--zenoh-config", cfg.bus.config_file)]
-            children.start("plant", [*common, "--listen", bus.listen[0]], out / "plant.log")
-            children.start("controller", [
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            self.children.start("plant", [*common, "--listen", bus.listen[0]], self.log_dir / "plant.log")
+            self.children.start("controller", [
                 *common, "--connect", bus.connect[0], "--controller", cfg.controller,
                 "--options", json.dumps(cfg.controller_options),
-            ], out / "controller.log")
+            ], self.log_dir / "controller.log")
         try:
-            session = open_session("orchestrator", BusOptions(connect=bus.connect, config_file=bus.config_file),
-                                   wait_s=cfg.wait_s)
+            self.session = open_session("orchestrator", BusOptions(connect=bus.connect, config_file=bus.config_file),
+                                        wait_s=cfg.wait_s)
         except Exception as err:
-            raise RunError(f"{err}{_child_hint(children)}") from err
-        inbox = Inbox()
-        subs.append(session.declare_subscriber(keys.all, inbox.on_sample))
-        subs.append(session.liveliness().declare_subscriber(keys.alive_all, inbox.on_alive, history=True))
+            raise RunError(f"{err}{_child_hint(self.children)}") from err
+        keys = self.keys
+        self.subs.append(self.session.declare_subscriber(keys.all, self.inbox.on_sample))
+        self.subs.append(self.session.liveliness().declare_subscriber(keys.alive_all, self.inbox.on_alive,
+                                                                      history=True))
         present = {"plant": False, "controller": False}
         deadline = time.monotonic() + cfg.wait_s
         while not all(present.values()):
-            if cancel.is_set():
+            if self.cancel.is_set():
                 raise KeyboardInterrupt
-            for child in children.items:
+            for child in self.children.items:
                 if child.exited() is not None:
                     raise RunError(f"the {child.role} process exited with code {child.exited()} before the "
                                    f"episode started: {child.log_tail()}")
@@ -136,39 +141,89 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]
                 missing = " and ".join(r for r, p in present.items() if not p)
                 hint = "" if not cfg.attach else f" (start it with: cosim-{missing.split()[0]} --run-id {run_id})"
                 raise RunError(f"{missing} did not appear on the bus within {cfg.wait_s:g} s{hint}")
-            event = inbox.get(0.1)
+            event = self.inbox.get(0.1)
             if event is not None and event.kind == "alive":
                 role = event.key.rsplit("/", 1)[-1]
                 if role in present:
                     present[role] = event.present
-        token = session.liveliness().declare_token(keys.alive("orchestrator"))
-        reset = Reset(run_id, cfg.episode, 0, cfg.seed, cfg.scenario.to_dict(), cfg.step_timeout_s)
-        payload = encode(reset)
-        session.put(keys.msg("reset"), payload)
-        total = math.ceil(cfg.scenario.sim.time_limit_s / cfg.scenario.sim.control_dt_s)
-        progress = Progress(total, cfg.quiet)
-        outcome_override = _follow(cfg, keys, inbox, recorder, raw, children, progress, cancel)
-    except KeyboardInterrupt:
-        outcome_override = ("aborted", INTERRUPTED_REASON)
-    finally:
-        if progress is not None:
-            progress.close()
-        for sub in subs:
+        self.token = self.session.liveliness().declare_token(keys.alive("orchestrator"))
+
+    def close(self) -> dict[str, dict[str, Any]]:
+        """Stop what was started here; returns the participants that failed (exit code, last log line)."""
+        for sub in self.subs:
             sub.undeclare()
-        if token is not None:
-            token.undeclare()
-        if session is not None:
-            session.close()
-        children.stop_all()
-        failed = {c.role: {"exit_code": c.exited(), "log_tail": c.log_tail(1)}
-                  for c in children.items if c.exited() != 0}  # participants exit 0 when asked to stop
-        summary = None
-        if recorder.count or outcome_override:
-            summary = _summary(cfg, run_id, raw, outcome_override)
-            summary["failed_participants"] = failed
-            recorder.add_metadata("summary", summary)
+        self.subs = []
+        if self.token is not None:
+            self.token.undeclare()
+            self.token = None
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+        self.children.stop_all()
+        return self.failed()
+
+    def failed(self) -> dict[str, dict[str, Any]]:
+        return {c.role: {"exit_code": c.exited(), "log_tail": c.log_tail(1)}
+                for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop
+
+    def episode(self, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True) -> dict[str, Any]:
+        """Run one episode to its end; writes out_dir/run.mcap and out_dir/summary.json."""
+        cfg = replace(self.cfg, scenario=scenario, seed=seed, episode=self.next_episode, out_dir=out_dir,
+                      run_id=self.run_id)
+        self.next_episode += 1
+        out_dir.mkdir(parents=True, exist_ok=True)
+        recorder = Recorder(out_dir / "run.mcap")
+        raw: list[bytes] = []
+        progress = None
+        try:
+            reset = Reset(self.run_id, cfg.episode, 0, seed, scenario.to_dict(), cfg.step_timeout_s)
+            self.session.put(self.keys.msg("reset"), encode(reset))
+            total = math.ceil(scenario.sim.time_limit_s / scenario.sim.control_dt_s)
+            progress = Progress(total, quiet)
+            override = _follow(cfg, self.keys, self.inbox, recorder, raw, self.children, progress, self.cancel)
+        except KeyboardInterrupt:
+            override = ("aborted", INTERRUPTED_REASON)
+        finally:
+            if progress is not None:
+                progress.close()
+        summary = _summary(cfg, self.run_id, raw, override)
+        failed = self.failed()
+        if failed or summary["outcome"] == "aborted":
+            self.broken = True
+        summary["failed_participants"] = failed
+        recorder.add_metadata("summary", summary)
         recorder.close()
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        _write_summary(out_dir, summary)
+        return summary
+
+
+def _write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+
+
+def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]:
+    """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
+
+    Setting ``cancel`` (from another thread) ends the run as an interrupted one.
+    """
+    out = Path(cfg.out_dir)
+    host = Host(cfg, out, cancel)
+    summary = None
+    try:
+        host.start()
+        summary = host.episode(cfg.scenario, cfg.seed, out, quiet=cfg.quiet)
+    except KeyboardInterrupt:
+        summary = None
+        interrupted = True
+    else:
+        interrupted = False
+    finally:
+        failed = host.close()
+    if summary is None and interrupted:
+        summary = _summary(cfg, host.run_id, [], ("aborted", INTERRUPTED_REASON))
+    if summary is not None:
+        summary["failed_participants"] = failed  # known for sure only once the processes are stopped
+        _write_summary(out, summary)
     return summary
 
 
@@ -249,7 +304,7 @@ def _drain(inbox: Inbox, recorder: Recorder, raw: list, episode: int) -> bool:
 
 
 def _summary(cfg: RunConfig, run_id: str, raw: list, override: tuple[str, str] | None) -> dict[str, Any]:
-    messages = [m for m in decode_all(raw) if m.run_id == run_id]
+    messages = [m for m in decode_all(raw) if m.run_id == run_id and m.episode == cfg.episode]
     metrics = summarize(messages, fallback_outcome=override)
     if override is not None and not any(isinstance(m, End) for m in messages):
         metrics["outcome"], metrics["reason"] = override

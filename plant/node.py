@@ -144,7 +144,7 @@ class PlantNode:
         self._publish("world", WorldMsg(
             self.keys.run_id, reset.episode, 0, tuple(sc.arena.bounds),
             tuple(o.as_map() for o in w.obstacles),
-            (w.state.x, w.state.y, w.state.theta), sc.to_dict(),
+            (w.truth.x, w.truth.y, w.truth.theta), sc.to_dict(),
         ))
         if not self.present["controller"]:
             raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")
@@ -157,7 +157,7 @@ class PlantNode:
         self._wait_for(reset, 0, Ready, "ready message")
 
     def _judge(self, reset: Reset, sc: Scenario, k: int, t: float) -> tuple[str | None, str]:
-        w, s = self.world, self.world.state
+        w, s = self.world, self.world.truth  # ground truth for the referee and the log
         d, heading, seg = w.tracking()
         clearance = w.min_clearance()
         collided = w.collided_last if k > 0 else clearance < 0.0

@@ -37,3 +37,22 @@ def test_batch_bad_input(tmp_path):
                           (["--controller", "nope"], "unknown controller")]:
         done = cosim("batch", *args, "--out", str(tmp_path / "b"), "--quiet")
         assert done.returncode == 2 and message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_batch_reuses_processes_and_matches_single_runs(tmp_path):
+    from orchestrator.inspect import inspect_log
+    from tests.orchestrator.test_run import RESULT_KEYS
+
+    out = tmp_path / "batch"
+    done = cosim("batch", "--seeds", "0-2", "--jobs", "1", "--out", str(out), "--quiet")
+    assert done.returncode == 0, done.stderr
+    report = json.loads((out / "batch.json").read_text())
+    eps = report["episodes"]
+    assert [e["episode"] for e in eps] == [0, 1, 2] and len({e["run_id"] for e in eps}) == 1
+    single = tmp_path / "single"
+    assert cosim("run", "--seed", "2", "--out", str(single), "--quiet").returncode == 0
+    alone = json.loads((single / "summary.json").read_text())
+    last = json.loads(open(eps[2]["dir"] + "/summary.json").read())
+    recomputed = inspect_log(tmp_path / "batch" / eps[2]["dir"].rsplit("/", 1)[1] / "run.mcap")["summary"]
+    for key in RESULT_KEYS:
+        assert last[key] == alone[key] == recomputed[key], key
