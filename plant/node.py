@@ -33,6 +33,8 @@ from plant.path import wrap_angle
 from plant.scenario import Scenario, ScenarioError
 from plant.world import World
 
+READY_TIMEOUT_S = 10.0
+
 
 class Abort(Exception):
     """The episode cannot go on; the message is the reason recorded in ``end``."""
@@ -154,7 +156,8 @@ class PlantNode:
             sc.sim.time_limit_s, r.radius_m, r.max_v_mps, r.max_w_radps, r.max_acc_v_mps2,
             r.max_acc_w_radps2, tuple(w.angles.tolist()), sc.sensor.max_range_m,
         ))
-        self._wait_for(reset, 0, Ready, "ready message")
+        # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_S
+        self._wait_for(reset, 0, Ready, "ready message", max(reset.step_timeout_s, READY_TIMEOUT_S))
 
     def _judge(self, reset: Reset, sc: Scenario, k: int, t: float) -> tuple[str | None, str]:
         w, s = self.world, self.world.truth  # ground truth for the referee and the log
@@ -183,9 +186,9 @@ class PlantNode:
     def _wait_command(self, reset: Reset, k: int) -> Command:
         return self._wait_for(reset, k, Command, f"valid command for step {k}")
 
-    def _wait_for(self, reset: Reset, k: int, cls: type, what: str):
+    def _wait_for(self, reset: Reset, k: int, cls: type, what: str, timeout: float | None = None):
         """Block until the message of kind ``cls`` for (episode, k) arrives; Abort otherwise."""
-        timeout = reset.step_timeout_s
+        timeout = reset.step_timeout_s if timeout is None else timeout
         deadline = time.monotonic() + timeout
         while True:
             if self.stopping.is_set():
@@ -193,7 +196,7 @@ class PlantNode:
             event = self.inbox.get(deadline - time.monotonic())
             if event is None:
                 if time.monotonic() >= deadline:
-                    raise Abort(f"controller sent no {what} within the step timeout of {timeout:g} s")
+                    raise Abort(f"controller sent no {what} within the timeout of {timeout:g} s")
                 continue
             if event.kind == "alive":
                 role = self._track_alive(event)
