@@ -63,6 +63,8 @@ class Controller(Protocol):
 # Short aliases for the built-in controllers; anything else is "package.module:Class".
 REGISTRY: dict[str, str] = {
     "pure_pursuit": "controller.pure_pursuit:PurePursuit",
+    "fnn_flc": "controller.fnn_flc:FnnFlc",
+    "flc": "controller.fnn_flc:Flc",
 }
 
 

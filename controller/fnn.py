@@ -104,25 +104,22 @@ class FnnParams:
         """Writable copies of the trainable arrays."""
         return {name: np.array(getattr(self, name)) for name in ARRAY_FIELDS}
 
-    def replace(self, **arrays: np.ndarray) -> FnnParams:
-        """A copy with some arrays replaced."""
+    def replace(self, *, project: bool = False, **arrays: np.ndarray) -> FnnParams:
+        """A copy with some arrays replaced; ``project`` first raises widths to their floors and keeps
+        centres inside their universes (what training does after every step)."""
         values: dict[str, Any] = {name: getattr(self, name) for name in ARRAY_FIELDS}
         values.update(arrays)
+        if project:
+            values["c_d"] = np.clip(values["c_d"], -self.d_max_m, self.d_max_m)
+            values["c_theta"] = np.clip(values["c_theta"], -self.theta_max_rad, self.theta_max_rad)
+            values["delta_d"] = np.maximum(values["delta_d"], self.delta_floor_d_m)
+            values["delta_theta"] = np.maximum(values["delta_theta"], self.delta_floor_theta_rad)
         return FnnParams(
             **values,
             d_max_m=self.d_max_m,
             theta_max_rad=self.theta_max_rad,
             delta_floor_d_m=self.delta_floor_d_m,
             delta_floor_theta_rad=self.delta_floor_theta_rad,
-        )
-
-    def project(self) -> FnnParams:
-        """A copy with widths raised to their floors and centres kept inside their universes."""
-        return self.replace(
-            c_d=np.clip(self.c_d, -self.d_max_m, self.d_max_m),
-            c_theta=np.clip(self.c_theta, -self.theta_max_rad, self.theta_max_rad),
-            delta_d=np.maximum(self.delta_d, self.delta_floor_d_m),
-            delta_theta=np.maximum(self.delta_theta, self.delta_floor_theta_rad),
         )
 
 

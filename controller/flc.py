@@ -1,0 +1,274 @@
+"""FLC obstacle avoidance: Du & Wang, section V (Fig. 3), with a latched turn and range prediction.
+
+The paper asks for "at least" three sensor groups (left, front, right) and "IF-THEN rules ... such
+as in [7]" without giving them. This module fills the gap:
+
+- Groups (robot frame, 0 = straight ahead, CCW positive; ``a`` is a ray's angle):
+  front ``|a| <= front_half_angle_rad`` (20 deg); left ``front_half_angle_rad < a <=
+  side_max_angle_rad`` (20..110 deg); right ``-side_max_angle_rad <= a < -front_half_angle_rad``
+  (-110..-20 deg); rear, the rest (``|a| > side_max_angle_rad``). A group's input is its minimum
+  range minus the robot radius (its clearance); a group without rays reads the maximum range.
+  The 27 rules use left, front and right; the rear group only makes the robot keep moving when an
+  obstacle closes in from behind (see :func:`infer`) and keeps avoidance on (the arbiter).
+- Prediction (:class:`RangePredictor`): each group's clearance ``horizon_s`` (1 s) ahead, were the
+  robot to stop, from the obstacle's closing speed between consecutive readings (dt from the task):
+  hit points are placed in the world frame with the odometry pose, so the robot's own translation
+  and rotation cancel and only the obstacle's motion counts. The estimate is low-pass filtered and
+  bounded by the robot's top speed (the paper's bound on obstacle speed); a jump larger than that
+  bound allows is a different object entering or leaving the group and resets it. A robot that
+  slows down or stops to turn therefore still sees an obstacle coming at it.
+- Fuzzy sets over a clearance (piecewise linear, a partition of unity): NEAR is 1 below ``near_m``
+  and 0 above ``medium_m``; MEDIUM peaks at ``medium_m`` and is 0 below ``near_m`` and above
+  ``far_m``; FAR is 0 below ``medium_m`` and 1 above ``far_m``.
+- 27 rules (:data:`RULES`), min-AND, weighted-average defuzzification of w (fraction of max_w, CCW
+  positive) and v (fraction of max_v). With an obstacle ahead (front NEAR or MEDIUM) the robot turns
+  in the latched direction (T), harder and slower the nearer the obstacles (front NEAR: stop and
+  rotate); with the front FAR it edges away from a NEAR side and keeps moving. Because every rule
+  with an obstacle ahead turns the same way, a symmetric obstacle never averages to straight ahead,
+  and an obstacle that sweeps from one side group to the other while the robot turns (it cannot
+  stop turning at once) does not flip the turn.
+- The latched direction (:func:`choose_turn`) is decided when avoidance starts and held until it
+  releases: the freer side if the two sides differ by more than ``tie_m``, else the side towards the
+  path, else right (as the robot in the paper's Fig. 6).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.base import ControllerError
+
+LEFT, FRONT, RIGHT, REAR = 0, 1, 2, 3
+N_GROUPS = 4
+SETS = ("N", "M", "F")  # NEAR, MEDIUM, FAR
+TURN_LEFT, TURN_RIGHT = 1, -1
+LATCHED = "T"
+
+# (left, front, right) -> (w, v). w is (direction, magnitude): direction +1 left, -1 right,
+# 0 straight, "T" the latched direction; magnitude and v are fractions of max_w and max_v.
+RULES: dict[tuple[str, str, str], tuple[tuple[int | str, float], float]] = {
+    # front NEAR: stop and rotate in the latched direction (rotating in place never hits anything)
+    ("N", "N", "N"): ((LATCHED, 1.0), 0.0),
+    ("N", "N", "M"): ((LATCHED, 1.0), 0.0),
+    ("N", "N", "F"): ((LATCHED, 1.0), 0.0),
+    ("M", "N", "N"): ((LATCHED, 1.0), 0.0),
+    ("M", "N", "M"): ((LATCHED, 1.0), 0.0),
+    ("M", "N", "F"): ((LATCHED, 1.0), 0.0),
+    ("F", "N", "N"): ((LATCHED, 1.0), 0.0),
+    ("F", "N", "M"): ((LATCHED, 1.0), 0.0),
+    ("F", "N", "F"): ((LATCHED, 1.0), 0.0),
+    # front MEDIUM: slow down and turn in the latched direction, slower the nearer the sides
+    ("N", "M", "N"): ((LATCHED, 1.0), 0.0),
+    ("N", "M", "M"): ((LATCHED, 0.6), 0.2),
+    ("N", "M", "F"): ((LATCHED, 0.5), 0.3),
+    ("M", "M", "N"): ((LATCHED, 0.6), 0.2),
+    ("M", "M", "M"): ((LATCHED, 0.5), 0.4),
+    ("M", "M", "F"): ((LATCHED, 0.5), 0.5),
+    ("F", "M", "N"): ((LATCHED, 0.5), 0.3),
+    ("F", "M", "M"): ((LATCHED, 0.5), 0.5),
+    ("F", "M", "F"): ((LATCHED, 0.5), 0.5),
+    # front FAR: edge away from a NEAR side and keep moving (moving on is also the escape)
+    ("N", "F", "N"): ((0, 0.0), 0.7),
+    ("N", "F", "M"): ((TURN_RIGHT, 0.25), 0.7),
+    ("N", "F", "F"): ((TURN_RIGHT, 0.3), 0.8),
+    ("M", "F", "N"): ((TURN_LEFT, 0.25), 0.7),
+    ("M", "F", "M"): ((0, 0.0), 0.8),
+    ("M", "F", "F"): ((0, 0.0), 0.9),
+    ("F", "F", "N"): ((TURN_LEFT, 0.3), 0.8),
+    ("F", "F", "M"): ((0, 0.0), 0.9),
+    ("F", "F", "F"): ((0, 0.0), 1.0),
+}
+REAR_NEAR_V = 1.0  # extra rule: rear NEAR -> v at least this (fraction of max_v), weighted by mu
+
+
+class FlcConfigError(ControllerError):
+    """Avoidance settings that do not make sense (the message names the setting)."""
+
+
+@dataclass(frozen=True)
+class FlcConfig:
+    """Ray groups, fuzzy sets and prediction of the avoidance FLC."""
+
+    front_half_angle_rad: float = math.radians(20.0)  # front group: |a| <= this
+    side_max_angle_rad: float = math.radians(110.0)  # side groups end here; the rear group beyond
+    near_m: float = 0.25  # clearance fully NEAR below this [m]
+    medium_m: float = 0.6  # clearance fully MEDIUM here [m]
+    far_m: float = 1.2  # clearance fully FAR above this [m]
+    horizon_s: float = 1.0  # prediction horizon [s]
+    rate_smoothing: float = 0.5  # weight of the previous closing-speed estimate, in [0, 1)
+    tie_m: float = 0.1  # sides closer than this in clearance count as equally free [m]
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.front_half_angle_rad < self.side_max_angle_rad <= math.pi:
+            raise FlcConfigError("need 0 < front_half_angle_rad < side_max_angle_rad <= pi")
+        if not 0.0 <= self.near_m < self.medium_m < self.far_m:
+            raise FlcConfigError("need 0 <= near_m < medium_m < far_m")
+        if self.horizon_s < 0.0 or not 0.0 <= self.rate_smoothing < 1.0 or self.tie_m < 0.0:
+            raise FlcConfigError("need horizon_s >= 0, 0 <= rate_smoothing < 1 and tie_m >= 0")
+
+
+def group_masks(
+    ray_angles_rad: Sequence[float] | np.ndarray, config: FlcConfig, margin_rad: float = 0.0
+) -> np.ndarray:
+    """(4, n) booleans: which bearings belong to the left, front, right and rear groups (each sector
+    widened by ``margin_rad`` on both sides, so that neighbouring sectors then overlap)."""
+    a = np.remainder(np.asarray(ray_angles_rad, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    fh, sm = config.front_half_angle_rad, config.side_max_angle_rad
+    front = np.abs(a) <= fh + margin_rad
+    left = (a > fh - margin_rad) & (a <= sm + margin_rad)
+    right = (a < -fh + margin_rad) & (a >= -sm - margin_rad)
+    rear = np.abs(a) > sm - margin_rad
+    return np.stack([left, front, right, rear])
+
+
+@dataclass(frozen=True, eq=False)
+class GroupScan:
+    """One step's reading of the groups."""
+
+    clearance_m: np.ndarray  # (4,) left, front, right, rear: minimum range minus the robot radius [m]
+    hits_xy: np.ndarray  # (n, 2) world positions of every ray's hit this step (odometry frame)
+
+
+def scan_groups(
+    ranges_m: Sequence[float],
+    ray_angles_rad: Sequence[float],
+    masks: np.ndarray,
+    robot_radius_m: float,
+    max_range_m: float,
+    pose: tuple[float, float, float],
+) -> GroupScan:
+    """Group the rays of one reading; ``pose`` = (x, y, theta) of the robot (odometry)."""
+    r = np.asarray(ranges_m, dtype=float)
+    a = np.asarray(ray_angles_rad, dtype=float)
+    if r.shape != masks.shape[1:] or a.shape != r.shape:
+        raise ControllerError(
+            f"got {r.size} ranges and {a.size} ray angles for {masks.shape[1]} rays: "
+            "the observation does not match the task's ray layout"
+        )
+    r = np.where(np.isfinite(r), np.clip(r, 0.0, max_range_m), max_range_m)
+    clearance = np.full(N_GROUPS, float(max_range_m))
+    for g in range(N_GROUPS):
+        if masks[g].any():
+            clearance[g] = r[masks[g]].min()
+    x, y, theta = pose
+    hit = r < max_range_m
+    hits = np.column_stack([x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])])
+    return GroupScan(clearance - robot_radius_m, hits)
+
+
+class RangePredictor:
+    """Each group's clearance ``horizon_s`` ahead if the robot stopped, from consecutive readings.
+
+    The previous step's hit points (world frame, from odometry) are seen from where the robot is now
+    and grouped by their bearing like the rays (sectors widened by one ray spacing); the obstacle's
+    closing speed in a group is how much nearer the group's nearest current hit is than the nearest
+    previous one. For a static scene both sample the same surface, so neither the robot's own
+    translation nor its rotation produce a closing speed; only an obstacle's motion does.
+    """
+
+    def __init__(
+        self,
+        dt_s: float,
+        max_obstacle_mps: float,
+        robot_radius_m: float,
+        ray_angles_rad: Sequence[float],
+        config: FlcConfig,
+    ) -> None:
+        self.dt_s = dt_s
+        self.max_obstacle_mps = max_obstacle_mps
+        self.robot_radius_m = robot_radius_m
+        self.config = config
+        angles = np.sort(np.remainder(np.asarray(ray_angles_rad, dtype=float), 2.0 * math.pi))
+        if angles.size > 1:
+            gaps = np.diff(np.concatenate([angles, angles[:1] + 2.0 * math.pi]))
+            self.margin_rad = float(np.median(gaps))
+        else:
+            self.margin_rad = 0.0
+        self._prev_hits: np.ndarray | None = None
+        self._rate = np.zeros(N_GROUPS)
+
+    def reset(self) -> None:
+        self._prev_hits = None
+        self._rate = np.zeros(N_GROUPS)
+
+    @property
+    def closing_mps(self) -> np.ndarray:
+        """Current estimate of each group's obstacle closing speed (>= 0)."""
+        return np.clip(self._rate, 0.0, self.max_obstacle_mps)
+
+    def update(self, scan: GroupScan, pose: tuple[float, float, float], max_range_m: float) -> np.ndarray:
+        """Take this step's scan at ``pose``; return the predicted clearances (never above the current)."""
+        c = scan.clearance_m
+        x, y, theta = pose
+        if self._prev_hits is not None:
+            before = np.full(N_GROUPS, np.nan)
+            if len(self._prev_hits):
+                dx, dy = self._prev_hits[:, 0] - x, self._prev_hits[:, 1] - y
+                dist = np.hypot(dx, dy) - self.robot_radius_m
+                masks = group_masks(np.arctan2(dy, dx) - theta, self.config, self.margin_rad)
+                for g in range(N_GROUPS):
+                    if masks[g].any():
+                        before[g] = dist[masks[g]].min()
+            change = before - c  # > 0: the obstacle came nearer
+            valid = np.isfinite(before) & (c < max_range_m - self.robot_radius_m)
+            jump = ~valid | (np.abs(change) > max(3.0 * self.max_obstacle_mps * self.dt_s, 0.05))
+            s = self.config.rate_smoothing
+            sample = np.where(jump, 0.0, change / self.dt_s)
+            self._rate = np.where(jump, 0.0, s * self._rate + (1.0 - s) * sample)
+        self._prev_hits = scan.hits_xy.copy()
+        return np.maximum(c - self.closing_mps * self.config.horizon_s, 0.0)
+
+
+def memberships(clearance_m: float, config: FlcConfig) -> np.ndarray:
+    """(NEAR, MEDIUM, FAR) memberships of one clearance; they sum to 1."""
+    near, mid, far = config.near_m, config.medium_m, config.far_m
+    x = float(clearance_m)
+    if x <= near:
+        return np.array([1.0, 0.0, 0.0])
+    if x <= mid:
+        up = (x - near) / (mid - near)
+        return np.array([1.0 - up, up, 0.0])
+    if x <= far:
+        up = (x - mid) / (far - mid)
+        return np.array([0.0, 1.0 - up, up])
+    return np.array([0.0, 0.0, 1.0])
+
+
+def choose_turn(left_m: float, right_m: float, d_m: float, tie_m: float) -> int:
+    """The direction to latch when avoidance starts: +1 left (CCW), -1 right."""
+    if left_m - right_m > tie_m:
+        return TURN_LEFT
+    if right_m - left_m > tie_m:
+        return TURN_RIGHT
+    if abs(d_m) > 0.05:
+        return TURN_RIGHT if d_m > 0.0 else TURN_LEFT  # towards the path
+    return TURN_RIGHT
+
+
+def infer(clearance_m: Sequence[float] | np.ndarray, turn: int, config: FlcConfig) -> tuple[float, float]:
+    """The FLC: normalised (w, v) from the (left, front, right[, rear]) clearances and the latched turn.
+
+    The 27 rules of :data:`RULES` give w and v; then, with a rear clearance given, the extra rule
+    "rear NEAR and front not NEAR -> keep moving" raises v to at least ``mu_rear_near *
+    mu_front_not_near * REAR_NEAR_V``.
+    """
+    if turn not in (TURN_LEFT, TURN_RIGHT):
+        raise ControllerError(f"latched turn must be +1 or -1, got {turn!r}")
+    mu = [memberships(c, config) for c in clearance_m]
+    num_w = num_v = den = 0.0
+    for (sl, sf, sr), ((direction, magnitude), v) in RULES.items():
+        alpha = min(mu[LEFT][SETS.index(sl)], mu[FRONT][SETS.index(sf)], mu[RIGHT][SETS.index(sr)])
+        if alpha <= 0.0:
+            continue
+        sign = turn if direction == LATCHED else direction
+        num_w += alpha * float(sign) * magnitude
+        num_v += alpha * v
+        den += alpha
+    w, v = num_w / den, num_v / den
+    if len(mu) > REAR:
+        v = max(v, min(mu[REAR][0], 1.0 - mu[FRONT][0]) * REAR_NEAR_V)
+    return w, v

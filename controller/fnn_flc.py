@@ -1,0 +1,184 @@
+"""The paper's cooperative system: Du & Wang, sections II-V (FNN tracking + FLC avoidance).
+
+Each step: target detection and forward-only progress (:mod:`controller.geometry`), the ray groups
+and their predicted clearances (:mod:`controller.flc`), the priority arbiter
+(:mod:`controller.arbiter`), then either the FLC avoidance command or the FNN tracking command
+(:mod:`controller.fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
+stopped. Past the end of the last segment without having reached the goal it steers straight at the
+final point. Commands lie in [0, max_v] x [-max_w, max_w]; near the goal v is capped at
+``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
+
+:class:`FnnFlc` uses the trained network (``controller/params/fnn_trained.json`` by default);
+:class:`Flc` the untrained one, which is exactly the rule table (Table I), the first baseline.
+
+Keyword options (all optional; distances are clearances from the robot's edge):
+``params_file`` (FnnFlc only), ``guard_angle_rad`` (heading error beyond which the robot first turns
+in place towards the path direction, pi/2), ``reach_radius_m`` (a path point counts as reached within
+this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m``/``off_side_m``
+(avoidance activation and release, see :mod:`controller.arbiter`), ``min_dwell_steps`` (default
+``ceil(min_dwell_s / dt)`` with ``min_dwell_s`` = 0.5 s, so the dwell does not shrink with dt),
+``horizon_s`` (range prediction), ``near_m``/``medium_m``/``far_m`` (FLC sets),
+``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bus_schemas import Observation, Task
+from controller import flc as flc_mod
+from controller import fnn
+from controller.arbiter import Arbiter, ArbiterConfig
+from controller.base import Action, ControllerError, LifecycleError
+from controller.geometry import PathTracker, heading_error
+
+DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent / "params" / "fnn_trained.json"
+REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
+
+_ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
+_FLC_KEYS = ("near_m", "medium_m", "far_m", "horizon_s", "front_half_angle_rad", "side_max_angle_rad")
+
+
+class _Cooperative:
+    """FNN path tracking + FLC avoidance + arbiter + target detection around a given network."""
+
+    name = "cooperative"
+
+    def __init__(
+        self,
+        network: fnn.FnnParams,
+        source: str | None,
+        *,
+        guard_angle_rad: float = math.pi / 2.0,
+        reach_radius_m: float | None = None,
+        min_dwell_steps: int | None = None,
+        min_dwell_s: float = 0.5,
+        **gains: Any,
+    ) -> None:
+        unknown = sorted(set(gains) - set(_ARBITER_KEYS) - set(_FLC_KEYS))
+        if unknown:
+            known = ", ".join(
+                ("guard_angle_rad", "reach_radius_m", "min_dwell_steps", "min_dwell_s", *_ARBITER_KEYS, *_FLC_KEYS)
+            )
+            raise ControllerError(f"unknown option(s) {', '.join(unknown)} for {self.name}: use {known}")
+        try:
+            self.arbiter_config = ArbiterConfig(**{k: v for k, v in gains.items() if k in _ARBITER_KEYS})
+            self.flc_config = flc_mod.FlcConfig(**{k: v for k, v in gains.items() if k in _FLC_KEYS})
+        except TypeError as err:
+            raise ControllerError(f"bad option for {self.name}: {err}") from err
+        if not 0.0 < guard_angle_rad <= math.pi:
+            raise ControllerError(f"guard_angle_rad must be in (0, pi], got {guard_angle_rad}")
+        if reach_radius_m is not None and reach_radius_m < 0.0:
+            raise ControllerError(f"reach_radius_m must be >= 0, got {reach_radius_m}")
+        if min_dwell_steps is not None:
+            ArbiterConfig(min_dwell_steps=min_dwell_steps)  # validates
+        if not min_dwell_s >= 0.0:
+            raise ControllerError(f"min_dwell_s must be >= 0, got {min_dwell_s}")
+        self.min_dwell_steps = min_dwell_steps
+        self.min_dwell_s = float(min_dwell_s)
+        self.network = network
+        self.source = source
+        self.guard_angle_rad = float(guard_angle_rad)
+        self.reach_radius_m = reach_radius_m
+        self.arbiter = Arbiter(self.arbiter_config)
+        self._task: Task | None = None
+        self._tracker: PathTracker | None = None
+        self._predictor: flc_mod.RangePredictor | None = None
+        self._masks: np.ndarray | None = None
+        self._turn = flc_mod.TURN_RIGHT
+        self._at_goal = False
+
+    def reset(self, task: Task) -> None:
+        """Start an episode: every piece of episode state is rebuilt from the task."""
+        reach = 0.5 * task.path_spacing_m if self.reach_radius_m is None else self.reach_radius_m
+        dwell = self.min_dwell_steps
+        if dwell is None:
+            dwell = max(1, math.ceil(self.min_dwell_s / task.dt_s - 1e-9))
+        self.arbiter = Arbiter(dataclasses.replace(self.arbiter_config, min_dwell_steps=dwell))
+        self._task = task
+        self._tracker = PathTracker(task.path, reach_radius_m=reach, goal_radius_m=task.goal_radius_m)
+        self._predictor = flc_mod.RangePredictor(
+            task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
+        )
+        self._masks = flc_mod.group_masks(task.ray_angles_rad, self.flc_config)
+        self._turn = flc_mod.TURN_RIGHT
+        self._at_goal = False
+
+    def act(self, obs: Observation) -> Action:
+        task, tracker, predictor, masks = self._task, self._tracker, self._predictor, self._masks
+        if task is None or tracker is None or predictor is None or masks is None:
+            raise LifecycleError(f"{self.name}: act() called before reset(): reset with a task first")
+        state = tracker.update(obs.x_m, obs.y_m, obs.theta_rad)
+        if self._at_goal or state.at_goal:
+            self._at_goal = True
+            return Action(0.0, 0.0, "goal")
+        scan = flc_mod.scan_groups(
+            obs.ranges_m,
+            task.ray_angles_rad,
+            masks,
+            task.robot_radius_m,
+            task.max_range_m,
+            (obs.x_m, obs.y_m, obs.theta_rad),
+        )
+        predicted = predictor.update(scan, (obs.x_m, obs.y_m, obs.theta_rad), task.max_range_m)
+        # The arbiter's front distance also counts the robot's own travel over the horizon; its side
+        # distance is the nearer side, or the rear when something closes in from behind.
+        own_travel_m = max(obs.v_mps, 0.0) * self.flc_config.horizon_s
+        side_m = min(predicted[flc_mod.LEFT], predicted[flc_mod.RIGHT])
+        if predictor.closing_mps[flc_mod.REAR] > REAR_CLOSING_MPS:
+            side_m = min(side_m, predicted[flc_mod.REAR])
+        decision = self.arbiter.update(float(predicted[flc_mod.FRONT]) - own_travel_m, float(side_m))
+        if decision.started:
+            self._turn = flc_mod.choose_turn(
+                float(predicted[flc_mod.LEFT]), float(predicted[flc_mod.RIGHT]), state.d_m, self.flc_config.tie_m
+            )
+        if decision.behaviour == "avoid":
+            w_n, v_n = flc_mod.infer(predicted, self._turn, self.flc_config)
+        else:
+            d_m, err_rad = state.d_m, state.heading_err_rad
+            if state.final_segment and state.fraction >= 1.0:
+                gx, gy = task.path[-1]
+                d_m = 0.0
+                err_rad = heading_error(obs.theta_rad, math.atan2(gy - obs.y_m, gx - obs.x_m))
+            w_arr, v_arr = fnn.tracking_command(self.network, d_m, err_rad, self.guard_angle_rad)
+            w_n, v_n = float(w_arr[0]), float(v_arr[0])
+        v = min(max(v_n, 0.0) * task.max_v_mps, task.max_v_mps)
+        v = min(v, math.sqrt(2.0 * task.max_acc_v_mps2 * state.goal_dist_m))
+        w = min(max(w_n * task.max_w_radps, -task.max_w_radps), task.max_w_radps)
+        return Action(float(v), float(w), decision.behaviour)
+
+    def params(self) -> dict[str, Any]:
+        return {
+            "controller": self.name,
+            "params_file": self.source,
+            "guard_angle_rad": self.guard_angle_rad,
+            "reach_radius_m": self.reach_radius_m,
+            "min_dwell_s": self.min_dwell_s,
+            "arbiter": dict(vars(self.arbiter.config)),
+            "flc": dict(vars(self.flc_config)),
+            "network": fnn.to_dict(self.network),
+        }
+
+
+class FnnFlc(_Cooperative):
+    """The paper's system with the trained FNN (``params_file``, default the shipped one)."""
+
+    name = "fnn_flc"
+
+    def __init__(self, params_file: str | None = None, **options: Any) -> None:
+        path = DEFAULT_PARAMS_FILE if params_file is None else Path(params_file)
+        super().__init__(fnn.load(path), str(path), **options)
+
+
+class Flc(_Cooperative):
+    """The same system with the untrained network: the rule-based FLC of Table I."""
+
+    name = "flc"
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(fnn.initial_params(), None, **options)
