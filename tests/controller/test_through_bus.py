@@ -1,0 +1,19 @@
+"""The paper's controller through the real bus and the real plant (issue: fig4 and fig6 without collision)."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.helpers import cosim, read_summary
+
+
+@pytest.mark.parametrize("scenario", ["fig4_static", "fig6_crossing"])
+def test_fnn_flc_reaches_the_goal_without_collision(tmp_path, scenario):
+    out = tmp_path / scenario
+    done = cosim("run", "--scenario", scenario, "--controller", "fnn_flc", "--out", str(out), "--quiet")
+    assert done.returncode == 0, done.stderr
+    summary = read_summary(out)
+    assert summary["outcome"] == "reached", summary["reason"]
+    assert summary["collisions"] == 0
+    assert summary["min_clearance_m"] > 0.0
+    assert summary["behaviour_steps"].get("avoid", 0) > 0, "the obstacle was avoided, not missed"
