@@ -41,6 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--wait", type=float, default=20.0, metavar="S",
                      help="seconds to wait for the participants to appear (default 20)")
     run.add_argument("--quiet", action="store_true", help="no live progress line")
+    run.add_argument("--plot", action="store_true", help="also draw trajectory.png and errors.png in the run dir")
     add_bus_flags(run)
 
     inspect = sub.add_parser("inspect", help="message counts, step range and summary recomputed from a run.mcap")
@@ -169,6 +170,15 @@ def _run(args: argparse.Namespace) -> int:
         print(f"cosim run: {err}", file=sys.stderr)
         return EXIT_FAILED
     print(_one_line(summary, out))
+    if args.plot:
+        from orchestrator.plot import plot_run
+        from orchestrator.recorder import LogError
+
+        try:
+            for path in plot_run(out / "run.mcap", out):
+                print(f"figure: {path}")
+        except LogError as err:
+            print(f"cosim run: no figures: {err}", file=sys.stderr)
     for role, info in summary.get("failed_participants", {}).items():
         print(f"cosim run: the {role} exited with code {info['exit_code']}: {info['log_tail']}", file=sys.stderr)
     if summary["outcome"] == "aborted":
