@@ -5,18 +5,19 @@ as in [7]" without giving them. This module fills the gap:
 
 - Groups (robot frame, 0 = straight ahead, CCW positive; ``a`` is a ray's angle):
   front ``|a| <= front_half_angle_rad`` (20 deg); left ``front_half_angle_rad < a <=
-  side_max_angle_rad`` (20..110 deg); right ``-side_max_angle_rad <= a < -front_half_angle_rad``
-  (-110..-20 deg); rear, the rest (``|a| > side_max_angle_rad``). A group's input is its minimum
+  side_max_angle_rad`` (20..90 deg); right ``-side_max_angle_rad <= a < -front_half_angle_rad``
+  (-90..-20 deg); rear, the rest (``|a| > side_max_angle_rad``). A group's input is its minimum
   range minus the robot radius (its clearance); a group without rays reads the maximum range.
   The 27 rules use left, front and right; the rear group only makes the robot keep moving when an
   obstacle closes in from behind (see :func:`infer`) and keeps avoidance on (the arbiter).
 - Prediction (:class:`RangePredictor`): each group's clearance ``horizon_s`` (1 s) ahead, were the
   robot to stop, from the obstacle's closing speed between consecutive readings (dt from the task):
   hit points are placed in the world frame with the odometry pose, so the robot's own translation
-  and rotation cancel and only the obstacle's motion counts. The estimate is low-pass filtered and
-  bounded by the robot's top speed (the paper's bound on obstacle speed); a jump larger than that
-  bound allows is a different object entering or leaving the group and resets it. A robot that
-  slows down or stops to turn therefore still sees an obstacle coming at it.
+  and rotation cancel and only the obstacle's motion counts. The estimate is low-pass filtered
+  (time constant ``rate_time_constant_s``) and bounded by the robot's top speed (the paper's bound
+  on obstacle speed); a jump larger than that bound allows is a different object entering or
+  leaving the group and resets it. A robot that slows down or stops to turn therefore still sees an
+  obstacle coming at it.
 - Fuzzy sets over a clearance (piecewise linear, a partition of unity): NEAR is 1 below ``near_m``
   and 0 above ``medium_m``; MEDIUM peaks at ``medium_m`` and is 0 below ``near_m`` and above
   ``far_m``; FAR is 0 below ``medium_m`` and 1 above ``far_m``.
@@ -73,12 +74,12 @@ RULES: dict[tuple[str, str, str], tuple[tuple[int | str, float], float]] = {
     ("F", "M", "F"): ((LATCHED, 0.5), 0.5),
     # front FAR: edge away from a NEAR side and keep moving (moving on is also the escape)
     ("N", "F", "N"): ((0, 0.0), 0.7),
-    ("N", "F", "M"): ((TURN_RIGHT, 0.25), 0.7),
-    ("N", "F", "F"): ((TURN_RIGHT, 0.3), 0.8),
-    ("M", "F", "N"): ((TURN_LEFT, 0.25), 0.7),
+    ("N", "F", "M"): ((TURN_RIGHT, 0.4), 0.7),
+    ("N", "F", "F"): ((TURN_RIGHT, 0.5), 0.8),
+    ("M", "F", "N"): ((TURN_LEFT, 0.4), 0.7),
     ("M", "F", "M"): ((0, 0.0), 0.8),
     ("M", "F", "F"): ((0, 0.0), 0.9),
-    ("F", "F", "N"): ((TURN_LEFT, 0.3), 0.8),
+    ("F", "F", "N"): ((TURN_LEFT, 0.5), 0.8),
     ("F", "F", "M"): ((0, 0.0), 0.9),
     ("F", "F", "F"): ((0, 0.0), 1.0),
 }
@@ -94,12 +95,12 @@ class FlcConfig:
     """Ray groups, fuzzy sets and prediction of the avoidance FLC."""
 
     front_half_angle_rad: float = math.radians(20.0)  # front group: |a| <= this
-    side_max_angle_rad: float = math.radians(110.0)  # side groups end here; the rear group beyond
+    side_max_angle_rad: float = math.radians(90.0)  # side groups end here; the rear group beyond
     near_m: float = 0.25  # clearance fully NEAR below this [m]
     medium_m: float = 0.6  # clearance fully MEDIUM here [m]
     far_m: float = 1.2  # clearance fully FAR above this [m]
     horizon_s: float = 1.0  # prediction horizon [s]
-    rate_smoothing: float = 0.5  # weight of the previous closing-speed estimate, in [0, 1)
+    rate_time_constant_s: float = 0.3  # low-pass filter of the closing-speed estimate [s]
     tie_m: float = 0.1  # sides closer than this in clearance count as equally free [m]
 
     def __post_init__(self) -> None:
@@ -107,8 +108,8 @@ class FlcConfig:
             raise FlcConfigError("need 0 < front_half_angle_rad < side_max_angle_rad <= pi")
         if not 0.0 <= self.near_m < self.medium_m < self.far_m:
             raise FlcConfigError("need 0 <= near_m < medium_m < far_m")
-        if self.horizon_s < 0.0 or not 0.0 <= self.rate_smoothing < 1.0 or self.tie_m < 0.0:
-            raise FlcConfigError("need horizon_s >= 0, 0 <= rate_smoothing < 1 and tie_m >= 0")
+        if self.horizon_s < 0.0 or self.rate_time_constant_s < 0.0 or self.tie_m < 0.0:
+            raise FlcConfigError("need horizon_s >= 0, rate_time_constant_s >= 0 and tie_m >= 0")
 
 
 def group_masks(
@@ -216,7 +217,7 @@ class RangePredictor:
             change = before - c  # > 0: the obstacle came nearer
             valid = np.isfinite(before) & (c < max_range_m - self.robot_radius_m)
             jump = ~valid | (np.abs(change) > max(3.0 * self.max_obstacle_mps * self.dt_s, 0.05))
-            s = self.config.rate_smoothing
+            s = math.exp(-self.dt_s / self.config.rate_time_constant_s) if self.config.rate_time_constant_s else 0.0
             sample = np.where(jump, 0.0, change / self.dt_s)
             self._rate = np.where(jump, 0.0, s * self._rate + (1.0 - s) * sample)
         self._prev_hits = scan.hits_xy.copy()

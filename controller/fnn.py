@@ -28,10 +28,11 @@ driving backwards along the path.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -75,8 +76,11 @@ class FnnParams:
     w_v: np.ndarray  # (5, 5) consequent of v, normalised
     d_max_m: float = 1.0  # D universe half width [m]
     theta_max_rad: float = math.pi / 2.0  # Theta universe half width [rad]
-    delta_floor_d_m: float = field(default=0.1)  # minimum D width [m]
-    delta_floor_theta_rad: float = field(default=0.1 * math.pi / 2.0)  # minimum Theta width [rad]
+    delta_floor_d_m: float = 0.1  # minimum D width [m]
+    delta_floor_theta_rad: float = 0.1 * math.pi / 2.0  # minimum Theta width [rad]
+    # w output unit: None = the task's max_w (the rule table); a trained network keeps the turn rate
+    # it was trained for, so its gains do not change with the robot's limit (then clipped to it).
+    w_scale_radps: float | None = None
 
     def __post_init__(self) -> None:
         for name in ARRAY_FIELDS:
@@ -95,6 +99,11 @@ class FnnParams:
             if not (math.isfinite(value) and value > 0.0):
                 raise FnnParamsError(f"{name} must be a positive number, got {value}")
             object.__setattr__(self, name, value)
+        if self.w_scale_radps is not None:
+            scale = float(self.w_scale_radps)
+            if not (math.isfinite(scale) and scale > 0.0):
+                raise FnnParamsError(f"w_scale_radps must be a positive number or null, got {scale}")
+            object.__setattr__(self, "w_scale_radps", scale)
         if np.any(self.delta_d < self.delta_floor_d_m * (1 - 1e-9)) or np.any(
             self.delta_theta < self.delta_floor_theta_rad * (1 - 1e-9)
         ):
@@ -103,6 +112,10 @@ class FnnParams:
     def arrays(self) -> dict[str, np.ndarray]:
         """Writable copies of the trainable arrays."""
         return {name: np.array(getattr(self, name)) for name in ARRAY_FIELDS}
+
+    def with_w_scale(self, w_scale_radps: float | None) -> FnnParams:
+        """A copy with another unit for the w output."""
+        return dataclasses.replace(self, w_scale_radps=w_scale_radps)
 
     def replace(self, *, project: bool = False, **arrays: np.ndarray) -> FnnParams:
         """A copy with some arrays replaced; ``project`` first raises widths to their floors and keeps
@@ -120,6 +133,7 @@ class FnnParams:
             theta_max_rad=self.theta_max_rad,
             delta_floor_d_m=self.delta_floor_d_m,
             delta_floor_theta_rad=self.delta_floor_theta_rad,
+            w_scale_radps=self.w_scale_radps,
         )
 
 
@@ -244,18 +258,19 @@ def loss_and_grad(
 
 def tracking_command(
     params: FnnParams, d_m: Any, heading_err_rad: Any, guard_rad: float = math.pi / 2.0
-) -> tuple[np.ndarray, np.ndarray]:
-    """Normalised tracking command (w, v): the network, or the guard when |heading_err| > guard_rad.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Normalised tracking command (w, v) and where the guard acted, for a batch of errors.
 
-    The guard turns in place at full rate towards the path direction (v = 0) until the heading
-    error is back inside the network's Theta universe.
+    The network, or the guard when |heading_err| > guard_rad: turn in place at full rate towards
+    the path direction (w = +-1 of the robot's max_w, v = 0) until the heading error is back inside
+    the network's Theta universe.
     """
     err_d, err_theta = network_inputs(np.ravel(d_m), np.ravel(heading_err_rad))
     w, v = forward(params, err_d, err_theta)
     guarded = np.abs(err_theta) > guard_rad
     w = np.where(guarded, np.where(err_theta >= 0.0, 1.0, -1.0), w)
     v = np.where(guarded, 0.0, v)
-    return w, v
+    return w, v, guarded
 
 
 # --- parameter files: a small versioned JSON document --------------------------------------------
@@ -274,6 +289,7 @@ def to_dict(params: FnnParams, meta: dict[str, Any] | None = None) -> dict[str, 
         "labels": list(LABELS),
         "universe": {"d_max_m": params.d_max_m, "theta_max_rad": params.theta_max_rad},
         "delta_floor": {"d_m": params.delta_floor_d_m, "theta_rad": params.delta_floor_theta_rad},
+        "w_scale_radps": params.w_scale_radps,
         "rule_index": "w_w[i][j] and w_v[i][j] belong to rule (D = labels[i], Theta = labels[j])",
         "meta": dict(meta or {}),
     }
@@ -302,6 +318,7 @@ def from_dict(doc: Any, source: str = "<dict>") -> FnnParams:
             theta_max_rad=universe["theta_max_rad"],
             delta_floor_d_m=floor["d_m"],
             delta_floor_theta_rad=floor["theta_rad"],
+            w_scale_radps=doc.get("w_scale_radps"),
         )
     except (KeyError, TypeError) as err:
         raise FnnParamsError(f"{source}: missing or malformed key {err}") from err

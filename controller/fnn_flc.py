@@ -137,6 +137,7 @@ class _Cooperative:
             self._turn = flc_mod.choose_turn(
                 float(predicted[flc_mod.LEFT]), float(predicted[flc_mod.RIGHT]), state.d_m, self.flc_config.tie_m
             )
+        w_unit = task.max_w_radps  # the FLC, the guard and the rule table command fractions of max_w
         if decision.behaviour == "avoid":
             w_n, v_n = flc_mod.infer(predicted, self._turn, self.flc_config)
         else:
@@ -145,11 +146,13 @@ class _Cooperative:
                 gx, gy = task.path[-1]
                 d_m = 0.0
                 err_rad = heading_error(obs.theta_rad, math.atan2(gy - obs.y_m, gx - obs.x_m))
-            w_arr, v_arr = fnn.tracking_command(self.network, d_m, err_rad, self.guard_angle_rad)
+            w_arr, v_arr, guarded = fnn.tracking_command(self.network, d_m, err_rad, self.guard_angle_rad)
             w_n, v_n = float(w_arr[0]), float(v_arr[0])
+            if self.network.w_scale_radps is not None and not guarded[0]:
+                w_unit = self.network.w_scale_radps
         v = min(max(v_n, 0.0) * task.max_v_mps, task.max_v_mps)
         v = min(v, math.sqrt(2.0 * task.max_acc_v_mps2 * state.goal_dist_m))
-        w = min(max(w_n * task.max_w_radps, -task.max_w_radps), task.max_w_radps)
+        w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
         return Action(float(v), float(w), decision.behaviour)
 
     def params(self) -> dict[str, Any]:

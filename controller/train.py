@@ -136,7 +136,7 @@ def _dagger_policy(
     """Per step and robot: the expert with probability ``p_expert``, else the network (both guarded)."""
 
     def policy(d_m: np.ndarray, herr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        w_net, v_net = fnn.tracking_command(net, d_m, herr, cfg.guard_angle_rad)
+        w_net, v_net, _ = fnn.tracking_command(net, d_m, herr, cfg.guard_angle_rad)
         inside = np.abs(herr) <= cfg.guard_angle_rad  # outside, the guard acts for both
         ew, ev = expert_command(*fnn.network_inputs(d_m, herr), net, task, cfg)
         use_expert = inside & (rng.random(d_m.shape) < p_expert)
@@ -222,7 +222,12 @@ def train(
         losses.append(loss)
         if progress is not None:
             progress(epoch, loss)
-    return TrainResult(params=params, losses=tuple(losses), initial_loss=float(initial_loss), samples=int(all_d.size))
+    return TrainResult(
+        params=params.with_w_scale(task.max_w_radps),
+        losses=tuple(losses),
+        initial_loss=float(initial_loss),
+        samples=int(all_d.size),
+    )
 
 
 class _Parser(argparse.ArgumentParser):
