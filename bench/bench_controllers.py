@@ -12,8 +12,9 @@ Groups of runs:
   speed (random per seed).
 
 Metrics (per run, then averaged over the group): cross-track error RMS and max (distance to the
-reference polyline at every step), heading error RMS (against the nearest segment), integral of
-the squared cross-track error (ISE, not diluted by the run's duration), time to goal (reached runs),
+reference polyline at every step), heading error RMS (against the nearest segment), the integrals
+of both squared errors over the run (ISE: unlike an RMS, not diluted by a longer run, so a slower
+controller is not rewarded for the extra converged time it spends), time to goal (reached runs),
 collisions (distinct contacts), minimum clearance, and the rejoin time after a detour (from the end
 of an avoidance stretch to the first step back within 0.1 m of the path).
 """
@@ -53,6 +54,7 @@ class Metrics:
     xtrack_max_m: float
     heading_rms_rad: float
     ise_m2s: float
+    heading_ise_rad2s: float
     time_s: float
     collisions: int
     min_clearance_m: float
@@ -86,6 +88,7 @@ def measure(traj: km.Trajectory, task: Task) -> Metrics:
         xtrack_max_m=float(d.max()),
         heading_rms_rad=float(np.sqrt(np.mean(herr**2))),
         ise_m2s=float(np.sum(d**2) * task.dt_s),
+        heading_ise_rad2s=float(np.sum(herr**2) * task.dt_s),
         time_s=float(traj.t_s[-1]),
         collisions=traj.collisions,
         min_clearance_m=float(np.min(traj.clearance_m)),
@@ -147,6 +150,7 @@ def summarise(rows: Sequence[Metrics]) -> dict[str, float]:
         "xmax": float(np.mean([m.xtrack_max_m for m in rows])),
         "hrms": float(np.mean([m.heading_rms_rad for m in rows])),
         "ise": float(np.mean([m.ise_m2s for m in rows])),
+        "hise": float(np.mean([m.heading_ise_rad2s for m in rows])),
         "tgoal": float(np.mean([m.time_s for m in reached])) if reached else math.nan,
         "minclr": float(np.min([m.min_clearance_m for m in rows])),
         "rejoin": float(np.mean(rejoin)) if rejoin else math.nan,
@@ -167,7 +171,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             results.setdefault((case.group, cname), []).append(run(make, case))
     header = (
         f"{'group':9} {'controller':10} {'runs':>4} {'reach':>5} {'coll':>4} {'xtrk RMS':>8} {'xtrk max':>8} "
-        f"{'head RMS':>8} {'ISE':>6} {'t goal':>6} {'min clr':>7} {'rejoin':>6}"
+        f"{'xtrk ISE':>8} {'head RMS':>8} {'head ISE':>8} {'t goal':>6} {'min clr':>7} {'rejoin':>6}"
     )
     print(header)
     print("-" * len(header))
@@ -176,12 +180,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             s = summarise(results[(group, cname)])
             print(
                 f"{group:9} {cname:10} {s['runs']:4d} {s['reached']:5d} {s['coll']:4d} {s['xrms']:8.3f} "
-                f"{s['xmax']:8.3f} {s['hrms']:8.3f} {s['ise']:6.3f} {s['tgoal']:6.1f} {s['minclr']:7.3f} "
-                f"{s['rejoin']:6.2f}"
+                f"{s['xmax']:8.3f} {s['ise']:8.3f} {s['hrms']:8.3f} {s['hise']:8.3f} {s['tgoal']:6.1f} "
+                f"{s['minclr']:7.3f} {s['rejoin']:6.2f}"
             )
     print(
-        "\nunits: m, rad, m^2*s, s; means over the group's runs (t goal over reached runs, min clr the "
-        "smallest, rejoin over detours)"
+        "\nunits: m, rad, s; ISE in m^2*s and rad^2*s. Means over the group's runs (t goal over reached "
+        "runs, min clr the smallest, rejoin over detours). RMS divides by the run's duration, so a run that "
+        "reaches the goal sooner spends less of it converged; ISE does not."
     )
     return 0
 

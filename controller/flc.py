@@ -29,8 +29,9 @@ as in [7]" without giving them. This module fills the gap:
   and an obstacle that sweeps from one side group to the other while the robot turns (it cannot
   stop turning at once) does not flip the turn.
 - The latched direction (:func:`choose_turn`) is decided when avoidance starts and held until it
-  releases: the freer side if the two sides differ by more than ``tie_m``, else the side towards the
-  path, else right (as the robot in the paper's Fig. 6).
+  releases: the freer side if the two sides differ by more than ``tie_m``, else away from the side
+  of the front where the obstacle is nearer, else the side towards the path, else right (as the
+  robot in the paper's Fig. 6).
 """
 
 from __future__ import annotations
@@ -132,6 +133,7 @@ class GroupScan:
 
     clearance_m: np.ndarray  # (4,) left, front, right, rear: minimum range minus the robot radius [m]
     hits_xy: np.ndarray  # (n, 2) world positions of every ray's hit this step (odometry frame)
+    front_balance_m: float = 0.0  # front rays: nearest on the right minus nearest on the left [m]
 
 
 def scan_groups(
@@ -158,7 +160,12 @@ def scan_groups(
     x, y, theta = pose
     hit = r < max_range_m
     hits = np.column_stack([x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])])
-    return GroupScan(clearance - robot_radius_m, hits)
+    wrapped = np.remainder(a + math.pi, 2.0 * math.pi) - math.pi
+    front_left, front_right = masks[FRONT] & (wrapped > 0.0), masks[FRONT] & (wrapped < 0.0)
+    balance = 0.0
+    if front_left.any() and front_right.any():
+        balance = float(r[front_right].min() - r[front_left].min())
+    return GroupScan(clearance - robot_radius_m, hits, balance)
 
 
 class RangePredictor:
@@ -239,14 +246,21 @@ def memberships(clearance_m: float, config: FlcConfig) -> np.ndarray:
     return np.array([0.0, 0.0, 1.0])
 
 
-def choose_turn(left_m: float, right_m: float, d_m: float, tie_m: float) -> int:
-    """The direction to latch when avoidance starts: +1 left (CCW), -1 right."""
+def choose_turn(left_m: float, right_m: float, front_balance_m: float, d_m: float, tie_m: float) -> int:
+    """The direction to latch when avoidance starts: +1 left (CCW), -1 right.
+
+    The freer side; if the sides are alike (within ``tie_m``), away from the nearer half of the front
+    (``front_balance_m`` > 0: the obstacle ahead is nearer on the left); then towards the path
+    (``d_m`` > 0: the robot is left of it); then right.
+    """
     if left_m - right_m > tie_m:
         return TURN_LEFT
     if right_m - left_m > tie_m:
         return TURN_RIGHT
+    if abs(front_balance_m) > tie_m:
+        return TURN_LEFT if front_balance_m < 0.0 else TURN_RIGHT
     if abs(d_m) > 0.05:
-        return TURN_RIGHT if d_m > 0.0 else TURN_LEFT  # towards the path
+        return TURN_RIGHT if d_m > 0.0 else TURN_LEFT
     return TURN_RIGHT
 
 

@@ -56,7 +56,7 @@ class TrainConfig:
     uniform_fraction: float = 0.2  # share of uniformly drawn states added to each epoch's data
     beta: float = 0.5  # DAgger: probability of an expert step is beta^epoch
     lookahead_m: float = 0.4  # expert: length scale Delta of the approach-angle law [m]
-    approach_max_rad: float = 1.2  # expert: approach angle far from the path [rad]
+    approach_max_rad: float = 1.0  # expert: approach angle far from the path [rad]
     heading_gain_per_s: float = 4.0  # expert: gain on the approach-angle error [1/s]
     guard_angle_rad: float = math.pi / 2.0
 
