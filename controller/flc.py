@@ -29,9 +29,10 @@ as in [7]" without giving them. This module fills the gap:
   and an obstacle that sweeps from one side group to the other while the robot turns (it cannot
   stop turning at once) does not flip the turn.
 - The latched direction (:func:`choose_turn`) is decided when avoidance starts and held until it
-  releases: the freer side if the two sides differ by more than ``tie_m``, else away from the side
-  of the front where the obstacle is nearer, else the side towards the path, else right (as the
-  robot in the paper's Fig. 6).
+  releases: towards the nearer side if the obstacle there is itself moving in (pass behind a
+  crossing obstacle, as the robot in the paper's Fig. 6), else the freer side if the two sides differ
+  by more than ``tie_m``, else away from the side of the front where the obstacle is nearer, else the
+  side towards the path, else right.
 """
 
 from __future__ import annotations
@@ -103,14 +104,15 @@ class FlcConfig:
     horizon_s: float = 1.0  # prediction horizon [s]
     rate_time_constant_s: float = 0.3  # low-pass filter of the closing-speed estimate [s]
     tie_m: float = 0.1  # sides closer than this in clearance count as equally free [m]
+    moving_closing_mps: float = 0.05  # an obstacle closing in faster than this is moving [m/s]
 
     def __post_init__(self) -> None:
         if not 0.0 < self.front_half_angle_rad < self.side_max_angle_rad <= math.pi:
             raise FlcConfigError("need 0 < front_half_angle_rad < side_max_angle_rad <= pi")
         if not 0.0 <= self.near_m < self.medium_m < self.far_m:
             raise FlcConfigError("need 0 <= near_m < medium_m < far_m")
-        if self.horizon_s < 0.0 or self.rate_time_constant_s < 0.0 or self.tie_m < 0.0:
-            raise FlcConfigError("need horizon_s >= 0, rate_time_constant_s >= 0 and tie_m >= 0")
+        if min(self.horizon_s, self.rate_time_constant_s, self.tie_m, self.moving_closing_mps) < 0.0:
+            raise FlcConfigError("need horizon_s, rate_time_constant_s, tie_m and moving_closing_mps >= 0")
 
 
 def group_masks(
@@ -246,18 +248,29 @@ def memberships(clearance_m: float, config: FlcConfig) -> np.ndarray:
     return np.array([0.0, 0.0, 1.0])
 
 
-def choose_turn(left_m: float, right_m: float, front_balance_m: float, d_m: float, tie_m: float) -> int:
+def choose_turn(
+    clearance_m: Sequence[float] | np.ndarray,
+    closing_mps: Sequence[float] | np.ndarray,
+    front_balance_m: float,
+    d_m: float,
+    config: FlcConfig,
+) -> int:
     """The direction to latch when avoidance starts: +1 left (CCW), -1 right.
 
-    The freer side; if the sides are alike (within ``tie_m``), away from the nearer half of the front
+    From the (predicted) group clearances and the obstacles' closing speeds: if one side is nearer
+    (by more than ``tie_m``) and its obstacle is itself moving in (faster than
+    ``moving_closing_mps``), turn towards it, to pass behind an obstacle that crosses in front;
+    otherwise the freer side; if the sides are alike, away from the nearer half of the front
     (``front_balance_m`` > 0: the obstacle ahead is nearer on the left); then towards the path
     (``d_m`` > 0: the robot is left of it); then right.
     """
-    if left_m - right_m > tie_m:
-        return TURN_LEFT
-    if right_m - left_m > tie_m:
-        return TURN_RIGHT
-    if abs(front_balance_m) > tie_m:
+    left, right = float(clearance_m[LEFT]), float(clearance_m[RIGHT])
+    tie = config.tie_m
+    if right - left > tie:  # left nearer
+        return TURN_LEFT if closing_mps[LEFT] > config.moving_closing_mps else TURN_RIGHT
+    if left - right > tie:  # right nearer
+        return TURN_RIGHT if closing_mps[RIGHT] > config.moving_closing_mps else TURN_LEFT
+    if abs(front_balance_m) > tie:
         return TURN_LEFT if front_balance_m < 0.0 else TURN_RIGHT
     if abs(d_m) > 0.05:
         return TURN_RIGHT if d_m > 0.0 else TURN_LEFT

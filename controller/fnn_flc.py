@@ -135,11 +135,7 @@ class _Cooperative:
         decision = self.arbiter.update(float(predicted[flc_mod.FRONT]) - own_travel_m, float(side_m))
         if decision.started:
             self._turn = flc_mod.choose_turn(
-                float(predicted[flc_mod.LEFT]),
-                float(predicted[flc_mod.RIGHT]),
-                scan.front_balance_m,
-                state.d_m,
-                self.flc_config.tie_m,
+                predicted, predictor.closing_mps, scan.front_balance_m, state.d_m, self.flc_config
             )
         w_unit = task.max_w_radps  # the FLC, the guard and the rule table command fractions of max_w
         if decision.behaviour == "avoid":
