@@ -92,11 +92,12 @@ def make_config(role: str, options: BusOptions):
     return conf
 
 
-def open_session(role: str, options: BusOptions, wait_s: float = 0.0):
+def open_session(role: str, options: BusOptions, wait_s: float = 0.0, give_up=None):
     """Open the participant's zenoh session, or raise TransportError with a one-line reason.
 
     A client (controller, orchestrator) retries for up to ``wait_s`` seconds while the plant is
-    not there yet; the plant does not retry (a taken port is an error to report).
+    not there yet, unless ``give_up()`` turns true; the plant does not retry (a taken port is an
+    error to report).
     """
     import time
 
@@ -108,7 +109,7 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0):
         try:
             return zenoh.open(conf)
         except Exception as err:
-            if role != "plant" and time.monotonic() < deadline:
+            if role != "plant" and time.monotonic() < deadline and not (give_up and give_up()):
                 time.sleep(0.1)
                 conf = make_config(role, options)
                 continue

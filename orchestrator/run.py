@@ -15,7 +15,7 @@ from typing import Any
 
 from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, SchemaError, decode, encode
 from bus_schemas.inbox import Inbox
-from bus_schemas.transport import BusOptions, open_session
+from bus_schemas.transport import BusOptions, TransportError, open_session
 from orchestrator.inspect import decode_all
 from orchestrator.metrics import summarize
 from orchestrator.procs import Children, free_loopback_port
@@ -107,23 +107,42 @@ class Host:
         self.broken = False  # a participant failed: the host serves no further episode
 
     def start(self) -> None:
-        cfg, run_id = self.cfg, self.run_id
-        bus = cfg.bus
-        if not cfg.attach:
+        cfg = self.cfg
+        if cfg.attach:
+            bus = BusOptions(connect=cfg.bus.connect, config_file=cfg.bus.config_file)
+            try:
+                self.session = open_session("orchestrator", bus, wait_s=cfg.wait_s)
+            except TransportError as err:
+                raise RunError(str(err)) from err
+        else:
+            self._spawn()
+        self._wait_for_participants()
+
+    def _spawn(self, attempts: int = 3) -> None:
+        """Start the plant on a free loopback port and the controller; a port taken in between is retried."""
+        cfg = self.cfg
+        common = ["--run-id", self.run_id, *_flag("--zenoh-config", cfg.bus.config_file)]
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for attempt in range(attempts):
             endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
-            bus = BusOptions(listen=(endpoint,), connect=(endpoint,), config_file=cfg.bus.config_file)
-            common = ["--run-id", run_id, *_flag("--zenoh-config", cfg.bus.config_file)]
-            self.log_dir.mkdir(parents=True, exist_ok=True)
-            self.children.start("plant", [*common, "--listen", bus.listen[0]], self.log_dir / "plant.log")
+            plant = self.children.start("plant", [*common, "--listen", endpoint], self.log_dir / "plant.log")
             self.children.start("controller", [
-                *common, "--connect", bus.connect[0], "--controller", cfg.controller,
+                *common, "--connect", endpoint, "--controller", cfg.controller,
                 "--options", json.dumps(cfg.controller_options),
             ], self.log_dir / "controller.log")
-        try:
-            self.session = open_session("orchestrator", BusOptions(connect=bus.connect, config_file=bus.config_file),
-                                        wait_s=cfg.wait_s)
-        except Exception as err:
-            raise RunError(f"{err}{_child_hint(self.children)}") from err
+            bus = BusOptions(connect=(endpoint,), config_file=cfg.bus.config_file)
+            try:
+                self.session = open_session("orchestrator", bus, wait_s=cfg.wait_s,
+                                            give_up=lambda p=plant: p.exited() is not None)
+                return
+            except TransportError as err:
+                self.children.stop_all()
+                if plant.exited() is None or attempt == attempts - 1:
+                    raise RunError(f"{err}{_child_hint(self.children)}") from err
+                self.children.items.clear()  # the port was taken after all: try another
+
+    def _wait_for_participants(self) -> None:
+        cfg, run_id = self.cfg, self.run_id
         keys = self.keys
         self.subs.append(self.session.declare_subscriber(keys.all, self.inbox.on_sample))
         self.subs.append(self.session.liveliness().declare_subscriber(keys.alive_all, self.inbox.on_alive,
@@ -138,8 +157,10 @@ class Host:
                     raise RunError(f"the {child.role} process exited with code {child.exited()} before the "
                                    f"episode started: {child.log_tail()}")
             if time.monotonic() > deadline:
-                missing = " and ".join(r for r, p in present.items() if not p)
-                hint = "" if not cfg.attach else f" (start it with: cosim-{missing.split()[0]} --run-id {run_id})"
+                absent = [r for r, p in present.items() if not p]
+                missing = " and ".join(absent)
+                hint = "" if not cfg.attach else " (start it with: " + "; ".join(
+                    f"cosim-{r} --run-id {run_id}" for r in absent) + ")"
                 raise RunError(f"{missing} did not appear on the bus within {cfg.wait_s:g} s{hint}")
             event = self.inbox.get(0.1)
             if event is not None and event.kind == "alive":
