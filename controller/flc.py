@@ -11,9 +11,9 @@ as in [7]" without giving them. This module fills the gap:
   The 27 rules use left, front and right; the rear group only makes the robot keep moving when an
   obstacle closes in from behind (see :func:`infer`) and keeps avoidance on (the arbiter).
 - Prediction (:class:`RangePredictor`): each group's clearance ``horizon_s`` (1 s) ahead, were the
-  robot to stop, from the obstacle's closing speed between consecutive readings (dt from the task):
-  hit points are placed in the world frame with the odometry pose, so the robot's own translation
-  and rotation cancel and only the obstacle's motion counts. The estimate is low-pass filtered
+  robot to stop, from the obstacle's closing speed between readings ``baseline_s`` (0.5 s) apart (dt
+  from the task): hit points are placed in the world frame with the odometry pose, so the robot's
+  own translation and rotation cancel and only the obstacle's motion counts. The estimate is low-pass filtered
   (time constant ``rate_time_constant_s``) and bounded by the robot's top speed (the paper's bound
   on obstacle speed); a jump larger than that bound allows is a different object entering or
   leaving the group and resets it. A robot that slows down or stops to turn therefore still sees an
@@ -38,6 +38,7 @@ as in [7]" without giving them. This module fills the gap:
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -102,7 +103,8 @@ class FlcConfig:
     medium_m: float = 0.6  # clearance fully MEDIUM here [m]
     far_m: float = 1.2  # clearance fully FAR above this [m]
     horizon_s: float = 1.0  # prediction horizon [s]
-    rate_time_constant_s: float = 0.3  # low-pass filter of the closing-speed estimate [s]
+    baseline_s: float = 0.5  # closing speeds compare readings this far apart [s]
+    rate_time_constant_s: float = 0.2  # low-pass filter of the closing-speed estimate [s]
     tie_m: float = 0.1  # sides closer than this in clearance count as equally free [m]
     moving_closing_mps: float = 0.05  # an obstacle closing in faster than this is moving [m/s]
 
@@ -113,6 +115,8 @@ class FlcConfig:
             raise FlcConfigError("need 0 <= near_m < medium_m < far_m")
         if min(self.horizon_s, self.rate_time_constant_s, self.tie_m, self.moving_closing_mps) < 0.0:
             raise FlcConfigError("need horizon_s, rate_time_constant_s, tie_m and moving_closing_mps >= 0")
+        if not self.baseline_s > 0.0:
+            raise FlcConfigError("need baseline_s > 0")
 
 
 def group_masks(
@@ -173,11 +177,13 @@ def scan_groups(
 class RangePredictor:
     """Each group's clearance ``horizon_s`` ahead if the robot stopped, from consecutive readings.
 
-    The previous step's hit points (world frame, from odometry) are seen from where the robot is now
-    and grouped by their bearing like the rays (sectors widened by one ray spacing); the obstacle's
-    closing speed in a group is how much nearer the group's nearest current hit is than the nearest
-    previous one. For a static scene both sample the same surface, so neither the robot's own
-    translation nor its rotation produce a closing speed; only an obstacle's motion does.
+    The hit points of a reading ``baseline_s`` ago (world frame, from odometry) are seen from where
+    the robot is now and grouped by their bearing like the rays (sectors widened by one ray
+    spacing); the obstacle's closing speed in a group is how much nearer the group's nearest current
+    hit is than the nearest earlier one, divided by the time between. For a static scene both sample
+    the same surface, so neither the robot's own translation nor its rotation produce a closing speed;
+    only an obstacle's motion does. The baseline (a few readings rather than one) keeps the error of
+    sampling a surface with a few rays small against the motion it measures.
     """
 
     def __init__(
@@ -192,17 +198,18 @@ class RangePredictor:
         self.max_obstacle_mps = max_obstacle_mps
         self.robot_radius_m = robot_radius_m
         self.config = config
+        self.lag_steps = max(1, round(config.baseline_s / dt_s))
         angles = np.sort(np.remainder(np.asarray(ray_angles_rad, dtype=float), 2.0 * math.pi))
         if angles.size > 1:
             gaps = np.diff(np.concatenate([angles, angles[:1] + 2.0 * math.pi]))
             self.margin_rad = float(np.median(gaps))
         else:
             self.margin_rad = 0.0
-        self._prev_hits: np.ndarray | None = None
+        self._history: deque[np.ndarray] = deque(maxlen=self.lag_steps)
         self._rate = np.zeros(N_GROUPS)
 
     def reset(self) -> None:
-        self._prev_hits = None
+        self._history.clear()
         self._rate = np.zeros(N_GROUPS)
 
     @property
@@ -214,10 +221,12 @@ class RangePredictor:
         """Take this step's scan at ``pose``; return the predicted clearances (never above the current)."""
         c = scan.clearance_m
         x, y, theta = pose
-        if self._prev_hits is not None:
+        if self._history:
+            earlier = self._history[0]
+            age_s = len(self._history) * self.dt_s
             before = np.full(N_GROUPS, np.nan)
-            if len(self._prev_hits):
-                dx, dy = self._prev_hits[:, 0] - x, self._prev_hits[:, 1] - y
+            if len(earlier):
+                dx, dy = earlier[:, 0] - x, earlier[:, 1] - y
                 dist = np.hypot(dx, dy) - self.robot_radius_m
                 masks = group_masks(np.arctan2(dy, dx) - theta, self.config, self.margin_rad)
                 for g in range(N_GROUPS):
@@ -225,11 +234,12 @@ class RangePredictor:
                         before[g] = dist[masks[g]].min()
             change = before - c  # > 0: the obstacle came nearer
             valid = np.isfinite(before) & (c < max_range_m - self.robot_radius_m)
-            jump = ~valid | (np.abs(change) > max(3.0 * self.max_obstacle_mps * self.dt_s, 0.05))
-            s = math.exp(-self.dt_s / self.config.rate_time_constant_s) if self.config.rate_time_constant_s else 0.0
-            sample = np.where(jump, 0.0, change / self.dt_s)
+            jump = ~valid | (np.abs(change) > 2.0 * self.max_obstacle_mps * age_s + 0.05)
+            tau = self.config.rate_time_constant_s
+            s = math.exp(-self.dt_s / tau) if tau > 0.0 else 0.0
+            sample = np.where(jump, 0.0, change / age_s)
             self._rate = np.where(jump, 0.0, s * self._rate + (1.0 - s) * sample)
-        self._prev_hits = scan.hits_xy.copy()
+        self._history.append(scan.hits_xy.copy())
         return np.maximum(c - self.closing_mps * self.config.horizon_s, 0.0)
 
 
