@@ -64,6 +64,8 @@ def _parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", default=None, metavar="DIR", help="where to write the figures (default: beside the log)")
 
     sub.add_parser("scenarios", help="list the built-in scenarios")
+    sub.add_parser("controllers", help="list the registered controllers")
+    sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train)", add_help=False)
     return parser
 
 
@@ -72,6 +74,11 @@ def _interrupt(_signum, _frame) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["train"]:  # its own options, parsed by the training command
+        from controller.train import main as train_main
+
+        return train_main(argv[1:])
     parser = _parser()
     args = parser.parse_args(argv)
     # Ctrl-C and a polite kill both end the run cleanly: children stopped, log and summary written
@@ -88,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
             return _plot(args)
         if args.command == "scenarios":
             return _scenarios()
+        if args.command == "controllers":
+            return _controllers()
     except CliError as err:
         print(f"cosim {args.command}: {err}", file=sys.stderr)
         return EXIT_USAGE
@@ -270,6 +279,15 @@ def _inspect(args: argparse.Namespace) -> int:
     for key, value in report["summary"].items():
         if key != "controller_params":
             print(f"  {key}: {value}")
+    return EXIT_OK
+
+
+def _controllers() -> int:
+    from controller.base import REGISTRY, make
+
+    for name, target in sorted(REGISTRY.items()):
+        doc = (type(make(name).inner).__doc__ or "").strip().splitlines()
+        print(f"{name:14s} {target:40s} {doc[0] if doc else ''}")
     return EXIT_OK
 
 
