@@ -8,6 +8,13 @@ stopped. Past the end of the last segment without having reached the goal it ste
 final point. Commands lie in [0, max_v] x [-max_w, max_w]; near the goal v is capped at
 ``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
 
+The arbiter gets the predicted front clearance minus the robot's own travel over the prediction
+horizon (v * horizon_s, so a faster robot starts avoiding earlier) and the nearer predicted side
+clearance (or the rear one, when an obstacle closes in from behind). The latched turn is chosen when
+avoidance starts (:func:`controller.flc.choose_turn`). Network outputs are fractions: v of the task's
+max_v; w of the task's max_w for the rule table, the guard and the FLC, and of the turn rate a
+trained network was trained with (its ``w_scale_radps``), clipped to the task's max_w.
+
 :class:`FnnFlc` uses the trained network (``controller/params/fnn_trained.json`` by default);
 :class:`Flc` the untrained one, which is exactly the rule table (Table I), the first baseline.
 
@@ -156,13 +163,15 @@ class _Cooperative:
         return Action(float(v), float(w), decision.behaviour)
 
     def params(self) -> dict[str, Any]:
+        """Options and network as given (``min_dwell_steps`` None: ceil(min_dwell_s / dt) at reset)."""
         return {
             "controller": self.name,
             "params_file": self.source,
             "guard_angle_rad": self.guard_angle_rad,
             "reach_radius_m": self.reach_radius_m,
+            "min_dwell_steps": self.min_dwell_steps,
             "min_dwell_s": self.min_dwell_s,
-            "arbiter": dict(vars(self.arbiter.config)),
+            "arbiter": {k: getattr(self.arbiter_config, k) for k in _ARBITER_KEYS},
             "flc": dict(vars(self.flc_config)),
             "network": fnn.to_dict(self.network),
         }

@@ -6,14 +6,16 @@ weight, with ``E = (V - P)^2 / 2`` summed over the two outputs and averaged over
 M = 0.95, eps = 0.05. Widths are kept at their floors and centres inside their universes.
 
 The paper never defines the expected signal V. This module uses option A of the design notes:
-V comes from a stable kinematic path-following law, a line-of-sight (approach-angle) law with
-heading feedback and the feedforward of the desired angle's rate (:func:`expert_command`), evaluated
+V comes from a stable kinematic path-following law, a saturated line-of-sight (approach-angle) law
+with heading feedback and the feedforward of the desired angle's rate (:func:`expert_command`), evaluated
 on the states the robot really visits in closed loop, DAgger-style: epoch 0 rolls out the expert,
 each later epoch rolls out a per-step mixture that hands ever more of the steps to the network being
 trained (probability 1 - beta^epoch), and the visited states are aggregated with the expert's labels.
 Rollouts use the unicycle of eq. (1) with the robot's speed and acceleration limits
 (:mod:`controller.kinematic`) on a straight path, from random offsets and headings (also facing
-away). Everything is seeded: the same seed gives a byte-identical parameter file.
+away). The trained file records the turn rate its w output was normalised by (``w_scale_radps``),
+so the controller keeps the trained gains on a robot with another max_w. Everything is seeded: the
+same seed gives a byte-identical parameter file (parameters are written to 12 significant digits).
 
 Usage: ``python -m controller.train [--seed N] [--epochs N] [--out FILE]``.
 """
@@ -89,11 +91,14 @@ def training_task() -> Task:
 def expert_command(
     err_d_m: np.ndarray, err_theta_rad: np.ndarray, params: fnn.FnnParams, task: Task, config: TrainConfig
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The target V: a line-of-sight law on the network's (clipped) inputs, normalised like its outputs.
+    """The target V: an approach-angle law on the network's (clipped) inputs, normalised like its
+    outputs (w by the training robot's max_w, v by its max_v).
 
-    Desired approach angle ``Theta_d = atan(D / Delta)``; ``e = Theta - Theta_d``;
-    ``v = max_v * max(cos e, 0)``; ``w = k * e + v * Delta * sin(Theta) / (Delta^2 + D^2)`` (the second
-    term cancels the rate of Theta_d on a straight path, so ``e' = -k e`` until w saturates).
+    Desired approach angle ``Theta_d = A * tanh(D / Delta)`` (a line-of-sight law that saturates at
+    A = ``approach_max_rad``); ``e = Theta - Theta_d``; ``v = max_v * max(cos e, 0)``;
+    ``w = k * e + v * sin(Theta) * dTheta_d/dD``. The second term cancels the rate of Theta_d on a
+    straight path (there ``D' = -v sin(Theta)`` and ``Theta' = -w``), so ``e' = -k e`` until w
+    saturates, and on ``e = 0`` the distance decays as ``D' = -v sin(Theta_d(D))``.
     """
     d = np.clip(err_d_m, -params.d_max_m, params.d_max_m)
     th = np.clip(err_theta_rad, -params.theta_max_rad, params.theta_max_rad)
@@ -202,6 +207,8 @@ def train(
         d_vis, h_vis = rollout(mixed, starts, task, cfg.rollout_steps)
         keep = np.abs(h_vis) <= cfg.guard_angle_rad
         err_d, err_t = fnn.network_inputs(d_vis[keep], h_vis[keep])
+        # the law is odd (w) and even (v) under (D, Theta) -> (-D, -Theta): add the mirrored states
+        err_d, err_t = np.concatenate([err_d, -err_d]), np.concatenate([err_t, -err_t])
         n_uniform = int(round(cfg.uniform_fraction / (1.0 - cfg.uniform_fraction) * err_d.size))
         data_d += [err_d, rng.uniform(-params.d_max_m, params.d_max_m, n_uniform)]
         data_t += [err_t, rng.uniform(-params.theta_max_rad, params.theta_max_rad, n_uniform)]
