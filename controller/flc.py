@@ -39,8 +39,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -54,7 +55,7 @@ LATCHED = "T"
 
 # (left, front, right) -> (w, v). w is (direction, magnitude): direction +1 left, -1 right,
 # 0 straight, "T" the latched direction; magnitude and v are fractions of max_w and max_v.
-RULES: dict[tuple[str, str, str], tuple[tuple[int | str, float], float]] = {
+RULES: Mapping[tuple[str, str, str], tuple[tuple[int | str, float], float]] = MappingProxyType({
     # front NEAR: stop and rotate in the latched direction (rotating in place never hits anything)
     ("N", "N", "N"): ((LATCHED, 1.0), 0.0),
     ("N", "N", "M"): ((LATCHED, 1.0), 0.0),
@@ -85,7 +86,7 @@ RULES: dict[tuple[str, str, str], tuple[tuple[int | str, float], float]] = {
     ("F", "F", "N"): ((TURN_LEFT, 0.5), 0.8),
     ("F", "F", "M"): ((0, 0.0), 0.9),
     ("F", "F", "F"): ((0, 0.0), 1.0),
-}
+})
 REAR_NEAR_V = 1.0  # extra rule: rear NEAR -> v at least this (fraction of max_v), weighted by mu
 
 

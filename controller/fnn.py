@@ -33,6 +33,7 @@ import json
 import math
 import os
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -47,7 +48,9 @@ W_CONSEQUENT = (-1.0, -0.5, 0.0, 0.5, 1.0)  # normalised w of the labels NB..PB 
 V_STOP, V_SLOW, V_FAST = 0.0, 0.5, 1.0  # normalised v of the labels [max_v]
 NEIGHBOUR_MEMBERSHIP = 1.0 / 16.0  # initial membership of a set at its neighbour's centre
 ARRAY_FIELDS = ("c_d", "delta_d", "c_theta", "delta_theta", "w_w", "w_v")
-_SHAPES = {"c_d": (5,), "delta_d": (5,), "c_theta": (5,), "delta_theta": (5,), "w_w": (5, 5), "w_v": (5, 5)}
+_SHAPES = MappingProxyType(
+    {"c_d": (5,), "delta_d": (5,), "c_theta": (5,), "delta_theta": (5,), "w_w": (5, 5), "w_v": (5, 5)}
+)
 
 
 class FnnParamsError(ControllerError):
