@@ -5,8 +5,8 @@ Avoidance takes over when a predicted clearance falls below an activation distan
 have their own); it is released only when every clearance has stayed above a larger release
 distance (hysteresis) for ``min_dwell_steps`` consecutive steps (dwell), during which the avoidance
 behaviour keeps driving the robot on, past the obstacle. Activation is never delayed: safety first,
-so the dwell applies to the release only. Each decision names the
-behaviour that produces the command.
+so the dwell applies to the release only. Each decision names the behaviour that produces the
+command ("avoid" or "track").
 """
 
 from __future__ import annotations

@@ -13,10 +13,10 @@ as in [7]" without giving them. This module fills the gap:
 - Prediction (:class:`RangePredictor`): each group's clearance ``horizon_s`` (1 s) ahead, were the
   robot to stop, from the obstacle's closing speed between readings ``baseline_s`` (0.5 s) apart (dt
   from the task): hit points are placed in the world frame with the odometry pose, so the robot's
-  own translation and rotation cancel and only the obstacle's motion counts. The estimate is low-pass filtered
-  (time constant ``rate_time_constant_s``) and bounded by the robot's top speed (the paper's bound
-  on obstacle speed); a jump larger than that bound allows is a different object entering or
-  leaving the group and resets it. A robot that slows down or stops to turn therefore still sees an
+  own translation and rotation cancel and only the obstacle's motion counts. The estimate is
+  low-pass filtered (time constant ``rate_time_constant_s``) and bounded by the robot's top speed
+  (the paper's bound on obstacle speed); a jump larger than that bound allows is a different object
+  entering or leaving the group and resets it. A robot that slows down or stops to turn therefore still sees an
   obstacle coming at it.
 - Fuzzy sets over a clearance (piecewise linear, a partition of unity): NEAR is 1 below ``near_m``
   and 0 above ``medium_m``; MEDIUM peaks at ``medium_m`` and is 0 below ``near_m`` and above
