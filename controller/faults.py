@@ -15,7 +15,7 @@ from controller.base import Action, ControllerError, make
 
 
 class Delayed:
-    def __init__(self, inner: str = "pure_pursuit", delay_s: float = 0.02, every: int = 1,
+    def __init__(self, inner: str = "fnn_flc", delay_s: float = 0.02, every: int = 1,
                  options: dict[str, Any] | None = None) -> None:
         if delay_s < 0 or every < 1:
             raise ControllerError("delay_s must be >= 0 and every >= 1")
@@ -35,7 +35,7 @@ class Delayed:
 
 
 class Crashing:
-    def __init__(self, inner: str = "pure_pursuit", at_step: int = 10) -> None:
+    def __init__(self, inner: str = "fnn_flc", at_step: int = 10) -> None:
         self.inner = make(inner)
         self.at_step = at_step
 

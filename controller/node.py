@@ -87,8 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cosim-controller", description="Serve a controller of a run on the bus.")
     parser.add_argument("--run-id", required=True, help="the run's id; every key is under cosim/<run-id>/")
     parser.add_argument(
-        "--controller", default="pure_pursuit",
-        help=f"controller alias ({', '.join(sorted(REGISTRY))}) or 'package.module:Class' (default pure_pursuit)",
+        "--controller", default="fnn_flc",
+        help=f"controller alias ({', '.join(sorted(REGISTRY))}) or 'package.module:Class' (default fnn_flc)",
     )
     parser.add_argument("--options", default="{}", metavar="JSON", help="keyword options of the controller, as JSON")
     parser.add_argument("--wait-s", type=float, default=30.0, help="how long to wait for the plant (default 30)")

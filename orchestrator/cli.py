@@ -26,8 +26,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run one episode end to end and log it")
-    run.add_argument("--scenario", default="straight", help="built-in scenario name or a TOML file (default straight)")
-    run.add_argument("--controller", default="pure_pursuit", help="controller alias or 'package.module:Class'")
+    run.add_argument("--scenario", default="fig4_static", help="built-in scenario or a TOML file (default fig4_static)")
+    run.add_argument("--controller", default="fnn_flc", help="alias or 'package.module:Class' (default fnn_flc)")
     run.add_argument("--controller-options", default="{}", metavar="JSON", help="controller keyword options as JSON")
     run.add_argument("--seed", type=int, default=0, help="the run seed (default 0)")
     run.add_argument("--dynamics", choices=("kinematic", "wheeled"), default=None,
@@ -217,11 +217,11 @@ def _batch(args: argparse.Namespace) -> int:
     from plant.scenario import ScenarioError
 
     try:
-        scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or ["straight"])]
+        scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or ["fig4_static"])]
         seeds = parse_seeds(args.seeds)
     except (ScenarioError, ValueError) as err:
         raise CliError(str(err)) from err
-    controllers = args.controller or ["pure_pursuit"]
+    controllers = args.controller or ["fnn_flc"]
     for name in controllers:
         try:
             make(name)

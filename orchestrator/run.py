@@ -33,7 +33,7 @@ class RunError(Exception):
 @dataclass(frozen=True)
 class RunConfig:
     scenario: Scenario
-    controller: str = "pure_pursuit"
+    controller: str = "fnn_flc"
     controller_options: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
     out_dir: Path = Path("runs/latest")

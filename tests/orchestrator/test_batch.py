@@ -18,7 +18,7 @@ def test_parse_seeds():
 
 def test_batch_table_lists_rates_and_failed_seeds(tmp_path):
     out = tmp_path / "batch"
-    done = cosim("batch", "--seeds", "0-1", "--controller", "pure_pursuit", "--controller",
+    done = cosim("batch", "--scenario", "straight", "--seeds", "0-1", "--controller", "pure_pursuit", "--controller",
                  "controller.faults:Crashing", "--jobs", "2", "--out", str(out), "--quiet")
     assert done.returncode == 1, done.stderr  # the crashing controller's episodes are aborted
     report = json.loads((out / "batch.json").read_text())

@@ -43,7 +43,7 @@ def test_full_episode_reaches_the_goal_and_logs_every_step(tmp_path):
         assert key in summary, key
     assert summary["outcome"] == "reached" and summary["time_to_goal_s"] == summary["sim_time_s"]
     assert summary["config"]["scenario"]["name"] == "straight"
-    assert summary["config"]["controller"]["params"]["name"] == "pure_pursuit"
+    assert summary["controller"] == "fnn_flc" and summary["config"]["controller"]["params"]  # the default
     n = summary["steps"]
     assert n > 50
     msgs = [(topic, decode(payload)) for topic, payload in _log(out)]
