@@ -4,7 +4,7 @@ Loaded from TOML files (``cosim run --scenario FILE``) or by name from the built
 ``plant/scenarios/``. Every key is validated on load; an error names the file, the key and the fix.
 The fully resolved scenario travels in the ``reset`` message as a plain map (:meth:`Scenario.to_dict`)
 and is validated again by the plant (:meth:`Scenario.from_dict`), so a run is reproducible from its
-log alone. plant/SCENARIOS.md documents every key.
+log alone. README.md (section Scenarios) documents every key.
 """
 
 from __future__ import annotations

@@ -166,10 +166,11 @@ def test_a_file_copied_from_a_builtin_can_switch_to_wheeled(tmp_path):
 def _doc() -> str:
     from tests.helpers import REPO
 
-    return (REPO / "plant" / "SCENARIOS.md").read_text()
+    """The README's Scenarios section, the reference for the file format."""
+    return (REPO / "README.md").read_text().split("\n## Scenarios\n", 1)[1].split("\n## ", 1)[0]
 
 
-def test_scenarios_md_documents_every_key():
+def test_readme_documents_every_scenario_key():
     import dataclasses
 
     from plant.scenario import MovingObstacle, StaticObstacle
