@@ -147,6 +147,7 @@ def table(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "min_clearance_m": min((r["min_clearance_m"] for r in rs if r.get("min_clearance_m") is not None),
                                    default=None),
             "time_to_goal_s": mean("time_to_goal_s", reached),
+            "rejoin_time_s": mean("rejoin_time_s"),
             "failed_seeds": sorted(r["seed"] for r in rs if r["outcome"] != "reached"),
         })
     return rows
@@ -155,6 +156,7 @@ def table(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def format_table(rows: list[dict[str, Any]]) -> str:
     head = (f"{'scenario':16s} {'controller':24s} {'n':>4s} {'success':>8s} {'collide':>8s} {'timeout':>8s} "
             f"{'abort':>6s} {'d_rms[m]':>9s} {'d_max[m]':>9s} {'th_rms':>7s} {'clear[m]':>9s} {'t_goal[s]':>9s}"
+            f" {'rejoin[s]':>9s}"
             "  failed seeds")
     lines = [head, "-" * len(head)]
 
@@ -167,6 +169,6 @@ def format_table(rows: list[dict[str, Any]]) -> str:
             f"{r['scenario']:16s} {r['controller']:24s} {r['episodes']:4d} {r['success']:8.0%} {r['collision']:8.0%} "
             f"{r['timeout']:8.0%} {r['aborted']:6.0%} {f(r['cross_track_rms_m'], '9.3f')} "
             f"{f(r['cross_track_max_m'], '9.3f')} {f(r['heading_rms_rad'], '7.3f')} {f(r['min_clearance_m'], '9.2f')} "
-            f"{f(r['time_to_goal_s'], '9.1f')}  {failed}"
+            f"{f(r['time_to_goal_s'], '9.1f')} {f(r['rejoin_time_s'], '9.1f')}  {failed}"
         )
     return "\n".join(lines)

@@ -13,6 +13,7 @@ from typing import Any
 from bus_schemas import Command, End, Ready, Reset, StepRecord, World
 
 DANGER_DISTANCE_M = 0.1  # time closer than this to an obstacle is reported
+REJOIN_TOL_M = 0.1  # back on the path after a detour: |cross-track| within this
 
 
 def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None = None) -> dict[str, Any]:
@@ -60,6 +61,8 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     behaviours = [cmds[k].behaviour for k in sorted(cmds)]
     switches = sum(1 for a, b in zip(behaviours, behaviours[1:], strict=False) if a != b)
     effort = sum(c.v_mps**2 + c.w_radps**2 for c in cmds.values()) * dt
+    rejoin = _rejoin_times([abs(r.cross_track_m) for r in records], [cmds[r.k].behaviour if r.k in cmds else None
+                                                                       for r in records], dt)
     ref_length = None
     if world is not None:
         path = world.config["path"]["vertices"]
@@ -79,12 +82,32 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
         "heading_rms_rad": _rms(h),
         "path_length_m": length,
         "path_length_ratio": length / ref_length if ref_length else None,
+        "cross_track_ise_m2s": sum(x * x for x in d[:-1]) * dt if d else None,
+        "detours": len(rejoin),
+        "rejoin_time_s": sum(rejoin) / len(rejoin) if rejoin else None,
         "behaviour_switches": switches,
         "behaviour_steps": {b: behaviours.count(b) for b in sorted(set(behaviours))},
         "control_effort": effort,
         "controller": ready.controller if ready else None,
         "controller_params": ready.params if ready else None,
     }
+
+
+def _rejoin_times(abs_d: list[float], behaviour: list[str | None], dt: float) -> list[float]:
+    """For each stretch of avoidance: time from its end to the first step back within REJOIN_TOL_M
+    of the path (stretches never followed by a rejoin are left out)."""
+    out, k = [], 0
+    while k < len(behaviour):
+        if behaviour[k] == "avoid":
+            end = k
+            while end < len(behaviour) and behaviour[end] == "avoid":
+                end += 1
+            back = next((j for j in range(end, len(abs_d)) if abs_d[j] < REJOIN_TOL_M), None)
+            if back is not None and end < len(behaviour):
+                out.append((back - end) * dt)
+            k = end
+        k += 1
+    return out
 
 
 def _rms(values: list[float]) -> float | None:
