@@ -31,7 +31,7 @@ def test_errors_rejoin_and_effort_from_the_messages():
     assert s["behaviour_switches"] == 2 and s["behaviour_steps"] == {"avoid": 2, "track": 5}
     assert s["control_effort"] == pytest.approx(7 * (1.0 + 0.25) * 0.1)
     assert s["min_clearance_m"] == pytest.approx(1.0 - 0.7)
-    assert s["path_length_m"] == pytest.approx(sum(math.hypot(0.1, b - a) for a, b in zip(ds, ds[1:])))
+    assert s["path_length_m"] == pytest.approx(sum(math.hypot(0.1, b - a) for a, b in zip(ds, ds[1:], strict=False)))
 
 
 def test_no_time_to_goal_unless_reached_and_late_messages_of_other_episodes_are_ignored():
