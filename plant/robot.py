@@ -159,6 +159,17 @@ class KinematicRobot:
         self._depth = depth
         return depth > PENETRATION_TOL_M
 
+    def drive_clear(self, v: float, w: float, h: float) -> None:
+        """A substep known to stay clear of everything (the caller checked the clearance):
+        the same integration as :meth:`substep`, without placing the body or asking pybullet."""
+        self.v, self.w = v, w
+        self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, v, w, h)
+
+    def settle(self) -> None:
+        """Place the body after a run of :meth:`drive_clear` substeps."""
+        self._place()
+        self._depth = 0.0
+
     def refresh(self) -> None:
         """Re-measure the penetration after other bodies moved."""
         self._depth = self.penetration()

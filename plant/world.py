@@ -34,6 +34,7 @@ from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError, cross_pat
 __all__ = ["World", "Obstacle", "RobotState", "ray_angles", "unicycle_step", "CLEARANCE_CAP_M"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
+CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
 _PLACEMENT_TRIES = 2000
 
 
@@ -324,6 +325,25 @@ class World:
             self.body.refresh()
         dv, dw = r.max_acc_v_mps2 * h, r.max_acc_w_radps2 * h
         kinematic = isinstance(self.body, KinematicRobot)
+        if kinematic and not hit and self.min_clearance() > r.max_v_mps * self.dt + CLEAR_MARGIN_M:
+            # Nothing is within reach this period (the movers have already moved): no substep can
+            # touch anything, so skip asking pybullet at every substep. Same arithmetic, same result.
+            for _ in range(self.substeps):
+                self._v_ref += min(max(v_cmd - self._v_ref, -dv), dv)
+                self._w_ref += min(max(w_cmd - self._w_ref, -dw), dw)
+                self.body.drive_clear(self._v_ref, self._w_ref, h)
+            self.body.settle()
+        else:
+            hit = self._substeps(v_cmd, w_cmd, dv, dw, kinematic) or hit
+        self.k += 1
+        if hit:
+            self.collisions += 1
+        self.collided_last = hit
+        self._truth = self.body.truth()
+        self._odom = self._odometry()
+
+    def _substeps(self, v_cmd: float, w_cmd: float, dv: float, dw: float, kinematic: bool) -> bool:
+        hit, h = False, self.h
         for _ in range(self.substeps):
             self._v_ref += min(max(v_cmd - self._v_ref, -dv), dv)
             self._w_ref += min(max(w_cmd - self._w_ref, -dw), dw)
@@ -331,12 +351,7 @@ class World:
                 hit = True
                 if kinematic:
                     self._v_ref = self.body.v  # a blocked kinematic body stops
-        self.k += 1
-        if hit:
-            self.collisions += 1
-        self.collided_last = hit
-        self._truth = self.body.truth()
-        self._odom = self._odometry()
+        return hit
 
     def stop(self) -> None:
         """Stop the robot where it is (v = w = 0)."""
