@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from bus_schemas import Observation, Task
-from controller.base import Action
+from controller.base import Action, ControllerError
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,11 @@ class PurePursuitParams:
     slow_distance_m: float = 1.0  # free distance where slowing starts
     approach_distance_m: float = 1.0  # distance to the goal where slowing starts
     min_approach_speed_mps: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ControllerError(f"pure_pursuit option {name} must be a finite number >= 0, got {value!r}")
 
 
 class PurePursuit:

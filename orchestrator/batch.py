@@ -12,6 +12,7 @@ participant failed is replaced before the next episode.
 from __future__ import annotations
 
 import json
+import re
 import statistics
 import threading
 from dataclasses import dataclass, replace
@@ -21,6 +22,8 @@ from typing import Any
 from orchestrator.run import Host, RunConfig, RunError
 from plant.scenario import Scenario
 
+_SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+
 
 @dataclass(frozen=True)
 class Episode:
@@ -28,9 +31,10 @@ class Episode:
     controller: str
     seed: int
 
-    @property
-    def label(self) -> str:
-        return f"{self.scenario.name}__{self.controller.replace(':', '.')}__seed{self.seed}"
+    def label(self, index: int) -> str:
+        """The episode's directory name: unique in the batch (its index) and safe as a path."""
+        name = _SAFE.sub("_", f"{self.scenario.name}__{self.controller}__seed{self.seed}")
+        return f"{index:04d}_{name}"
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -46,8 +50,10 @@ def parse_seeds(text: str) -> list[int]:
             b = int(hi) if sep else a
         except ValueError as err:
             raise ValueError(f"seeds {text!r}: use ranges and lists like 0-9 or 1,5,7") from err
-        if a < 0 or b < a:
-            raise ValueError(f"seeds {text!r}: a range must go up from a seed >= 0, like 0-9")
+        if a < 0 or b < a or b > 2**63 - 1:
+            raise ValueError(f"seeds {text!r}: seeds are 0 .. 2**63 - 1 and a range goes up, like 0-9")
+        if b - a >= 1_000_000:
+            raise ValueError(f"seeds {text!r}: more than a million seeds in one range")
         seeds.update(range(a, b + 1))
     if not seeds:
         raise ValueError("no seeds given: use e.g. --seeds 0-9")
@@ -85,14 +91,21 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
                         host = Host(cfg, out / "hosts" / f"{ep.controller.replace(':', '.')}-{index}", cancel)
                         hosts[ep.controller] = host
                         host.start()
-                    summary = host.episode(ep.scenario, ep.seed, out / ep.label)
-                except (RunError, KeyboardInterrupt) as err:
+                    summary = host.episode(ep.scenario, ep.seed, out / ep.label(index))
+                except Exception as err:  # recorded as an aborted episode, never a lost one
                     if host is not None:
                         host.broken = True
-                    summary = {"outcome": "aborted", "reason": str(err) or "interrupted",
+                    reason = str(err) if isinstance(err, RunError) else (
+                        f"orchestrator error: {type(err).__name__}: {err}")
+                    summary = {"outcome": "aborted", "reason": reason,
                                "scenario": ep.scenario.name, "controller": ep.controller, "seed": ep.seed}
+                except KeyboardInterrupt:
+                    if host is not None:
+                        host.broken = True
+                    summary = {"outcome": "aborted", "reason": "interrupted", "scenario": ep.scenario.name,
+                               "controller": ep.controller, "seed": ep.seed}
                 with lock:
-                    results[index] = {**summary, "dir": str(out / ep.label)}
+                    results[index] = {**summary, "dir": str(out / ep.label(index))}
                     if bar is not None:
                         bar.update(1)
         finally:

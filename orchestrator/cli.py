@@ -107,6 +107,35 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_USAGE
 
 
+def _check_controller(name: str, options: dict) -> None:
+    """Build the controller once here, and check that its parameters can go on the bus."""
+    from bus_schemas import Ready, SchemaError, encode
+    from controller.base import ControllerError, make
+
+    try:
+        params = make(name, options).params()
+        encode(Ready("check", 0, 0, name, params))
+    except ControllerError as err:
+        raise CliError(str(err)) from err
+    except SchemaError as err:
+        raise CliError(f"controller {name!r} with these options has parameters the bus cannot carry: {err}") from err
+    except (TypeError, ValueError) as err:
+        raise CliError(f"bad options for controller {name!r}: {err}") from err
+
+
+def _check_common(args: argparse.Namespace) -> None:
+    """The numeric flags run and batch share, within what the protocol carries."""
+    import math
+
+    if not (math.isfinite(args.step_timeout) and 0 < args.step_timeout <= 3600):
+        raise CliError("--step-timeout must be a number of seconds in (0, 3600]")
+    if hasattr(args, "seed") and not 0 <= args.seed <= 2**63 - 1:
+        raise CliError("--seed must be in 0 .. 2**63 - 1")
+    wait = getattr(args, "wait", 1.0)
+    if not (math.isfinite(wait) and wait > 0):
+        raise CliError("--wait must be a positive number of seconds")
+
+
 def _out_dir(path: Path) -> Path:
     """The output directory, created now, so that an unusable one is a usage error, not a crash."""
     try:
@@ -139,7 +168,6 @@ def _json_object(text: str, flag: str) -> dict:
 
 def _run(args: argparse.Namespace) -> int:
     from bus_schemas import validate_run_id
-    from controller.base import ControllerError, make
     from orchestrator.run import INTERRUPTED_REASON, RunConfig, RunError, new_run_id, run
     from plant.scenario import ScenarioError
 
@@ -148,16 +176,13 @@ def _run(args: argparse.Namespace) -> int:
     except ScenarioError as err:
         raise CliError(str(err)) from err
     options = _json_object(args.controller_options, "--controller-options")
-    try:
-        make(args.controller, options)  # fail here, not in a child process
-    except ControllerError as err:
-        raise CliError(str(err)) from err
-    if args.step_timeout <= 0:
-        raise CliError("--step-timeout must be > 0 seconds")
-    if args.seed < 0:
-        raise CliError("--seed must be >= 0")
+    if not args.attach:
+        _check_controller(args.controller, options)  # fail here, not in a child process
+    _check_common(args)
     if args.attach and not args.run_id:
         raise CliError("--attach needs --run-id, the id the plant and the controller were started with")
+    if not args.attach and (args.listen or args.connect):
+        raise CliError("--listen and --connect are for --attach (cosim run picks a loopback port for what it starts)")
     run_id = args.run_id or new_run_id()
     try:
         validate_run_id(run_id)
@@ -211,7 +236,6 @@ def _one_line(s: dict, out: Path) -> str:
 def _batch(args: argparse.Namespace) -> int:
     import time
 
-    from controller.base import ControllerError, make
     from orchestrator.batch import Episode, format_table, parse_seeds, run_batch
     from orchestrator.run import RunConfig
     from plant.scenario import ScenarioError
@@ -223,14 +247,10 @@ def _batch(args: argparse.Namespace) -> int:
         raise CliError(str(err)) from err
     controllers = args.controller or ["fnn_flc"]
     for name in controllers:
-        try:
-            make(name)
-        except ControllerError as err:
-            raise CliError(str(err)) from err
+        _check_controller(name, {})
     if args.jobs < 1:
         raise CliError("--jobs must be >= 1")
-    if args.step_timeout <= 0:
-        raise CliError("--step-timeout must be > 0 seconds")
+    _check_common(args)
     out = _out_dir(Path(args.out) if args.out else Path("runs") / f"batch-{time.strftime('%Y%m%d-%H%M%S')}")
     episodes = [Episode(sc, c, seed) for sc in scenarios for c in controllers for seed in seeds]
     base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
@@ -250,8 +270,9 @@ def _plot(args: argparse.Namespace) -> int:
     from orchestrator.recorder import LogError
 
     path = _log_path(args.log)
+    out = _out_dir(Path(args.out)) if args.out else path.parent
     try:
-        written = plot_run(path, Path(args.out) if args.out else path.parent)
+        written = plot_run(path, out)
     except LogError as err:
         raise CliError(str(err)) from err
     for p in written:

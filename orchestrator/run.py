@@ -136,9 +136,11 @@ class Host:
                                             give_up=lambda p=plant: p.exited() is not None)
                 return
             except TransportError as err:
+                port_taken = plant.exited() is not None and "cannot listen" in plant.log_tail(5)
+                hint = _child_hint(self.children)
                 self.children.stop_all()
-                if plant.exited() is None or attempt == attempts - 1:
-                    raise RunError(f"{err}{_child_hint(self.children)}") from err
+                if not port_taken or attempt == attempts - 1:
+                    raise RunError(f"{err}{hint}") from err
                 self.children.items.clear()  # the port was taken after all: try another
 
     def _wait_for_participants(self) -> None:

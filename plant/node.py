@@ -121,7 +121,10 @@ class PlantNode:
             except ScenarioError as err:
                 raise Abort(f"plant rejected the scenario: {err}") from err
             world, dt = self.world, scenario.sim.control_dt_s
-            self._start(reset, scenario)
+            try:
+                self._start(reset, scenario)
+            except SchemaError as err:  # a world the protocol cannot describe: end the episode, keep serving
+                raise Abort(f"plant cannot describe this world on the bus: {err}") from err
             while True:
                 t = k * dt  # simulated time is k * dt, never accumulated
                 outcome, reason = self._judge(reset, scenario, k, t)

@@ -370,7 +370,25 @@ def _check_object(obj: Any, source: str, prefix: str) -> None:
         _check_scenario(obj, source)
 
 
+MAX_CONTROL_DT_S = 10.0  # what the task message carries (bus_schemas.Task.dt_s)
+MAX_PATH_POINTS = 100_000  # bus_schemas.Task.path
+MAX_OBSTACLES = 10_000  # bus_schemas.World.obstacles
+
+
 def _check_scenario(obj: Scenario, source: str) -> None:
+    if obj.sim.control_dt_s > MAX_CONTROL_DT_S:
+        raise _fail(source, "sim.control_dt_s", f"must be <= {MAX_CONTROL_DT_S:g} s, got {obj.sim.control_dt_s}")
+    points = 1 + sum(
+        math.ceil(math.dist(a, b) / obj.path.spacing_m - 1e-9)
+        for a, b in zip(obj.path.vertices[:-1], obj.path.vertices[1:], strict=True)
+    )
+    if points > MAX_PATH_POINTS:
+        raise _fail(source, "path.spacing_m",
+                    f"makes {points} path points, more than {MAX_PATH_POINTS}; use a larger spacing")
+    count = len(obj.static) + obj.random_static.count + len(obj.moving) + obj.random_moving.count
+    if count > MAX_OBSTACLES:
+        raise _fail(source, "random_static.count",
+                    f"the scenario asks for {count} obstacles, more than {MAX_OBSTACLES}")
     """Checks across tables."""
     sub = obj.sim.control_dt_s * obj.sim.physics_hz
     if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
@@ -509,7 +527,14 @@ def load(name_or_file: str) -> Scenario:
     elif path.suffix == ".toml" or path.exists():
         if not path.is_file():
             raise ScenarioError(f"scenario file {path} does not exist")
-        text, source = path.read_text(), str(path)
+        try:
+            text, source = path.read_text(encoding="utf-8"), str(path)
+        except UnicodeDecodeError as err:
+            raise ScenarioError(
+                f"scenario file {path} is not UTF-8 text (TOML): {err.reason} at byte {err.start}"
+            ) from err
+        except OSError as err:
+            raise ScenarioError(f"cannot read scenario file {path}: {err.strerror}") from err
     else:
         raise ScenarioError(
             f"unknown scenario {name_or_file!r}: use one of {', '.join(builtin_names())} or a .toml file"
