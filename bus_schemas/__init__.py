@@ -10,6 +10,7 @@ from bus_schemas.codec import SCHEMA_VERSION, SchemaError, decode, encode
 from bus_schemas.keys import Keys, validate_run_id
 from bus_schemas.messages import (
     MESSAGE_TYPES,
+    READY_TIMEOUT_MIN_S,
     Command,
     End,
     Observation,
@@ -22,6 +23,7 @@ from bus_schemas.messages import (
 
 __all__ = [
     "MESSAGE_TYPES",
+    "READY_TIMEOUT_MIN_S",
     "SCHEMA_VERSION",
     "Command",
     "End",

@@ -186,7 +186,16 @@ def encode(message: Any) -> bytes:
     if MESSAGE_TYPES.get(getattr(cls, "TYPE", None)) is not cls:
         raise SchemaError(f"not a bus message: {cls.__name__}")
     fields = _validated(cls, {f.name: getattr(message, f.name) for f in dataclasses.fields(cls)})
+    _cross_check(message)
     return msgpack.packb({"v": SCHEMA_VERSION, "type": cls.TYPE, **fields}, use_bin_type=True)
+
+
+def _cross_check(message: Any) -> Any:
+    check = getattr(message, "problems", None)
+    problem = check() if check is not None else None
+    if problem:
+        raise SchemaError(problem)
+    return message
 
 
 def decode(payload: bytes, expect: type | None = None) -> Any:
@@ -200,7 +209,7 @@ def decode(payload: bytes, expect: type | None = None) -> Any:
     if not isinstance(raw, dict):
         raise SchemaError(f"a message must be a msgpack map, got {type(raw).__name__}")
     version = raw.pop("v", None)
-    if version != SCHEMA_VERSION:
+    if type(version) is not int or version != SCHEMA_VERSION:
         raise SchemaError(f"schema version {version!r} is not supported (this build speaks {SCHEMA_VERSION})")
     kind = raw.pop("type", None)
     cls = MESSAGE_TYPES.get(kind) if isinstance(kind, str) else None
@@ -208,4 +217,4 @@ def decode(payload: bytes, expect: type | None = None) -> Any:
         raise SchemaError(f"unknown message type {kind!r}")
     if expect is not None and cls is not expect:
         raise SchemaError(f"expected a {expect.TYPE} message, got {kind}")
-    return cls(**_validated(cls, raw))
+    return _cross_check(cls(**_validated(cls, raw)))

@@ -12,10 +12,12 @@ until the plant publishes ``end``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 OUTCOMES = ("reached", "collision", "timeout", "aborted")
+READY_TIMEOUT_MIN_S = 10.0  # the plant waits at least this long for ``ready`` (a reset may take a while)
 BEHAVIOURS = ("track", "avoid", "stop", "goal")
 
 Point = tuple[float, float]
@@ -107,6 +109,14 @@ class Observation:
     w_radps: float = spec()
     ranges_m: tuple[float, ...] = spec(max_len=4096)
     ray_angles_rad: tuple[float, ...] = spec(max_len=4096)
+
+    def problems(self) -> str | None:
+        """What is wrong across fields, if anything (the decoder rejects the message)."""
+        if len(self.ranges_m) != len(self.ray_angles_rad):
+            return f"obs has {len(self.ranges_m)} ranges but {len(self.ray_angles_rad)} ray angles"
+        if not -math.pi <= self.theta_rad <= math.pi:
+            return f"obs theta_rad {self.theta_rad} is outside [-pi, pi]"
+        return None
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,13 @@ def zenoh_reason(err: Exception) -> str:
     return re.sub(r" at /\S+\.rs:\d+\.?", "", text).strip()
 
 
+def add_participant_flags(parser: argparse.ArgumentParser) -> None:
+    """--run-id and --parent-pid, which the plant and the controller share."""
+    parser.add_argument("--run-id", required=True, help="the run's id; every key is under cosim/<run-id>/")
+    parser.add_argument("--parent-pid", type=int, default=None,
+                        help="exit when this process is gone (cosim run sets it)")
+
+
 def add_bus_flags(parser: argparse.ArgumentParser) -> None:
     """The flags every command shares: --listen, --connect, --zenoh-config."""
     group = parser.add_argument_group("zenoh")
@@ -117,6 +124,14 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0, give_up=No
             verb = "listen on" if role == "plant" else "connect to the plant at"
             reason = zenoh_reason(err)
             raise TransportError(f"{role} cannot {verb} {where}: {reason}") from err
+
+
+def orphaned(parent_pid: int | None) -> bool:
+    """True when the process that started this one (``--parent-pid``) is gone: a participant started by
+    ``cosim run`` must not outlive it, even when it was killed with no chance to clean up."""
+    import os
+
+    return parent_pid is not None and os.getppid() != parent_pid
 
 
 def serve_node(prog: str, role: str, options: BusOptions, factory, wait_s: float = 0.0) -> int:

@@ -12,14 +12,16 @@ import json
 import sys
 import threading
 
-from bus_schemas import Command, Keys, Observation, Ready, SchemaError, Task, decode, encode, validate_run_id
+from bus_schemas import Command, End, Keys, Observation, Ready, SchemaError, Task, decode, encode, validate_run_id
 from bus_schemas.inbox import Inbox
-from bus_schemas.transport import BusOptions, add_bus_flags, bus_options, serve_node
+from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
 from controller.base import REGISTRY, Controller, ControllerError, make
 
 
 class ControllerNode:
-    def __init__(self, session, run_id: str, controller: Controller, name: str, log=sys.stderr) -> None:
+    def __init__(self, session, run_id: str, controller: Controller, name: str, log=sys.stderr,
+                 parent_pid: int | None = None) -> None:
+        self.parent_pid = parent_pid
         self.keys = Keys(run_id)
         self.controller = controller
         self.name = name
@@ -32,7 +34,10 @@ class ControllerNode:
         k = self.keys
         self.pub_cmd = session.declare_publisher(k.msg("cmd"))
         self.pub_ready = session.declare_publisher(k.msg("ready"))
-        self.subs = [session.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in ("task", "obs")]
+        self.running = False  # between a task and the end of its episode
+        self.subs = [
+            session.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in ("task", "obs", "end")
+        ]
         # the token goes last: whoever sees it may rely on the subscriptions above
         self.token = session.liveliness().declare_token(k.alive("controller"))
 
@@ -52,20 +57,31 @@ class ControllerNode:
         print(f"controller: rejected {why}", file=self.log)
 
     def serve(self) -> None:
+        expect = {"task": Task, "obs": Observation, "end": End}
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
+            if orphaned(self.parent_pid):
+                return
             if event is None:
                 continue
             kind = event.kind
             try:
-                msg = decode(event.payload, expect=Task if kind == "task" else Observation)
+                msg = decode(event.payload, expect=expect[kind])
             except SchemaError as err:
                 self._reject(f"a {kind} message: {err}")
                 continue
             if msg.run_id != self.keys.run_id:
                 self._reject(f"a {kind} for run {msg.run_id}")
                 continue
+            if kind == "end":
+                if msg.episode == self.episode:
+                    self.running = False
+                continue
             if kind == "task":
+                if self.running and msg.episode == self.episode:
+                    self._reject(f"a second task for episode {msg.episode}, which is running")
+                    continue
+                self.running = True
                 self.controller.reset(msg)
                 self.episode, self.next_k = msg.episode, 0
                 self.pub_ready.put(encode(Ready(
@@ -85,7 +101,7 @@ class ControllerNode:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cosim-controller", description="Serve a controller of a run on the bus.")
-    parser.add_argument("--run-id", required=True, help="the run's id; every key is under cosim/<run-id>/")
+    add_participant_flags(parser)
     parser.add_argument(
         "--controller", default="fnn_flc",
         help=f"controller alias ({', '.join(sorted(REGISTRY))}) or 'package.module:Class' (default fnn_flc)",
@@ -110,12 +126,14 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, ControllerError) as err:
         print(f"cosim-controller: {err}", file=sys.stderr)
         return 2
-    return serve(args.run_id, controller, args.controller, bus_options(args), wait_s=args.wait_s)
+    return serve(args.run_id, controller, args.controller, bus_options(args), wait_s=args.wait_s,
+                 parent_pid=args.parent_pid)
 
 
-def serve(run_id: str, controller: Controller, name: str, options: BusOptions, wait_s: float = 30.0) -> int:
+def serve(run_id: str, controller: Controller, name: str, options: BusOptions, wait_s: float = 30.0,
+          parent_pid: int | None = None) -> int:
     def build(session) -> ControllerNode:
-        node = ControllerNode(session, run_id, controller, name)
+        node = ControllerNode(session, run_id, controller, name, parent_pid=parent_pid)
         print(f"controller: serving {name} on run {run_id}", file=sys.stderr, flush=True)
         return node
 

@@ -10,7 +10,7 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-from bus_schemas import Command, End, Ready, Reset, StepRecord, World
+from bus_schemas import Command, End, Observation, Ready, Reset, StepRecord, World
 
 DANGER_DISTANCE_M = 0.1  # time closer than this to an obstacle is reported
 REJOIN_TOL_M = 0.1  # back on the path after a detour: |cross-track| within this
@@ -28,6 +28,7 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     reset: Reset | None = None
     ready: Ready | None = None
     world: World | None = None
+    obs_seen: set[int] = set()
     messages = list(messages)
     first = next((m for m in messages if isinstance(m, (Reset, End))), None)
     if first is not None:  # one episode: leave out anything late from an earlier one
@@ -36,7 +37,10 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
         if isinstance(msg, StepRecord):
             steps[msg.k] = msg
         elif isinstance(msg, Command):
-            cmds.setdefault(msg.k, msg)
+            if msg.k == len(cmds) and msg.k in obs_seen:  # the plant takes the first command for the step it waits for
+                cmds[msg.k] = msg
+        elif isinstance(msg, Observation):
+            obs_seen.add(msg.k)
         elif isinstance(msg, End):
             end = msg
         elif isinstance(msg, Reset):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import secrets
 import sys
 import threading
@@ -13,7 +14,9 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, SchemaError, decode, encode
+import msgpack
+
+from bus_schemas import READY_TIMEOUT_MIN_S, SCHEMA_VERSION, End, Keys, Reset, SchemaError, decode, encode
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, TransportError, open_session
 from orchestrator.inspect import decode_all
@@ -121,7 +124,8 @@ class Host:
     def _spawn(self, attempts: int = 3) -> None:
         """Start the plant on a free loopback port and the controller; a port taken in between is retried."""
         cfg = self.cfg
-        common = ["--run-id", self.run_id, *_flag("--zenoh-config", cfg.bus.config_file)]
+        common = ["--run-id", self.run_id, "--parent-pid", str(os.getpid()),
+                  *_flag("--zenoh-config", cfg.bus.config_file)]
         self.log_dir.mkdir(parents=True, exist_ok=True)
         for attempt in range(attempts):
             endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
@@ -227,26 +231,35 @@ def _write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
 def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]:
     """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
 
-    Setting ``cancel`` (from another thread) ends the run as an interrupted one.
+    Both files are written however the run ends, also when it could not start (then RunError is
+    raised after writing them). Setting ``cancel`` (from another thread) ends the run as an
+    interrupted one.
     """
     out = Path(cfg.out_dir)
     host = Host(cfg, out, cancel)
-    summary = None
+    summary, error = None, None
     try:
         host.start()
         summary = host.episode(cfg.scenario, cfg.seed, out, quiet=cfg.quiet)
     except KeyboardInterrupt:
-        summary = None
-        interrupted = True
-    else:
-        interrupted = False
+        summary = _unstarted(cfg, host.run_id, out, INTERRUPTED_REASON)
+    except RunError as err:
+        summary, error = _unstarted(cfg, host.run_id, out, f"could not start: {err}"), err
     finally:
         failed = host.close()
-    if summary is None and interrupted:
-        summary = _summary(cfg, host.run_id, [], ("aborted", INTERRUPTED_REASON))
-    if summary is not None:
-        summary["failed_participants"] = failed  # known for sure only once the processes are stopped
-        _write_summary(out, summary)
+    summary["failed_participants"] = failed  # known for sure only once the processes are stopped
+    _write_summary(out, summary)
+    if error is not None:
+        raise error
+    return summary
+
+
+def _unstarted(cfg: RunConfig, run_id: str, out: Path, reason: str) -> dict[str, Any]:
+    """The summary of an episode that never started, and a valid (empty) run.mcap beside it."""
+    summary = _summary(cfg, run_id, [], ("aborted", reason))
+    recorder = Recorder(out / "run.mcap")
+    recorder.add_metadata("summary", summary)
+    recorder.close()
     return summary
 
 
@@ -269,9 +282,10 @@ def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, raw: l
     rest is decoded once the episode is over, so the orchestrator takes little CPU from the
     participants during the lock-step.
     """
-    silence_s = cfg.step_timeout_s + PLANT_SILENCE_MARGIN_S
+    silence_s = max(cfg.step_timeout_s, READY_TIMEOUT_MIN_S) + PLANT_SILENCE_MARGIN_S
     last_heard = time.monotonic()
-    k = 0
+    k = 0  # the latest step the plant has sent an observation for
+    obs_seen: set[int] = set()
     while True:
         event = inbox.get(0.2)
         now = time.monotonic()
@@ -292,17 +306,39 @@ def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, raw: l
             continue
         recorder.write(event.key, event.payload, event.wall_ns)
         raw.append(event.payload)
-        if event.kind in ("step", "obs", "task", "world"):
+        if event.kind in ("step", "task", "world"):
             last_heard = now
+        elif event.kind == "obs":
+            last_heard = now
+            seen = _peek(event.payload, keys.run_id, cfg.episode)
+            if seen is not None:
+                obs_seen.add(seen)
+                k = max(k, seen)
         elif event.kind == "cmd":
             msg = _decode_or_none(event.payload)
-            if msg is not None and msg.run_id == keys.run_id:
-                k = msg.k + 1
-                progress.update(k, k * cfg.scenario.sim.control_dt_s, msg.behaviour)
+            if msg is not None and msg.run_id == keys.run_id and msg.episode == cfg.episode:
+                progress.update(msg.k + 1, (msg.k + 1) * cfg.scenario.sim.control_dt_s, msg.behaviour)
         elif event.kind == "end":
             msg = _decode_or_none(event.payload)
-            if msg is not None and msg.run_id == keys.run_id and msg.episode == cfg.episode:
+            # The plant's own messages reach us in the order it sent them: its end follows its
+            # observations 0..N-1 (ended at N) or 0..N (aborted while waiting for the command N).
+            # An end that does not fit them is not the plant's.
+            if (msg is not None and msg.run_id == keys.run_id and msg.episode == cfg.episode
+                    and msg.k in (len(obs_seen), len(obs_seen) - 1)):
                 return None
+
+
+def _peek(payload: bytes, run_id: str, episode: int) -> int | None:
+    """The step k of an observation of this run and episode, read without the full validation (which
+    the controller does); None for anything else."""
+    try:
+        raw = msgpack.unpackb(payload)
+    except Exception:  # garbage: the receivers reject it
+        return None
+    if isinstance(raw, dict) and raw.get("run_id") == run_id and raw.get("episode") == episode:
+        k = raw.get("k")
+        return k if type(k) is int else None
+    return None
 
 
 def _decode_or_none(payload: bytes):

@@ -13,6 +13,7 @@ import threading
 import time
 
 from bus_schemas import (
+    READY_TIMEOUT_MIN_S,
     Command,
     End,
     Keys,
@@ -28,12 +29,10 @@ from bus_schemas import (
 )
 from bus_schemas import World as WorldMsg
 from bus_schemas.inbox import Event, Inbox
-from bus_schemas.transport import BusOptions, add_bus_flags, bus_options, serve_node
+from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
 from plant.path import wrap_angle
 from plant.scenario import Scenario, ScenarioError
 from plant.world import World
-
-READY_TIMEOUT_S = 10.0
 
 
 class Abort(Exception):
@@ -41,8 +40,10 @@ class Abort(Exception):
 
 
 class PlantNode:
-    def __init__(self, session, run_id: str, once: bool = False, log=sys.stderr) -> None:
+    def __init__(self, session, run_id: str, once: bool = False, log=sys.stderr,
+                 parent_pid: int | None = None) -> None:
         self.session = session
+        self.parent_pid = parent_pid
         self.once = once
         self.keys = Keys(run_id)
         self.log = log
@@ -87,6 +88,8 @@ class PlantNode:
         """Answer resets until stopped (or after one episode with ``once``)."""
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
+            if orphaned(self.parent_pid):
+                return
             if event is None:
                 continue
             if event.kind == "alive":
@@ -159,8 +162,8 @@ class PlantNode:
             sc.sim.time_limit_s, r.radius_m, r.max_v_mps, r.max_w_radps, r.max_acc_v_mps2,
             r.max_acc_w_radps2, tuple(w.angles.tolist()), sc.sensor.max_range_m,
         ))
-        # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_S
-        self._wait_for(reset, 0, Ready, "ready message", max(reset.step_timeout_s, READY_TIMEOUT_S))
+        # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
+        self._wait_for(reset, 0, Ready, "ready message", max(reset.step_timeout_s, READY_TIMEOUT_MIN_S))
 
     def _judge(self, reset: Reset, sc: Scenario, k: int, t: float) -> tuple[str | None, str]:
         w, s = self.world, self.world.truth  # ground truth for the referee and the log
@@ -194,7 +197,7 @@ class PlantNode:
         timeout = reset.step_timeout_s if timeout is None else timeout
         deadline = time.monotonic() + timeout
         while True:
-            if self.stopping.is_set():
+            if self.stopping.is_set() or orphaned(self.parent_pid):
                 raise Abort(f"plant was shut down at step {k}")
             event = self.inbox.get(deadline - time.monotonic())
             if event is None:
@@ -238,7 +241,7 @@ class PlantNode:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cosim-plant", description="Serve the simulated plant of a run on the bus.")
-    parser.add_argument("--run-id", required=True, help="the run's id; every key is under cosim/<run-id>/")
+    add_participant_flags(parser)
     parser.add_argument("--once", action="store_true", help="exit after one episode")
     add_bus_flags(parser)
     return parser
@@ -251,12 +254,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"cosim-plant: {err}", file=sys.stderr)
         return 2
-    return serve(args.run_id, bus_options(args), once=args.once)
+    return serve(args.run_id, bus_options(args), once=args.once, parent_pid=args.parent_pid)
 
 
-def serve(run_id: str, options: BusOptions, once: bool = False) -> int:
+def serve(run_id: str, options: BusOptions, once: bool = False, parent_pid: int | None = None) -> int:
     def build(session) -> PlantNode:
-        node = PlantNode(session, run_id, once=once)
+        node = PlantNode(session, run_id, once=once, parent_pid=parent_pid)
         print(f"plant: serving run {run_id}", file=sys.stderr, flush=True)
         return node
 

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from bus_schemas import Command, End, Reset, StepRecord
+from bus_schemas import Command, End, Observation, Reset, StepRecord
 from orchestrator.metrics import summarize
 
 
@@ -14,6 +14,7 @@ def _episode(ds: list[float], behaviours: list[str], outcome: str = "reached") -
     for k, d in enumerate(ds):
         msgs.append(StepRecord("m", 0, k, 0.1 * k, 0.1 * k, d, 0.0, 1.0, 0.0, d, 0.1, 0, 1.0 - 0.1 * k, False, ()))
         if k < n:
+            msgs.append(Observation("m", 0, k, 0.1 * k, 0.1 * k, d, 0.0, 1.0, 0.0, (), ()))
             msgs.append(Command("m", 0, k, 1.0, 0.5, behaviours[k]))
     msgs.append(End("m", 0, n, 0.1 * n, outcome, "why", 0, 0))
     return msgs
@@ -37,6 +38,7 @@ def test_errors_rejoin_and_effort_from_the_messages():
 def test_no_time_to_goal_unless_reached_and_late_messages_of_other_episodes_are_ignored():
     msgs = _episode([0.0, 0.1, 0.2], ["track", "track"], outcome="timeout")
     stale = Command("m", 5, 1, 9.0, 9.0, "avoid")
-    s = summarize([*msgs, stale])
+    early = Command("m", 0, 1, 9.0, 9.0, "avoid")  # for step 1, before its observation: the plant rejects it
+    s = summarize([early, *msgs, stale])
     assert s["outcome"] == "timeout" and s["time_to_goal_s"] is None
     assert s["behaviour_steps"] == {"track": 2}
