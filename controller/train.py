@@ -276,7 +276,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = Path(args.out)
     if not out.parent.is_dir():
         print(f"error: directory {str(out.parent)!r} does not exist: create it or pick another --out", file=sys.stderr)
-        return 1
+        return 2
     bar: Any = None
 
     def wrap(epochs: range) -> Any:

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -28,7 +29,9 @@ def test_batch_table_lists_rates_and_failed_seeds(tmp_path):
     assert crash["aborted"] == 1.0 and crash["failed_seeds"] == [0, 1]
     assert len(report["episodes"]) == 4
     for ep in report["episodes"]:
-        assert (ep["dir"] + "/run.mcap") and json.loads(open(ep["dir"] + "/summary.json").read())["seed"] == ep["seed"]
+        assert (Path(ep["dir"]) / "run.mcap").is_file()
+        assert json.loads((Path(ep["dir"]) / "summary.json").read_text())["seed"] == ep["seed"]
+    assert len({ep["dir"] for ep in report["episodes"]}) == 4
     assert "failed seeds" in done.stdout and "0,1" in done.stdout
 
 

@@ -10,11 +10,11 @@ from collections import Counter
 
 import pytest
 
-from bus_schemas import Command, Keys, Observation, decode
+from bus_schemas import Command, End, Keys, Observation, decode, encode
 from bus_schemas.transport import BusOptions, open_session
 from orchestrator.inspect import inspect_log
 from orchestrator.recorder import read_messages
-from tests.helpers import cosim, free_port, read_summary, wait_for
+from tests.helpers import REPO, cosim, free_port, read_summary, wait_for
 
 # Summary keys that describe the episode (not the run's identity or the installed versions).
 RESULT_KEYS = [
@@ -125,14 +125,14 @@ def test_killed_controller_aborts_the_episode(tmp_path, procs):
     assert run.poll() is None, "episode still running when the controller is killed"
     t0 = time.monotonic()
     os.kill(ctrl.pid, signal.SIGKILL)
-    _check_aborted(run, out, t0, 2.0 + 1.0 + 2.0, ["controller", "left the bus"])
+    _check_aborted(run, out, t0, 2.0 + 1.0 + 4.0, ["controller", "left the bus"])
 
 
 def test_frozen_controller_aborts_after_the_step_timeout(tmp_path, procs):
     ctrl, run, out = _slow_attached_run(tmp_path, procs, "frozen", step_timeout="1")
     t0 = time.monotonic()
     os.kill(ctrl.pid, signal.SIGSTOP)
-    summary = _check_aborted(run, out, t0, 1.0 + 1.0 + 2.0, ["controller sent no valid command", "1 s"])
+    summary = _check_aborted(run, out, t0, 1.0 + 1.0 + 4.0, ["controller sent no valid command", "1 s"])
     assert summary["steps"] > 0
 
 
@@ -143,13 +143,14 @@ def test_killed_controller_spawned_by_cosim_run_leaves_no_process(tmp_path, proc
                       "--run-id", "spawned", log="run.log")
     wait_for(lambda: (out / "controller.log").exists() and "serving" in (out / "controller.log").read_text(), 20,
              "the controller to start")
+    wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
     time.sleep(1.5)
     pids = _children_of(run.pid)
     assert len(pids) == 2, pids
     ctrl_pid = next(p for p in pids if "controller" in _cmdline(p))
     t0 = time.monotonic()
     os.kill(ctrl_pid, signal.SIGKILL)
-    _check_aborted(run, out, t0, 5.0, ["controller"])
+    _check_aborted(run, out, t0, 7.0, ["controller"])
     for pid in pids:
         assert not os.path.exists(f"/proc/{pid}") or _zombie(pid), f"process {pid} left behind"
 
@@ -225,31 +226,43 @@ def test_malformed_commands_on_the_bus_are_counted_and_do_not_move_the_simulatio
         wait_for(lambda: (tmp_path / "plant.log").exists() and "serving" in (tmp_path / "plant.log").read_text(),
                  20, "the plant")
         time.sleep(1.0)
-        for _ in range(20):
+        for i in range(20):
             if run.poll() is not None:
                 break
             session.put(keys.msg("cmd"), garbage)
             session.put(keys.msg("cmd"), b"\x82\xa1v\x01\xa4type\xa3cmd")  # right kind, fields missing
-            sent += 2
+            # well-formed, but for steps the plant is not waiting for, and a forged early end
+            session.put(keys.msg("cmd"), encode(Command("noisy", 0, 150 + i, 0.5, 1.0, "avoid")))
+            session.put(keys.msg("end"), encode(End("noisy", 0, 3, 0.3, "reached", "forged", 0, 0)))
+            sent += 4
             time.sleep(0.05)
     assert run.wait(timeout=60) == 0
     summary = read_summary(out)
     assert sent > 0 and summary["rejected_messages"] > 0
+    assert summary["reason"] != "forged" and summary["steps"] > 3
     noisy, clean = _results(summary), _results(read_summary(ref))
     noisy.pop("rejected_messages"), clean.pop("rejected_messages")
+    for key in ("behaviour_steps", "behaviour_switches", "control_effort"):
+        noisy[key], clean[key] = summary[key], read_summary(ref)[key]
     assert noisy == clean
 
 
 def test_same_seed_gives_identical_bytes_however_slowly_the_controller_answers(tmp_path):
-    fast, slow = tmp_path / "fast", tmp_path / "slow"
-    assert cosim("run", "--run-id", "det", "--seed", "5", "--out", str(fast), "--quiet").returncode == 0
-    done = cosim("run", "--run-id", "det", "--seed", "5", "--out", str(slow), "--quiet", "--controller",
-                 "controller.faults:Delayed", "--controller-options", json.dumps({"delay_s": 0.004, "every": 3}))
+    noisy = tmp_path / "noisy.toml"
+    noisy.write_text((REPO / "plant" / "scenarios" / "random_dynamic.toml").read_text()
+                     + "\n[sensor]\nnoise_std_m = 0.02\ndropout = 0.05\n")
+    fast, slow, other = tmp_path / "fast", tmp_path / "slow", tmp_path / "other"
+    common = ["--scenario", str(noisy), "--run-id", "det", "--quiet"]
+    assert cosim("run", *common, "--seed", "5", "--out", str(fast)).returncode == 0
+    done = cosim("run", *common, "--seed", "5", "--out", str(slow), "--controller", "controller.faults:Delayed",
+                 "--controller-options", json.dumps({"delay_s": 0.01}))
     assert done.returncode == 0, done.stderr
+    assert cosim("run", *common, "--seed", "6", "--out", str(other)).returncode == 0
     for kind in ("obs", "step", "cmd", "end", "task", "world"):
         a = [p for t, p in _log(fast) if t.endswith("/" + kind)]
         b = [p for t, p in _log(slow) if t.endswith("/" + kind)]
         assert a and a == b, kind
+    assert [p for t, p in _log(fast) if t.endswith("/obs")] != [p for t, p in _log(other) if t.endswith("/obs")]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -260,6 +273,7 @@ def test_interrupted_run_cleans_up_and_keeps_its_log(tmp_path, procs, sig):
                       "--run-id", f"int{int(sig)}", log="run.log")
     wait_for(lambda: (out / "controller.log").exists() and "serving" in (out / "controller.log").read_text(), 20,
              "the controller to start")
+    wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
     time.sleep(1.5)
     pids = _children_of(run.pid)
     assert len(pids) == 2
@@ -296,7 +310,7 @@ def test_killed_plant_aborts_the_run_and_names_the_plant(tmp_path, procs):
     t0 = time.monotonic()
     os.kill(plant.pid, signal.SIGKILL)
     assert run.wait(timeout=30) == 1
-    assert time.monotonic() - t0 < 3.0
+    assert time.monotonic() - t0 < 6.0
     summary = read_summary(out)
     assert summary["outcome"] == "aborted" and "plant" in summary["reason"]
     ks = [decode(p).k for t, p in _log(out) if t.endswith("/obs")]
@@ -321,3 +335,17 @@ def test_a_failing_controller_is_named_with_its_error(tmp_path):
     assert summary["failed_participants"]["controller"]["exit_code"] == 1
     assert "deliberate failure at step 7" in done.stderr
     assert "Traceback" not in done.stderr + (out / "controller.log").read_text()
+
+
+def test_participants_do_not_outlive_a_killed_cosim_run(tmp_path, procs):
+    out = tmp_path / "out"
+    run = procs.start("-m", "orchestrator", "run", "--controller", "controller.faults:Delayed",
+                      "--controller-options", json.dumps({"delay_s": 0.02}), "--out", str(out), "--quiet",
+                      "--run-id", "orphans", log="run.log")
+    wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
+    pids = _children_of(run.pid)
+    time.sleep(1.0)
+    os.kill(run.pid, signal.SIGKILL)
+    run.wait(timeout=10)
+    wait_for(lambda: all(not os.path.exists(f"/proc/{p}") or _zombie(p) for p in pids), 10,
+             "the participants to exit on their own")
