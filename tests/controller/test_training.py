@@ -74,7 +74,7 @@ def test_bad_arguments_give_one_line_and_exit_code_2(argv, capsys):
 
 
 def test_missing_output_directory_is_a_one_line_error(tmp_path, capsys):
-    assert train.main(["--epochs", "1", "--out", str(tmp_path / "no" / "p.json")]) == 1
+    assert train.main(["--epochs", "1", "--out", str(tmp_path / "no" / "p.json")]) == 2  # bad input
     assert capsys.readouterr().err.count("\n") == 1
 
 
