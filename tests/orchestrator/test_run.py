@@ -231,8 +231,8 @@ def test_malformed_commands_on_the_bus_are_counted_and_do_not_move_the_simulatio
                 break
             session.put(keys.msg("cmd"), garbage)
             session.put(keys.msg("cmd"), b"\x82\xa1v\x01\xa4type\xa3cmd")  # right kind, fields missing
-            # well-formed, but for steps the plant is not waiting for, and a forged early end
-            session.put(keys.msg("cmd"), encode(Command("noisy", 0, 150 + i, 0.5, 1.0, "avoid")))
+            # well-formed, but for steps the episode never reaches, and a forged early end
+            session.put(keys.msg("cmd"), encode(Command("noisy", 0, 10_000 + i, 0.5, 1.0, "avoid")))
             session.put(keys.msg("end"), encode(End("noisy", 0, 3, 0.3, "reached", "forged", 0, 0)))
             sent += 4
             time.sleep(0.05)
@@ -244,7 +244,7 @@ def test_malformed_commands_on_the_bus_are_counted_and_do_not_move_the_simulatio
     noisy.pop("rejected_messages"), clean.pop("rejected_messages")
     for key in ("behaviour_steps", "behaviour_switches", "control_effort"):
         noisy[key], clean[key] = summary[key], read_summary(ref)[key]
-    assert noisy == clean
+    assert noisy == clean, {k: (noisy[k], clean[k]) for k in noisy if noisy[k] != clean[k]}
 
 
 def test_same_seed_gives_identical_bytes_however_slowly_the_controller_answers(tmp_path):
