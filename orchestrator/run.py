@@ -257,9 +257,11 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]
 def _unstarted(cfg: RunConfig, run_id: str, out: Path, reason: str) -> dict[str, Any]:
     """The summary of an episode that never started, and a valid (empty) run.mcap beside it."""
     summary = _summary(cfg, run_id, [], ("aborted", reason))
-    recorder = Recorder(out / "run.mcap")
-    recorder.add_metadata("summary", summary)
-    recorder.close()
+    log = out / "run.mcap"
+    if not (log.exists() and log.stat().st_size > 0):  # never overwrite what an episode already logged
+        recorder = Recorder(log)
+        recorder.add_metadata("summary", summary)
+        recorder.close()
     return summary
 
 

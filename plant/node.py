@@ -97,13 +97,8 @@ class PlantNode:
                 continue
             if event.kind != "reset":
                 continue  # stale ready or cmd from an ended episode
-            try:
-                reset = decode(event.payload, expect=Reset)
-            except SchemaError as err:
-                self.rejected_idle += 1
-                print(f"plant: rejected a reset message: {err}", file=self.log)
-                continue
-            if reset.run_id != self.keys.run_id:
+            reset = self._own_reset(event)
+            if reset is None:
                 self.rejected_idle += 1
                 continue
             pending = reset
@@ -112,9 +107,21 @@ class PlantNode:
             if self.once:
                 return
 
+    def _own_reset(self, event: Event) -> Reset | None:
+        """The reset in event if it is valid and for this run; None (logged) otherwise."""
+        try:
+            reset = decode(event.payload, expect=Reset)
+        except SchemaError as err:
+            print(f"plant: rejected a reset message: {err}", file=self.log)
+            return None
+        if reset.run_id != self.keys.run_id:
+            print(f"plant: rejected a reset for run {reset.run_id}", file=self.log)
+            return None
+        return reset
+
     def run_episode(self, reset: Reset) -> Reset | None:
         """Run one episode to its end; returns a newer reset that superseded it, if any."""
-        self.rejected = 0
+        self.rejected, self.rejected_idle = self.rejected_idle, 0  # what was rejected between episodes counts here
         self.superseding: Reset | None = None
         k, dt = 0, 0.0
         try:
@@ -210,16 +217,12 @@ class PlantNode:
                     raise Abort(f"{role} left the bus (liveliness token lost) while the plant waited for step {k}")
                 continue
             if event.kind == "reset":
-                try:
-                    newer = decode(event.payload, expect=Reset)
-                except SchemaError:
+                newer = self._own_reset(event)
+                if newer is None:
                     self.rejected += 1
                     continue
-                if newer.run_id == self.keys.run_id:
-                    self.superseding = newer
-                    raise Abort(f"superseded by a reset for episode {newer.episode} at step {k}")
-                self.rejected += 1
-                continue
+                self.superseding = newer
+                raise Abort(f"superseded by a reset for episode {newer.episode} at step {k}")
             if event.kind != cls.TYPE:
                 self.rejected += 1  # a ready during the steps, or a command before ready
                 continue
