@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -49,11 +50,20 @@ def test_expert_is_the_stabilising_line_of_sight_law():
     assert w[0] > 0  # only the feedforward of the approach angle's rate, turning back parallel
 
 
+# Training is a long chain of floating-point updates; another numpy build (another BLAS, other SIMD
+# paths) changes the last digits. The shipped file is reproduced to this tolerance on any machine.
+TRAINED_RTOL, TRAINED_ATOL = 1e-6, 1e-9
+
+
 def test_shipped_file_is_what_the_default_command_writes():
-    shipped = Path(DEFAULT_PARAMS_FILE).read_text()
+    shipped = json.loads(Path(DEFAULT_PARAMS_FILE).read_text())
     config = train.TrainConfig()
     result = train.train(config)
-    assert fnn.dumps(result.params, result.meta(config, train.training_task())) == shipped
+    made = json.loads(fnn.dumps(result.params, result.meta(config, train.training_task())))
+    for name in fnn.ARRAY_FIELDS:
+        np.testing.assert_allclose(made.pop(name), shipped.pop(name), rtol=TRAINED_RTOL, atol=TRAINED_ATOL,
+                                   err_msg=name)
+    assert made == shipped  # everything else (format, universe, floors, provenance) exactly
 
 
 def test_command_line_writes_a_loadable_file(tmp_path, capsys):
