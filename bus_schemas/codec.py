@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 import typing
 from collections.abc import Callable
 from typing import Any
@@ -18,7 +19,7 @@ import msgpack
 
 from bus_schemas.messages import MESSAGE_TYPES
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: step records carry the command applied over the period before them
 MAX_MESSAGE_BYTES = 16 * 1024 * 1024
 _MAX_DEPTH = 16
 
@@ -159,11 +160,25 @@ def _limits(name: str, meta: typing.Mapping[str, Any], check: Check) -> Check:
     return limited
 
 
+def _optional(check: Check) -> Check:
+    def optional(name: str, value: Any) -> Any:
+        return None if value is None else check(name, value)
+
+    return optional
+
+
+def _field_check(name: str, tp: Any, meta: typing.Mapping[str, Any]) -> Check:
+    """The check of one field; ``X | None`` is X's check (with its limits) or nil."""
+    args = typing.get_args(tp)
+    if isinstance(tp, types.UnionType) and len(args) == 2 and type(None) in args:
+        inner = next(a for a in args if a is not type(None))
+        return _optional(_limits(name, meta, _checker_for(inner)))
+    return _limits(name, meta, _checker_for(tp))
+
+
 def _build_checks(cls: type) -> dict[str, Check]:
     hints = typing.get_type_hints(cls)
-    return {
-        f.name: _limits(f.name, f.metadata, _checker_for(hints[f.name])) for f in dataclasses.fields(cls)
-    }
+    return {f.name: _field_check(f.name, hints[f.name], f.metadata) for f in dataclasses.fields(cls)}
 
 
 _CHECKS: dict[type, dict[str, Check]] = {cls: _build_checks(cls) for cls in MESSAGE_TYPES.values()}

@@ -134,8 +134,11 @@ class Command:
 
 @dataclass(frozen=True)
 class StepRecord:
-    """Plant -> log: ground truth at t = k * dt, as judged by the referee.
+    """Plant -> log: ground truth at t = k * dt, as judged by the referee, and the command it
+    applied over the period before it (the command for step k - 1, as received; none at k = 0).
 
+    The plant's step records are the episode's ordered record: every metric is computed from them
+    (and the ``end``), never from the arrival order of the other publishers' messages.
     ``movers`` holds the (x, y) of each moving obstacle, in the order of ``World.obstacles``
     entries with ``moving`` true.
     """
@@ -156,6 +159,18 @@ class StepRecord:
     min_clearance_m: float = spec()
     collision: bool = spec()
     movers: tuple[Point, ...] = spec(max_len=10_000)
+    cmd_v_mps: float | None = spec()
+    cmd_w_radps: float | None = spec()
+    cmd_behaviour: str | None = spec(choices=BEHAVIOURS)
+
+    def problems(self) -> str | None:
+        """What is wrong across fields, if anything (the decoder rejects the message)."""
+        given = [x is not None for x in (self.cmd_v_mps, self.cmd_w_radps, self.cmd_behaviour)]
+        if self.k == 0 and any(given):
+            return "step record 0 carries a command, but no command was applied before step 0"
+        if self.k > 0 and not all(given):
+            return f"step record {self.k} lacks the command applied over the period before it (cmd_*)"
+        return None
 
 
 @dataclass(frozen=True)

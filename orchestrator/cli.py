@@ -43,6 +43,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="seconds to wait for the participants to appear (default 20)")
     run.add_argument("--quiet", action="store_true", help="no live progress line")
     run.add_argument("--plot", action="store_true", help="also draw trajectory.png and errors.png in the run dir")
+    run.add_argument("--force", action="store_true", help="replace the run in an --out directory that holds one")
     add_bus_flags(run)
 
     inspect = sub.add_parser("inspect", help="message counts, step range and summary recomputed from a run.mcap")
@@ -59,6 +60,7 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("--out", default=None, metavar="DIR", help="batch directory (default runs/batch-<time>)")
     batch.add_argument("--step-timeout", type=float, default=2.0, metavar="S", help="as for run (default 2)")
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch.add_argument("--force", action="store_true", help="write into an --out directory that is not empty")
 
     plot = sub.add_parser("plot", help="draw trajectory.png and errors.png of a run from its run.mcap")
     plot.add_argument("log", help="path to run.mcap (or its run directory)")
@@ -151,6 +153,27 @@ def _out_dir(path: Path) -> Path:
     return path
 
 
+RUN_FILES = ("run.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
+
+
+def _fresh_dir(path: Path, force: bool, what: str) -> Path:
+    """The output directory of a run or batch: never one that holds an earlier result, unless forced.
+
+    With ``force`` the files an earlier run wrote there are removed first (nothing else is touched),
+    so the directory holds this run's files only.
+    """
+    if path.is_dir() and any(path.iterdir()):
+        if not force:
+            raise CliError(f"{path} is not empty (an earlier {what}?): pass --force to write into it anyway, "
+                           "or choose another --out")
+        for name in RUN_FILES:
+            try:
+                (path / name).unlink(missing_ok=True)
+            except OSError as err:
+                raise CliError(f"cannot replace {path / name}: {err.strerror}") from err
+    return _out_dir(path)
+
+
 def _load_scenario(name: str, dynamics: str | None):
     from plant.scenario import load
 
@@ -196,7 +219,7 @@ def _run(args: argparse.Namespace) -> int:
         make_config("orchestrator", bus_options(args))  # a bad --zenoh-config fails here, once
     except TransportError as err:
         raise CliError(str(err)) from err
-    out = _out_dir(Path(args.out) if args.out else Path("runs") / run_id)
+    out = _fresh_dir(Path(args.out) if args.out else Path("runs") / run_id, args.force, "run")
     cfg = RunConfig(
         scenario=scenario, controller=args.controller, controller_options=options, seed=args.seed,
         out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach,
@@ -255,7 +278,8 @@ def _batch(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise CliError("--jobs must be >= 1")
     _check_common(args)
-    out = _out_dir(Path(args.out) if args.out else Path("runs") / f"batch-{time.strftime('%Y%m%d-%H%M%S')}")
+    out = _fresh_dir(Path(args.out) if args.out else Path("runs") / f"batch-{time.strftime('%Y%m%d-%H%M%S')}",
+                     args.force, "batch")
     episodes = [Episode(sc, c, seed) for sc in scenarios for c in controllers for seed in seeds]
     base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
     report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)
@@ -295,15 +319,23 @@ def _inspect(args: argparse.Namespace) -> int:
         raise CliError(str(err)) from err
     if args.json:
         print(json.dumps(report["summary"], indent=2, sort_keys=True))
-        return EXIT_OK
-    print(f"log {path}")
-    for topic, n in report["channels"].items():
-        print(f"  {n:7d}  {topic}")
-    lo, hi = report["step_range"]
-    print(f"steps {lo}..{hi}   rejected on decode: {report['undecodable']}")
-    for key, value in report["summary"].items():
-        if key != "controller_params":
-            print(f"  {key}: {value}")
+    else:
+        print(f"log {path}")
+        for topic, n in report["channels"].items():
+            print(f"  {n:7d}  {topic}")
+        lo, hi = report["step_range"]
+        print(f"steps {lo}..{hi}   rejected on decode: {report['undecodable']}")
+        problems = report["episode_problems"]
+        print("record: " + ("one whole episode (every step's obs, cmd and step record, once each)" if not problems
+                            else "; ".join(problems)))
+        for key, value in report["summary"].items():
+            if key != "controller_params":
+                print(f"  {key}: {value}")
+    if not report["complete"]:  # what is there was shown; the exit code says it is not all
+        last = report["last_step"]
+        print(f"cosim inspect: {path} was cut short: {report['problem']}; it holds the episode up to step "
+              f"{'-' if last is None else last}", file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_OK
 
 

@@ -1,15 +1,17 @@
-"""What a run.mcap holds: messages per channel, the step range, and the summary recomputed from it."""
+"""What a run.mcap holds: messages per channel, the step range, whether it is whole, and the
+summary recomputed from it."""
 
 from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bus_schemas import Observation, SchemaError, decode
+from bus_schemas import Command, End, Observation, SchemaError, StepRecord, decode
 from orchestrator.metrics import summarize
-from orchestrator.recorder import read_messages
+from orchestrator.recorder import read_log
 
 
 def decode_all(payloads: Iterable[bytes]) -> list[Any]:
@@ -23,22 +25,73 @@ def decode_all(payloads: Iterable[bytes]) -> list[Any]:
     return out
 
 
-def load_log(path: Path) -> tuple[Counter, list[Any], int]:
-    channels: Counter = Counter()
-    payloads = []
-    for topic, payload, _t in read_messages(path):
-        channels[topic] += 1
-        payloads.append(payload)
-    messages = decode_all(payloads)
-    return channels, messages, len(payloads) - len(messages)
+@dataclass(frozen=True)
+class LoadedLog:
+    channels: Counter
+    messages: list[Any]  # the decoded ones, in log order
+    undecodable: int
+    complete: bool
+    problem: str  # why the log is not complete ("" when it is)
+
+
+def load_log(path: Path) -> LoadedLog:
+    log = read_log(path)
+    channels = Counter(topic for topic, _payload, _t in log.messages)
+    messages = decode_all(payload for _topic, payload, _t in log.messages)
+    return LoadedLog(channels, messages, len(log.messages) - len(messages), log.complete, log.problem)
+
+
+def episode_problems(messages: list[Any]) -> list[str]:
+    """What keeps a log from being one whole, separated episode (empty when it is one).
+
+    Whole: one ``end`` at k = N, one ``step`` for every k in 0..N, one ``obs`` and one ``cmd`` for
+    every k in 0..N-1 (an episode aborted while the plant waited for command N also has ``obs`` N),
+    each command the one the plant applied; separated: every message of one run and episode. A log
+    with foreign traffic on the bus (forged commands, say) has more than that and fails the check.
+    """
+    out = []
+    ids = {(m.run_id, m.episode) for m in messages}
+    if len(ids) > 1:
+        out.append(f"messages of {len(ids)} episodes: {', '.join(f'{r}/{e}' for r, e in sorted(ids))}")
+    ends = [m for m in messages if isinstance(m, End)]
+    if len(ends) != 1:
+        return [*out, f"{len(ends)} end messages"]
+    n = ends[0].k
+    for kind in ("reset", "world", "task", "ready"):
+        count = sum(1 for m in messages if m.TYPE == kind)
+        if count != 1:
+            out.append(f"{count} {kind} messages")
+
+    def ks(cls: type) -> list[int]:
+        return sorted(m.k for m in messages if isinstance(m, cls))
+
+    obs_expected = [list(range(n)), list(range(n + 1))] if ends[0].outcome == "aborted" else [list(range(n))]
+    if ks(Observation) not in obs_expected:
+        out.append(f"obs steps are not 0..{n - 1} once each")
+    if ks(StepRecord) != list(range(n + 1)):
+        out.append(f"step records are not 0..{n} once each")
+    if ks(Command) != list(range(n)):
+        out.append(f"cmd steps are not 0..{n - 1} once each")
+    applied = {m.k - 1: (m.cmd_v_mps, m.cmd_w_radps, m.cmd_behaviour) for m in messages
+               if isinstance(m, StepRecord) and m.k > 0}
+    differ = [m.k for m in messages if isinstance(m, Command) and applied.get(m.k) != (m.v_mps, m.w_radps, m.behaviour)]
+    if differ:
+        out.append(f"{len(differ)} commands differ from what the plant applied (first at step {differ[0]})")
+    return out
 
 
 def inspect_log(path: Path) -> dict[str, Any]:
-    channels, messages, bad = load_log(path)
-    ks = [m.k for m in messages if isinstance(m, Observation)]
+    log = load_log(path)
+    ks = [m.k for m in log.messages if isinstance(m, Observation)]
+    steps = [m.k for m in log.messages if isinstance(m, StepRecord)]
     return {
-        "channels": dict(sorted(channels.items())),
+        "channels": dict(sorted(log.channels.items())),
         "step_range": (min(ks), max(ks)) if ks else (None, None),
-        "undecodable": bad,
-        "summary": summarize(messages),
+        "undecodable": log.undecodable,
+        "complete": log.complete,
+        "problem": log.problem,
+        "last_step": max(steps) if steps else None,  # the last ground-truth step the log holds
+        "episode_problems": episode_problems(log.messages),
+        "summary": summarize(log.messages, fallback_outcome=None if log.complete else (
+            "aborted", f"the log was cut short after step {max(steps) if steps else '-'}")),
     }

@@ -1,7 +1,8 @@
-"""Episode metrics, computed from the bus messages alone (so they can be recomputed from run.mcap).
+"""Episode metrics, computed from the plant's ordered record alone (so run.mcap recomputes them).
 
-The ground truth comes from the plant's ``step`` records (one per step k = 0..N, the last being the
-state the referee judged at the end), the commands from ``cmd``, the outcome from ``end``.
+The ground truth and the applied commands come from the plant's ``step`` records (one per step
+k = 0..N, the last being the state the referee judged at the end; record k carries command k - 1),
+the outcome from ``end``, the configuration from ``world``, the controller's name from ``ready``.
 """
 
 from __future__ import annotations
@@ -10,66 +11,69 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-from bus_schemas import Command, End, Observation, Ready, Reset, StepRecord, World
+from bus_schemas import End, Ready, Reset, StepRecord, World
 
 DANGER_DISTANCE_M = 0.1  # time closer than this to an obstacle is reported
 REJOIN_TOL_M = 0.1  # back on the path after a detour: |cross-track| within this
 
 
 def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None = None) -> dict[str, Any]:
-    """The metrics of one episode from its decoded messages, in the order they were logged.
+    """The metrics of one episode from its decoded messages.
 
-    ``fallback_outcome`` is (outcome, reason) for an episode that has no ``end`` message (the
-    orchestrator aborted it because the plant was gone).
+    Only the plant's ordered record counts: its ``step`` records (ground truth at k = 0..N, each
+    with the command applied over the period before it) and its ``end``. Commands are never read
+    from the controller's ``cmd`` messages, whose arrival order relative to the plant's is not
+    defined, so the result is the same however the log interleaves them. ``fallback_outcome`` is
+    (outcome, reason) for an episode that has no ``end`` message (the orchestrator aborted it
+    because the plant was gone).
     """
     steps: dict[int, StepRecord] = {}
-    cmds: dict[int, Command] = {}
     end: End | None = None
     reset: Reset | None = None
     ready: Ready | None = None
     world: World | None = None
-    obs_seen: set[int] = set()
     messages = list(messages)
     first = next((m for m in messages if isinstance(m, (Reset, End))), None)
     if first is not None:  # one episode: leave out anything late from an earlier one
         messages = [m for m in messages if m.episode == first.episode]
     for msg in messages:
         if isinstance(msg, StepRecord):
-            steps[msg.k] = msg
-        elif isinstance(msg, Command):
-            if msg.k == len(cmds) and msg.k in obs_seen:  # the plant takes the first command for the step it waits for
-                cmds[msg.k] = msg
-        elif isinstance(msg, Observation):
-            obs_seen.add(msg.k)
+            steps.setdefault(msg.k, msg)
         elif isinstance(msg, End):
-            end = msg
+            # the plant's end follows its step records 0..N in its own order; any other is not its
+            if end is None and steps and msg.k == max(steps) and len(steps) == msg.k + 1:
+                end = msg
         elif isinstance(msg, Reset):
-            reset = msg
+            reset = reset or msg
         elif isinstance(msg, Ready):
-            ready = msg
+            ready = ready or msg
         elif isinstance(msg, World):
-            world = msg
+            world = world or msg
+    if end is not None:
+        steps = {k: r for k, r in steps.items() if k <= end.k}
     records = [steps[k] for k in sorted(steps)]
-    dt = float(reset.scenario["sim"]["control_dt_s"]) if reset else 0.0
+    config = world.config if world is not None else reset.scenario if reset is not None else None
+    dt = float(config["sim"]["control_dt_s"]) if config else 0.0
+    # the command for step k, as the plant applied it, is carried by its step record k + 1
+    cmds = [(r.cmd_v_mps, r.cmd_w_radps, r.cmd_behaviour) for r in records if r.k > 0]
     if end is not None:
         outcome, reason, n_steps, sim_time = end.outcome, end.reason, end.k, end.sim_time_s
         collisions, rejected = end.collisions, end.rejected_messages
     else:
         outcome, reason = fallback_outcome or ("aborted", "the episode has no end message")
-        n_steps = max(cmds) + 1 if cmds else 0
+        n_steps = records[-1].k if records else 0
         sim_time, collisions, rejected = n_steps * dt, sum(r.collision for r in records), 0
     d = [r.cross_track_m for r in records]
     h = [r.heading_err_rad for r in records]
     clear = [r.min_clearance_m for r in records]
     length = sum(math.hypot(b.x_m - a.x_m, b.y_m - a.y_m) for a, b in zip(records, records[1:], strict=False))
-    behaviours = [cmds[k].behaviour for k in sorted(cmds)]
+    behaviours = [b for _v, _w, b in cmds]
     switches = sum(1 for a, b in zip(behaviours, behaviours[1:], strict=False) if a != b)
-    effort = sum(c.v_mps**2 + c.w_radps**2 for c in cmds.values()) * dt
-    rejoin = _rejoin_times([abs(r.cross_track_m) for r in records], [cmds[r.k].behaviour if r.k in cmds else None
-                                                                       for r in records], dt)
+    effort = sum(v * v + w * w for v, w, _b in cmds) * dt
+    rejoin = _rejoin_times([abs(x) for x in d], behaviours, dt)
     ref_length = None
-    if world is not None:
-        path = world.config["path"]["vertices"]
+    if config is not None:
+        path = config["path"]["vertices"]
         ref_length = sum(math.dist(a, b) for a, b in zip(path, path[1:], strict=False))
     return {
         "outcome": outcome,

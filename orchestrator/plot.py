@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from bus_schemas import Command, End, StepRecord, World
+from bus_schemas import End, StepRecord, World
 from orchestrator.inspect import load_log
 
 
@@ -22,9 +22,9 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Rectangle
 
-    _channels, messages, _bad = load_log(log)
+    messages = load_log(log).messages
     steps = sorted((m for m in messages if isinstance(m, StepRecord)), key=lambda m: m.k)
-    cmds = {m.k: m for m in messages if isinstance(m, Command)}
+    applied = {m.k - 1: m.cmd_behaviour for m in steps if m.k > 0}  # the plant's record of command k
     world = next((m for m in messages if isinstance(m, World)), None)
     end = next((m for m in messages if isinstance(m, End)), None)
     if world is None or not steps:
@@ -56,7 +56,7 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
             ax.add_patch(Circle(track[-1], o["size"][0], color="tab:red", alpha=0.5))
     xs, ys = [s.x_m for s in steps], [s.y_m for s in steps]
     ax.plot(xs, ys, "--", color="tab:blue", lw=1.5, label="robot")
-    avoid = [s for s in steps if s.k in cmds and cmds[s.k].behaviour == "avoid"]
+    avoid = [s for s in steps if applied.get(s.k) == "avoid"]
     if avoid:
         ax.plot([s.x_m for s in avoid], [s.y_m for s in avoid], ".", color="tab:orange", ms=3, label="avoiding")
     ax.plot(xs[0], ys[0], "o", color="tab:green", label="start")

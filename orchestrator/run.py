@@ -14,19 +14,15 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import msgpack
-
-from bus_schemas import READY_TIMEOUT_MIN_S, SCHEMA_VERSION, End, Keys, Reset, SchemaError, decode, encode
+from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, encode
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, TransportError, open_session
+from orchestrator.follow import INTERRUPTED_REASON, Follower
 from orchestrator.inspect import decode_all
 from orchestrator.metrics import summarize
 from orchestrator.procs import Children, free_loopback_port
 from orchestrator.recorder import Recorder
 from plant.scenario import Scenario
-
-INTERRUPTED_REASON = "interrupted by the user (Ctrl-C or SIGTERM)"
-PLANT_SILENCE_MARGIN_S = 5.0  # beyond the step timeout, before the plant itself is judged gone
 
 
 class RunError(Exception):
@@ -77,11 +73,11 @@ class Progress:
                             disable=None)  # None: off when stderr is not a terminal
         self.last = 0
 
-    def update(self, k: int, t: float, behaviour: str) -> None:
+    def update(self, k: int, t: float, behaviour: str | None) -> None:
         if self.bar is not None and k > self.last:
             self.bar.update(k - self.last)
             self.last = k
-            self.bar.set_postfix_str(f"t={t:.1f}s {behaviour}", refresh=False)
+            self.bar.set_postfix_str(f"t={t:.1f}s {behaviour or ''}", refresh=False)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -189,6 +185,9 @@ class Host:
         self.children.stop_all()
         return self.failed()
 
+    def _plant_exited(self) -> int | None:
+        return next((c.exited() for c in self.children.items if c.role == "plant"), None)
+
     def failed(self) -> dict[str, dict[str, Any]]:
         return {c.role: {"exit_code": c.exited(), "log_tail": c.log_tail(1)}
                 for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop
@@ -200,20 +199,25 @@ class Host:
         self.next_episode += 1
         out_dir.mkdir(parents=True, exist_ok=True)
         recorder = Recorder(out_dir / "run.mcap")
-        raw: list[bytes] = []
-        progress = None
+        dt = scenario.sim.control_dt_s
+        progress = Progress(math.ceil(scenario.sim.time_limit_s / dt), quiet)
+        follower = Follower(self.keys, cfg.episode, self.inbox, recorder, cfg.step_timeout_s, self.cancel,
+                            self._plant_exited, on_step=lambda k, b: progress.update(k, k * dt, b))
         try:
-            reset = Reset(self.run_id, cfg.episode, 0, seed, scenario.to_dict(), cfg.step_timeout_s)
+            reset = Reset(run_id=self.run_id, episode=cfg.episode, k=0, seed=seed, scenario=scenario.to_dict(),
+                          step_timeout_s=cfg.step_timeout_s)
             self.session.put(self.keys.msg("reset"), encode(reset))
-            total = math.ceil(scenario.sim.time_limit_s / scenario.sim.control_dt_s)
-            progress = Progress(total, quiet)
-            override = _follow(cfg, self.keys, self.inbox, recorder, raw, self.children, progress, self.cancel)
+            override = follower.run()
         except KeyboardInterrupt:
             override = ("aborted", INTERRUPTED_REASON)
         finally:
-            if progress is not None:
-                progress.close()
-        summary = _summary(cfg, self.run_id, raw, override)
+            progress.close()
+        log = follower.log
+        summary = _summary(cfg, self.run_id, log.payloads, override)
+        summary["log_complete"] = not log.missing()
+        if log.missing():
+            print(f"cosim: the log of episode {cfg.episode} lacks {', '.join(log.missing()[:5])}"
+                  f"{' ...' if len(log.missing()) > 5 else ''}", file=sys.stderr)
         failed = self.failed()
         if failed or summary["outcome"] == "aborted":
             self.broken = True
@@ -225,7 +229,10 @@ class Host:
 
 
 def _write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    """summary.json, atomically: a reader sees the old file or the new one, never a part."""
+    tmp = out_dir / f".summary.json.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    os.replace(tmp, out_dir / "summary.json")
 
 
 def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]:
@@ -276,103 +283,18 @@ def _child_hint(children: Children) -> str:
     return ""
 
 
-def _follow(cfg: RunConfig, keys: Keys, inbox: Inbox, recorder: Recorder, raw: list,
-            children: Children, progress: Progress, cancel: threading.Event) -> tuple[str, str] | None:
-    """Log every message until the episode's end; None if the plant ended it, else (outcome, reason).
-
-    Only commands (small) and the end are decoded here, for the progress line and the stop; the
-    rest is decoded once the episode is over, so the orchestrator takes little CPU from the
-    participants during the lock-step.
-    """
-    silence_s = max(cfg.step_timeout_s, READY_TIMEOUT_MIN_S) + PLANT_SILENCE_MARGIN_S
-    last_heard = time.monotonic()
-    k = 0  # the latest step the plant has sent an observation for
-    obs_seen: set[int] = set()
-    while True:
-        event = inbox.get(0.2)
-        now = time.monotonic()
-        if cancel.is_set():
-            return ("aborted", INTERRUPTED_REASON)
-        if event is None:
-            for child in children.items:
-                if child.role == "plant" and child.exited() is not None:
-                    return ("aborted", f"plant process exited with code {child.exited()} at step {k}")
-            if now - last_heard > silence_s:
-                return ("aborted", f"plant sent nothing for {silence_s:g} s after step {k}")
-            continue
-        if event.kind == "alive":
-            if event.key == keys.alive("plant") and not event.present:
-                if _drain(inbox, recorder, raw, cfg.episode):
-                    return None
-                return ("aborted", f"plant left the bus (liveliness token lost) at step {k}")
-            continue
-        recorder.write(event.key, event.payload, event.wall_ns)
-        raw.append(event.payload)
-        if event.kind in ("step", "task", "world"):
-            last_heard = now
-        elif event.kind == "obs":
-            last_heard = now
-            seen = _peek(event.payload, keys.run_id, cfg.episode)
-            if seen is not None:
-                obs_seen.add(seen)
-                k = max(k, seen)
-        elif event.kind == "cmd":
-            msg = _decode_or_none(event.payload)
-            if msg is not None and msg.run_id == keys.run_id and msg.episode == cfg.episode:
-                progress.update(msg.k + 1, (msg.k + 1) * cfg.scenario.sim.control_dt_s, msg.behaviour)
-        elif event.kind == "end":
-            msg = _decode_or_none(event.payload)
-            # The plant's own messages reach us in the order it sent them: its end follows its
-            # observations 0..N-1 (ended at N) or 0..N (aborted while waiting for the command N).
-            # An end that does not fit them is not the plant's.
-            if (msg is not None and msg.run_id == keys.run_id and msg.episode == cfg.episode
-                    and msg.k in (len(obs_seen), len(obs_seen) - 1)):
-                return None
-
-
-def _peek(payload: bytes, run_id: str, episode: int) -> int | None:
-    """The step k of an observation of this run and episode, read without the full validation (which
-    the controller does); None for anything else."""
-    try:
-        raw = msgpack.unpackb(payload)
-    except Exception:  # garbage: the receivers reject it
-        return None
-    if isinstance(raw, dict) and raw.get("run_id") == run_id and raw.get("episode") == episode:
-        k = raw.get("k")
-        return k if type(k) is int else None
-    return None
-
-
-def _decode_or_none(payload: bytes):
-    try:
-        return decode(payload)
-    except SchemaError:
-        return None  # logged as sent; the plant counts and rejects what it was sent
-
-
-def _drain(inbox: Inbox, recorder: Recorder, raw: list, episode: int) -> bool:
-    """Log what is still queued; True if it holds the end of the episode."""
-    ended = False
-    while (event := inbox.get(0.05)) is not None:
-        if event.kind == "alive":
-            continue
-        recorder.write(event.key, event.payload, event.wall_ns)
-        raw.append(event.payload)
-        if event.kind == "end":
-            msg = _decode_or_none(event.payload)
-            ended = ended or (msg is not None and msg.episode == episode)
-    return ended
-
-
 def _summary(cfg: RunConfig, run_id: str, raw: list, override: tuple[str, str] | None) -> dict[str, Any]:
     messages = [m for m in decode_all(raw) if m.run_id == run_id and m.episode == cfg.episode]
     metrics = summarize(messages, fallback_outcome=override)
     if override is not None and not any(isinstance(m, End) for m in messages):
         metrics["outcome"], metrics["reason"] = override
+    # the record names what really ran: the controller's own ready message; without one (it never
+    # answered), what this run started, and nothing for a controller it only attached to
+    controller = metrics["controller"] or (None if cfg.attach else cfg.controller)
     return {
         "run_id": run_id,
         "scenario": cfg.scenario.name,
-        "controller": cfg.controller,
+        "controller": controller,
         "seed": cfg.seed,
         "episode": cfg.episode,
         "schema_version": SCHEMA_VERSION,
@@ -381,7 +303,7 @@ def _summary(cfg: RunConfig, run_id: str, raw: list, override: tuple[str, str] |
         "versions": versions(),
         "config": {
             "scenario": cfg.scenario.to_dict(),
-            "controller": {"name": cfg.controller, "options": cfg.controller_options,
+            "controller": {"name": controller, "options": None if cfg.attach else cfg.controller_options,
                            "params": metrics.get("controller_params")},
             "seed": cfg.seed,
             "step_timeout_s": cfg.step_timeout_s,

@@ -124,6 +124,7 @@ class PlantNode:
         self.rejected, self.rejected_idle = self.rejected_idle, 0  # what was rejected between episodes counts here
         self.superseding: Reset | None = None
         k, dt = 0, 0.0
+        applied: Command | None = None  # the command applied over the period before step k
         try:
             try:
                 scenario = Scenario.from_dict(reset.scenario, source="reset message")
@@ -137,7 +138,7 @@ class PlantNode:
                 raise Abort(f"plant cannot describe this world on the bus: {err}") from err
             while True:
                 t = k * dt  # simulated time is k * dt, never accumulated
-                outcome, reason = self._judge(reset, scenario, k, t)
+                outcome, reason = self._judge(reset, scenario, k, t, applied)
                 if outcome is not None:
                     self._end(reset, k, t, outcome, reason)
                     return None
@@ -146,8 +147,8 @@ class PlantNode:
                     self.keys.run_id, reset.episode, k, t, s.x, s.y, wrap_angle(s.theta), s.v, s.w,
                     tuple(world.ranges().tolist()), tuple(world.angles.tolist()),
                 ))
-                cmd = self._wait_command(reset, k)
-                world.apply(cmd.v_mps, cmd.w_radps)
+                applied = self._wait_command(reset, k)
+                world.apply(applied.v_mps, applied.w_radps)
                 k += 1
         except Abort as err:
             self.world.stop()
@@ -172,14 +173,18 @@ class PlantNode:
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
         self._wait_for(reset, 0, Ready, "ready message", max(reset.step_timeout_s, READY_TIMEOUT_MIN_S))
 
-    def _judge(self, reset: Reset, sc: Scenario, k: int, t: float) -> tuple[str | None, str]:
+    def _judge(self, reset: Reset, sc: Scenario, k: int, t: float,
+               applied: Command | None) -> tuple[str | None, str]:
         w, s = self.world, self.world.truth  # ground truth for the referee and the log
         d, heading, seg = w.tracking()
         clearance = w.min_clearance()
         collided = w.collided_last if k > 0 else clearance < 0.0
         self._publish("step", StepRecord(
-            self.keys.run_id, reset.episode, k, t, s.x, s.y, wrap_angle(s.theta), s.v, s.w,
-            d, heading, seg, clearance, collided, tuple(w.movers()),
+            run_id=self.keys.run_id, episode=reset.episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
+            theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, cross_track_m=d, heading_err_rad=heading,
+            segment=seg, min_clearance_m=clearance, collision=collided, movers=tuple(w.movers()),
+            cmd_v_mps=applied.v_mps if applied else None, cmd_w_radps=applied.w_radps if applied else None,
+            cmd_behaviour=applied.behaviour if applied else None,
         ))
         if collided and k == 0:
             w.collisions += 1

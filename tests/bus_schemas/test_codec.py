@@ -32,13 +32,15 @@ EXAMPLES = [
     Ready("r1", 0, 0, "pure_pursuit", {"lookahead_m": 0.6}),
     Observation("r1", 0, 5, 0.5, 1.0, -2.0, 0.3, 0.4, -0.1, (1.0, 2.5, 3.0), (0.0, 1.0, 2.0)),
     Command("r1", 0, 5, 0.4, -0.2, "track"),
-    StepRecord("r1", 0, 5, 0.5, 1.0, -2.0, 0.3, 0.4, -0.1, 0.05, -0.02, 3, 0.7, False, ((1.0, 2.0),)),
+    StepRecord("r1", 0, 5, 0.5, 1.0, -2.0, 0.3, 0.4, -0.1, 0.05, -0.02, 3, 0.7, False, ((1.0, 2.0),), 0.4, -0.2, "track"),
+    StepRecord("r1", 0, 0, 0.0, 1.0, -2.0, 0.3, 0.0, 0.0, 0.05, -0.02, 0, 0.7, False, (), None, None, None),
     End("r1", 0, 230, 23.0, "reached", "within the goal radius", 0, 1),
 ]
 
 
 def test_every_message_type_has_an_example():
     assert {type(m) for m in EXAMPLES} == set(MESSAGE_TYPES.values())
+    assert SCHEMA_VERSION == 2
 
 
 @pytest.mark.parametrize("msg", EXAMPLES, ids=lambda m: m.TYPE)
@@ -59,6 +61,7 @@ def _pack(raw: dict) -> bytes:
 
 
 CMD = EXAMPLES[5]
+STEP, STEP0 = EXAMPLES[6], EXAMPLES[7]
 
 
 @pytest.mark.parametrize(
@@ -69,7 +72,13 @@ CMD = EXAMPLES[5]
         (msgpack.packb([1, 2, 3]), "must be a msgpack map"),
         (_pack({**_raw(CMD), "v": 99}), "schema version 99 is not supported"),
         (_pack({**_raw(CMD), "v": True}), "schema version True is not supported"),
-        (_pack({**_raw(CMD), "v": 1.0}), "schema version 1.0 is not supported"),
+        (_pack({**_raw(CMD), "v": 2.0}), "schema version 2.0 is not supported"),
+        (_pack({**_raw(CMD), "v": 1}), "schema version 1 is not supported"),
+        (_pack({**_raw(STEP), "cmd_behaviour": None}), "step record 5 lacks the command applied"),
+        (_pack({**_raw(STEP), "cmd_v_mps": math.nan}), "'cmd_v_mps' must be finite"),
+        (_pack({**_raw(STEP), "cmd_behaviour": "dance"}), "'cmd_behaviour' must be one of"),
+        (_pack({**_raw(STEP0), "cmd_v_mps": 0.1}), "step record 0 carries a command"),
+        (_pack({k: v for k, v in _raw(STEP).items() if k != "cmd_w_radps"}), "missing field(s): cmd_w_radps"),
         (_pack({**_raw(EXAMPLES[4]), "ranges_m": [1.0, 2.0]}), "obs has 2 ranges but 3 ray angles"),
         (_pack({**_raw(EXAMPLES[4]), "theta_rad": 4.0}), "outside [-pi, pi]"),
         (_pack({k: v for k, v in _raw(CMD).items() if k != "v"}), "schema version None"),

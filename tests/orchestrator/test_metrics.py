@@ -1,44 +1,95 @@
 from __future__ import annotations
 
 import math
+import random
 
 import pytest
 
-from bus_schemas import Command, End, Observation, Reset, StepRecord
+from bus_schemas import Command, End, Observation, Ready, Reset, StepRecord, World
 from orchestrator.metrics import summarize
+
+SCENARIO = {"sim": {"control_dt_s": 0.1}, "path": {"vertices": [[0.0, 0.0], [1.0, 0.0]]}}
+
+
+def _step(k: int, d: float, applied: Command | None) -> StepRecord:
+    return StepRecord(
+        run_id="m", episode=0, k=k, t_s=0.1 * k, x_m=0.1 * k, y_m=d, theta_rad=0.0, v_mps=1.0, w_radps=0.0,
+        cross_track_m=d, heading_err_rad=0.1, segment=0, min_clearance_m=1.0 - 0.1 * k, collision=False, movers=(),
+        cmd_v_mps=applied.v_mps if applied else None, cmd_w_radps=applied.w_radps if applied else None,
+        cmd_behaviour=applied.behaviour if applied else None,
+    )
 
 
 def _episode(ds: list[float], behaviours: list[str], outcome: str = "reached") -> list:
+    """An episode's messages in the plant's order, with each command right after its observation."""
     n = len(behaviours)
-    msgs = [Reset("m", 0, 0, 0, {"sim": {"control_dt_s": 0.1}}, 2.0)]
+    msgs = [Reset("m", 0, 0, 0, SCENARIO, 2.0), World("m", 0, 0, (-1.0, -1.0, 2.0, 1.0), (), (0.0, 0.0, 0.0),
+                                                       SCENARIO), Ready("m", 0, 0, "ctl", {"gain": 1.0})]
+    applied = None
     for k, d in enumerate(ds):
-        msgs.append(StepRecord("m", 0, k, 0.1 * k, 0.1 * k, d, 0.0, 1.0, 0.0, d, 0.1, 0, 1.0 - 0.1 * k, False, ()))
+        msgs.append(_step(k, d, applied))
         if k < n:
             msgs.append(Observation("m", 0, k, 0.1 * k, 0.1 * k, d, 0.0, 1.0, 0.0, (), ()))
-            msgs.append(Command("m", 0, k, 1.0, 0.5, behaviours[k]))
+            applied = Command("m", 0, k, 1.0, 0.5, behaviours[k])
+            msgs.append(applied)
     msgs.append(End("m", 0, n, 0.1 * n, outcome, "why", 0, 0))
     return msgs
 
 
-def test_errors_rejoin_and_effort_from_the_messages():
-    ds = [0.0, 0.0, 0.3, 0.4, 0.3, 0.2, 0.05, 0.0]
-    beh = ["track", "avoid", "avoid", "track", "track", "track", "track"]
-    s = summarize(_episode(ds, beh))
+DS = [0.0, 0.0, 0.3, 0.4, 0.3, 0.2, 0.05, 0.0]
+BEHAVIOURS = ["track", "avoid", "avoid", "track", "track", "track", "track"]
+
+
+def test_errors_rejoin_and_effort_from_the_plants_record():
+    s = summarize(_episode(DS, BEHAVIOURS))
     assert s["outcome"] == "reached" and s["steps"] == 7 and s["time_to_goal_s"] == pytest.approx(0.7)
-    assert s["cross_track_rms_m"] == pytest.approx(math.sqrt(sum(d * d for d in ds) / len(ds)))
+    assert s["cross_track_rms_m"] == pytest.approx(math.sqrt(sum(d * d for d in DS) / len(DS)))
     assert s["cross_track_max_m"] == pytest.approx(0.4)
     assert s["detours"] == 1
     assert s["rejoin_time_s"] == pytest.approx(0.3)  # avoidance ends at k=3, |d| < 0.1 first at k=6
     assert s["behaviour_switches"] == 2 and s["behaviour_steps"] == {"avoid": 2, "track": 5}
     assert s["control_effort"] == pytest.approx(7 * (1.0 + 0.25) * 0.1)
     assert s["min_clearance_m"] == pytest.approx(1.0 - 0.7)
-    assert s["path_length_m"] == pytest.approx(sum(math.hypot(0.1, b - a) for a, b in zip(ds, ds[1:], strict=False)))
+    assert s["path_length_m"] == pytest.approx(sum(math.hypot(0.1, b - a) for a, b in zip(DS, DS[1:], strict=False)))
+    assert s["path_length_ratio"] == pytest.approx(s["path_length_m"])  # the reference path is 1 m
+    assert s["controller"] == "ctl" and s["controller_params"] == {"gain": 1.0}
+
+
+def test_the_controllers_messages_do_not_change_the_metrics_in_any_order():
+    """Commands may overtake observations, arrive late, be missing or be forged: only the plant's
+    step records count."""
+    msgs = _episode(DS, BEHAVIOURS)
+    reference = summarize(msgs)
+    plant = [m for m in msgs if not isinstance(m, Command)]
+    cmds = [m for m in msgs if isinstance(m, Command)]
+    rng = random.Random(0)
+    for _ in range(20):
+        mixed = list(plant)
+        for c in cmds:  # each command anywhere after the start
+            mixed.insert(rng.randint(1, len(mixed)), c)
+        assert summarize(mixed) == reference
+    assert summarize(plant) == reference  # none of them logged
+    forged = Command("m", 0, 3, 9.0, 9.0, "avoid")
+    assert summarize([*msgs[:5], forged, *msgs[5:]]) == reference
 
 
 def test_no_time_to_goal_unless_reached_and_late_messages_of_other_episodes_are_ignored():
     msgs = _episode([0.0, 0.1, 0.2], ["track", "track"], outcome="timeout")
     stale = Command("m", 5, 1, 9.0, 9.0, "avoid")
-    early = Command("m", 0, 1, 9.0, 9.0, "avoid")  # for step 1, before its observation: the plant rejects it
-    s = summarize([early, *msgs, stale])
+    s = summarize([*msgs, stale])
     assert s["outcome"] == "timeout" and s["time_to_goal_s"] is None
     assert s["behaviour_steps"] == {"track": 2}
+
+
+def test_an_end_that_does_not_follow_the_plants_step_records_is_not_taken():
+    msgs = _episode(DS, BEHAVIOURS)
+    forged = End("m", 0, 3, 0.3, "collision", "forged", 1, 0)
+    s = summarize([*msgs[:4], forged, *msgs[4:]])
+    assert s["outcome"] == "reached" and s["steps"] == 7
+
+
+def test_an_episode_without_an_end_takes_the_fallback_and_counts_the_steps_recorded():
+    msgs = [m for m in _episode(DS, BEHAVIOURS) if not isinstance(m, End)]
+    s = summarize(msgs, fallback_outcome=("aborted", "plant left"))
+    assert (s["outcome"], s["reason"], s["steps"]) == ("aborted", "plant left", 7)
+    assert s["sim_time_s"] == pytest.approx(0.7)

@@ -1,0 +1,162 @@
+"""Following one episode on the bus: what enters its log, when the plant has ended it, when the log
+is complete.
+
+Messages are routed by content, never by timing: a payload whose ``run_id`` and ``episode`` name
+another episode never enters this one's log (a straggler of the previous episode of a batch is
+dropped and counted), and a payload that names no episode at all (garbage, foreign traffic) is
+logged as evidence; the plant counts it in ``rejected_messages``.
+
+The plant is the one witness. Its messages reach the orchestrator in the order it sent them, so
+its ``end`` is taken only if it fits its own observations. Its step record k + 1 carries the
+command it applied for step k, so once the end is in, the follower knows exactly which ``cmd``
+messages the log must still receive (the controller's last command can arrive after the plant's
+end) and waits for them, for at most ``STRAGGLER_GRACE_S``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import msgpack
+
+from bus_schemas import READY_TIMEOUT_MIN_S, Keys
+from bus_schemas.inbox import Event, Inbox
+from orchestrator.recorder import Recorder
+
+INTERRUPTED_REASON = "interrupted by the user (Ctrl-C or SIGTERM)"
+PLANT_SILENCE_MARGIN_S = 5.0  # beyond the step timeout, before the plant itself is judged gone
+STRAGGLER_GRACE_S = 2.0  # how long a closed episode's log waits for the commands it still lacks
+
+Outcome = tuple[str, str]  # (outcome, reason) of an episode the orchestrator had to end itself
+
+
+def peek(payload: bytes) -> dict | None:
+    """The msgpack map in payload without validation (the receivers validate); None for garbage."""
+    try:
+        raw = msgpack.unpackb(payload)
+    except Exception:  # garbage: msgpack raises several unrelated types
+        return None
+    return raw if isinstance(raw, dict) else None
+
+
+@dataclass
+class EpisodeLog:
+    """The messages of one episode, as they are logged, and what is known from them."""
+
+    run_id: str
+    episode: int
+    recorder: Recorder
+    payloads: list[bytes] = field(default_factory=list)
+    obs_seen: set[int] = field(default_factory=set)
+    applied: dict[int, tuple] = field(default_factory=dict)  # k -> (v, w, behaviour) the plant applied
+    cmds_logged: set[tuple] = field(default_factory=set)  # (k, v, w, behaviour) of the logged commands
+    ready: bool = False
+    ended: bool = False
+    dropped: int = 0  # messages of other episodes, kept out of this log
+    last_step: tuple[int, str | None] = (0, None)  # (k, behaviour applied before it), for progress
+
+    def take(self, event: Event) -> str | None:
+        """Log event if it belongs here; returns its kind if it is this episode's message, else None."""
+        raw = peek(event.payload)
+        if raw is not None and "run_id" in raw and "episode" in raw:
+            if raw.get("run_id") != self.run_id or raw.get("episode") != self.episode:
+                self.dropped += 1
+                return None
+        self.recorder.write(event.key, event.payload, event.wall_ns)
+        self.payloads.append(event.payload)
+        if raw is None or raw.get("type") != event.kind:
+            return None
+        k = raw.get("k")
+        if type(k) is not int:
+            return None
+        kind = event.kind
+        if kind == "obs":
+            self.obs_seen.add(k)
+        elif kind == "step":
+            if k > 0:
+                self.applied.setdefault(k - 1, (raw.get("cmd_v_mps"), raw.get("cmd_w_radps"), raw.get("cmd_behaviour")))
+            self.last_step = (k, raw.get("cmd_behaviour"))
+        elif kind == "cmd":
+            self.cmds_logged.add((k, raw.get("v_mps"), raw.get("w_radps"), raw.get("behaviour")))
+        elif kind == "ready":
+            self.ready = True
+        elif kind == "end" and not self.ended:
+            # The plant's end follows its observations 0..N-1 (ended at N) or 0..N (aborted while
+            # waiting for command N). An end that does not fit them is not the plant's.
+            self.ended = k in (len(self.obs_seen), len(self.obs_seen) - 1)
+        return kind
+
+    def missing(self) -> list[str]:
+        """What the log still lacks of this episode (empty when it is complete)."""
+        out = [f"cmd {k}" for k, c in sorted(self.applied.items()) if (k, *c) not in self.cmds_logged]
+        if not self.ready and self.obs_seen:
+            out.insert(0, "ready")
+        return out
+
+
+class Follower:
+    """Reads the run's inbox into one episode's log until the plant ends the episode (or the
+    orchestrator has to), then until the log is complete."""
+
+    def __init__(self, keys: Keys, episode: int, inbox: Inbox, recorder: Recorder, step_timeout_s: float,
+                 cancel: threading.Event, plant_exited: Callable[[], int | None],
+                 on_step: Callable[[int, str | None], None] | None = None) -> None:
+        self.keys = keys
+        self.inbox = inbox
+        self.log = EpisodeLog(keys.run_id, episode, recorder)
+        self.cancel = cancel
+        self.plant_exited = plant_exited
+        self.on_step = on_step
+        self.silence_s = max(step_timeout_s, READY_TIMEOUT_MIN_S) + PLANT_SILENCE_MARGIN_S
+
+    def run(self) -> Outcome | None:
+        """Follow the episode; None if the plant ended it, else the (outcome, reason) it ended with."""
+        override = self._until_end()
+        self._until_complete(time.monotonic() + (STRAGGLER_GRACE_S if override is None else 0.2))
+        return override
+
+    def _until_end(self) -> Outcome | None:
+        log = self.log
+        last_heard = time.monotonic()
+        while not log.ended:
+            event = self.inbox.get(0.2)
+            log.recorder.flush_if_due()
+            now = time.monotonic()
+            if self.cancel.is_set():
+                return ("aborted", INTERRUPTED_REASON)
+            if event is None:
+                code = self.plant_exited()
+                if code is not None:
+                    return ("aborted", f"plant process exited with code {code} at step {log.last_step[0]}")
+                if now - last_heard > self.silence_s:
+                    return ("aborted", f"plant sent nothing for {self.silence_s:g} s after step {log.last_step[0]}")
+                continue
+            if event.kind == "alive":
+                if event.key == self.keys.alive("plant") and not event.present:
+                    self._until_complete(time.monotonic() + 0.2)  # what the plant sent before it left
+                    if log.ended:
+                        return None
+                    return ("aborted", f"plant left the bus (liveliness token lost) at step {log.last_step[0]}")
+                continue
+            kind = log.take(event)
+            if kind in ("step", "obs", "task", "world", "end"):
+                last_heard = now
+            if kind == "step" and self.on_step is not None:
+                self.on_step(*log.last_step)
+        return None
+
+    def _until_complete(self, deadline: float) -> None:
+        """Take what is queued, and wait (until deadline at most) for what the ended log still lacks."""
+        log = self.log
+        while True:
+            waiting = not log.ended or bool(log.missing())
+            event = self.inbox.get(max(deadline - time.monotonic(), 0.0) if waiting else 0.0)
+            if event is None:
+                if not waiting or time.monotonic() >= deadline:
+                    return
+                continue
+            if event.kind != "alive":
+                log.take(event)
