@@ -41,11 +41,11 @@ class Procs:
             proc.wait(timeout=10)
 
 
-def cosim(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+def cosim(*args: str, timeout: float = 120, cwd: Path = REPO) -> subprocess.CompletedProcess:
     """Run the cosim CLI as a user would, in a child process."""
     return subprocess.run(
         [sys.executable, "-m", "orchestrator", *args], capture_output=True, text=True, timeout=timeout,
-        cwd=REPO, stdin=subprocess.DEVNULL,
+        cwd=cwd, stdin=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(REPO)},
     )
 
 
@@ -65,3 +65,28 @@ def wait_for(predicate, timeout_s: float, what: str) -> None:
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out waiting for {what}")
         time.sleep(0.05)
+
+
+def logged_step(log: Path) -> int:
+    """The highest step k of a ground-truth record in a (possibly still growing) run.mcap; -1 if none."""
+    from bus_schemas import SchemaError, StepRecord, decode
+    from orchestrator.recorder import LogError, read_log
+
+    try:
+        messages = read_log(log).messages
+    except LogError:
+        return -1
+    best = -1
+    for topic, payload, _t in messages:
+        if topic.endswith("/step"):
+            try:
+                msg = decode(payload, expect=StepRecord)
+            except SchemaError:
+                continue
+            best = max(best, msg.k)
+    return best
+
+
+def wait_for_step(out: Path, k: int, timeout_s: float = 30) -> None:
+    """Wait until the run logging into out has recorded step k (the log is flushed as it grows)."""
+    wait_for(lambda: logged_step(out / "run.mcap") >= k, timeout_s, f"step {k} in {out / 'run.mcap'}")

@@ -6,6 +6,8 @@ import pytest
 
 from tests.helpers import cosim, read_summary
 
+pytestmark = pytest.mark.slow  # real processes, whole episodes
+
 
 @pytest.mark.parametrize("scenario", ["fig4_static", "fig6_crossing"])
 def test_fnn_flc_reaches_the_goal_without_collision(tmp_path, scenario):

@@ -17,6 +17,7 @@ def test_parse_seeds():
             parse_seeds(bad)
 
 
+@pytest.mark.slow
 def test_batch_table_lists_rates_and_failed_seeds(tmp_path):
     out = tmp_path / "batch"
     done = cosim("batch", "--scenario", "straight", "--seeds", "0-1", "--controller", "pure_pursuit", "--controller",
@@ -42,6 +43,7 @@ def test_batch_bad_input(tmp_path):
         assert done.returncode == 2 and message in done.stderr and len(done.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_batch_reuses_processes_and_matches_single_runs(tmp_path):
     from orchestrator.inspect import inspect_log
     from tests.orchestrator.test_run import RESULT_KEYS

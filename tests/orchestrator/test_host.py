@@ -2,10 +2,14 @@ from __future__ import annotations
 
 import socket
 
+import pytest
+
 from orchestrator import run as run_module
 from orchestrator.procs import free_loopback_port
 from orchestrator.run import Host, RunConfig
 from plant.scenario import load
+
+pytestmark = pytest.mark.slow  # real processes, whole episodes
 
 
 def test_a_port_taken_between_choosing_and_listening_is_retried(tmp_path, monkeypatch):

@@ -1,6 +1,10 @@
 from __future__ import annotations
 
+import pytest
+
 from tests.helpers import cosim
+
+pytestmark = pytest.mark.slow  # real processes, whole episodes
 
 
 def test_plot_draws_both_figures_from_the_log_alone(tmp_path):

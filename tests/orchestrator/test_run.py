@@ -14,7 +14,9 @@ from bus_schemas import Command, End, Keys, Observation, decode, encode
 from bus_schemas.transport import BusOptions, open_session
 from orchestrator.inspect import inspect_log
 from orchestrator.recorder import read_messages
-from tests.helpers import REPO, cosim, free_port, read_summary, wait_for
+from tests.helpers import REPO, cosim, free_port, read_summary, wait_for, wait_for_step
+
+pytestmark = pytest.mark.slow  # real processes, whole episodes
 
 # Summary keys that describe the episode (not the run's identity or the installed versions).
 RESULT_KEYS = [
@@ -98,9 +100,7 @@ def _slow_attached_run(tmp_path, procs, run_id: str, step_timeout: str = "2"):
     run = procs.start("-m", "orchestrator", "run", "--attach", "--run-id", run_id, "--connect", endpoint,
                       "--out", str(out), "--quiet", "--step-timeout", step_timeout, log="run.log")
     # the episode takes about 5 s with the delay; act in its middle
-    wait_for(lambda: "serving" in (tmp_path / "plant.log").read_text(errors="replace")
-             and "serving" in (tmp_path / "controller.log").read_text(errors="replace"), 20, "the participants")
-    time.sleep(2.0)
+    wait_for_step(out, 60)
     return ctrl, run, out
 
 
@@ -144,7 +144,7 @@ def test_killed_controller_spawned_by_cosim_run_leaves_no_process(tmp_path, proc
     wait_for(lambda: (out / "controller.log").exists() and "serving" in (out / "controller.log").read_text(), 20,
              "the controller to start")
     wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
-    time.sleep(1.5)
+    wait_for_step(out, 40)
     pids = _children_of(run.pid)
     assert len(pids) == 2, pids
     ctrl_pid = next(p for p in pids if "controller" in _cmdline(p))
@@ -223,9 +223,7 @@ def test_malformed_commands_on_the_bus_are_counted_and_do_not_move_the_simulatio
     sent = 0
     with open_session("intruder", BusOptions(connect=(endpoint,)), wait_s=20) as session:
         keys = Keys("noisy")
-        wait_for(lambda: (tmp_path / "plant.log").exists() and "serving" in (tmp_path / "plant.log").read_text(),
-                 20, "the plant")
-        time.sleep(1.0)
+        wait_for_step(out, 1)
         for i in range(20):
             if run.poll() is not None:
                 break
@@ -274,7 +272,7 @@ def test_interrupted_run_cleans_up_and_keeps_its_log(tmp_path, procs, sig):
     wait_for(lambda: (out / "controller.log").exists() and "serving" in (out / "controller.log").read_text(), 20,
              "the controller to start")
     wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
-    time.sleep(1.5)
+    wait_for_step(out, 40)
     pids = _children_of(run.pid)
     assert len(pids) == 2
     os.kill(run.pid, sig)
@@ -304,9 +302,7 @@ def test_killed_plant_aborts_the_run_and_names_the_plant(tmp_path, procs):
     out = tmp_path / "out"
     run = procs.start("-m", "orchestrator", "run", "--attach", "--run-id", "noplant", "--connect", endpoint,
                       "--out", str(out), "--quiet", log="run.log")
-    wait_for(lambda: "serving" in (tmp_path / "plant.log").read_text(errors="replace")
-             and "serving" in (tmp_path / "controller.log").read_text(errors="replace"), 20, "the participants")
-    time.sleep(2.0)
+    wait_for_step(out, 60)
     t0 = time.monotonic()
     os.kill(plant.pid, signal.SIGKILL)
     assert run.wait(timeout=30) == 1
@@ -344,7 +340,7 @@ def test_participants_do_not_outlive_a_killed_cosim_run(tmp_path, procs):
                       "--run-id", "orphans", log="run.log")
     wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
     pids = _children_of(run.pid)
-    time.sleep(1.0)
+    wait_for_step(out, 20)
     os.kill(run.pid, signal.SIGKILL)
     run.wait(timeout=10)
     wait_for(lambda: all(not os.path.exists(f"/proc/{p}") or _zombie(p) for p in pids), 10,
