@@ -3,7 +3,9 @@
 1. Repeats: N runs of each scenario with the same seed and run id, each into its own directory,
    must give byte-identical summary.json files and the same message bytes on every channel of
    run.mcap (only the wall-clock log times differ).
-2. A batch: every episode's log must be one whole, separated episode (``episode_problems``).
+2. A batch, twice: every episode's log must be one whole, separated episode (``episode_problems``),
+   and the two batches must give the same summary for every episode (but for which worker's run
+   id and episode number it got).
 
     python bench/check_record.py                      # 20 repeats of 3 scenarios, a 200-episode batch
     python bench/check_record.py --repeats 3 --batch-seeds 0-9 --batch-scenarios straight
@@ -61,8 +63,11 @@ def repeats(scenario: str, n: int, seed: int, base: Path) -> bool:
     return ok
 
 
-def batch(scenarios: list[str], seeds: str, jobs: int, base: Path) -> bool:
-    out = base / "batch"
+IDENTITY = ("run_id", "episode", "dir")  # which host and episode number ran it: differs between batches
+
+
+def batch(scenarios: list[str], seeds: str, jobs: int, base: Path, name: str = "batch") -> tuple[bool, dict]:
+    out = base / name
     t0 = time.monotonic()
     args = ["batch", "--seeds", seeds, "--jobs", str(jobs), "--out", str(out), "--quiet"]
     for s in scenarios:
@@ -85,10 +90,21 @@ def batch(scenarios: list[str], seeds: str, jobs: int, base: Path) -> bool:
     for ep in report["episodes"]:
         outcomes[ep["outcome"]] += 1
     ok = bad == 0 and done.returncode == 0
-    print(f"batch of {n} episodes ({', '.join(scenarios)}; seeds {seeds}; jobs {jobs}): {bad} logs not whole and "
+    print(f"{name} of {n} episodes ({', '.join(scenarios)}; seeds {seeds}; jobs {jobs}): {bad} logs not whole and "
           f"separated; outcomes {dict(outcomes)}; exit {done.returncode}; {time.monotonic() - t0:.0f} s "
           f"-> {'OK' if ok else 'FAIL'}")
-    return ok
+    results = {(e["scenario"], e["controller"], e["seed"]): {k: v for k, v in e.items() if k not in IDENTITY}
+               for e in report["episodes"]}
+    return ok, results
+
+
+def same_results(a: dict, b: dict) -> bool:
+    differ = [key for key in a if a[key] != b.get(key)]
+    for key in differ[:5]:
+        keys = [k for k in a[key] if a[key][k] != b[key].get(k)]
+        print(f"  {key}: {', '.join(keys)}")
+    print(f"two batches of the same {len(a)} episodes: {len(differ)} summaries differ -> {'FAIL' if differ else 'OK'}")
+    return not differ
 
 
 def main() -> int:
@@ -108,7 +124,9 @@ def main() -> int:
             for scenario in args.scenarios.split(","):
                 ok &= repeats(scenario, args.repeats, args.seed, base)
         if args.batch_seeds:
-            ok &= batch(args.batch_scenarios.split(","), args.batch_seeds, args.jobs, base)
+            first_ok, first = batch(args.batch_scenarios.split(","), args.batch_seeds, args.jobs, base)
+            again_ok, again = batch(args.batch_scenarios.split(","), args.batch_seeds, args.jobs, base, "again")
+            ok &= first_ok and again_ok and same_results(first, again)
     return 0 if ok else 1
 
 
