@@ -94,7 +94,7 @@ def codec_cost(n: int):
 
 
 def plant_cost(scenario_name: str, n: int) -> list[float]:
-    from plant.scenario import load
+    from bus_schemas.scenario import load
     from plant.world import World
 
     scenario = load(scenario_name)

@@ -16,7 +16,7 @@ import math
 import statistics
 import time
 
-from plant.scenario import Scenario
+from bus_schemas.scenario import Scenario
 from plant.world import World
 
 

@@ -1,4 +1,5 @@
-"""Every message of the co-simulation, defined once: dataclasses, msgpack codec, key expressions.
+"""The shared layer: every message and the scenario, defined once (typed frozen dataclasses, one
+validator), the msgpack codec, key expressions, the zenoh session set-up and shared geometry.
 
 See docs/protocol.md for the wire format, written for someone implementing a participant in
 another language.
@@ -6,7 +7,8 @@ another language.
 
 from __future__ import annotations
 
-from bus_schemas.codec import SCHEMA_VERSION, SchemaError, decode, encode
+from bus_schemas.codec import SCHEMA_VERSION, decode, encode
+from bus_schemas.errors import BusError, ScenarioError, SchemaError
 from bus_schemas.keys import Keys, validate_run_id
 from bus_schemas.messages import (
     MESSAGE_TYPES,
@@ -23,6 +25,7 @@ from bus_schemas.messages import (
 
 __all__ = [
     "MESSAGE_TYPES",
+    "BusError",
     "READY_TIMEOUT_MIN_S",
     "SCHEMA_VERSION",
     "Command",
@@ -31,6 +34,7 @@ __all__ = [
     "Observation",
     "Ready",
     "Reset",
+    "ScenarioError",
     "SchemaError",
     "StepRecord",
     "Task",

@@ -13,19 +13,19 @@ until the plant publishes ``end``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import ClassVar
+
+from bus_schemas.limits import MAX_CONTROL_DT_S, MAX_OBSTACLES, MAX_PATH_POINTS, MAX_RAYS
+from bus_schemas.scenario import Scenario
+from bus_schemas.spec import Problem, spec
 
 OUTCOMES = ("reached", "collision", "timeout", "aborted")
 READY_TIMEOUT_MIN_S = 10.0  # the plant waits at least this long for ``ready`` (a reset may take a while)
 BEHAVIOURS = ("track", "avoid", "stop", "goal")
 
 Point = tuple[float, float]
-
-
-def spec(**limits: Any) -> Any:
-    """A dataclass field carrying validation limits for the decoder."""
-    return field(metadata=limits)
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class Reset:
     episode: int = spec(ge=0)
     k: int = spec(ge=0)
     seed: int = spec(ge=0, le=2**63 - 1)
-    scenario: dict = spec()
+    scenario: Scenario = spec()
     step_timeout_s: float = spec(gt=0.0, le=3600.0)
 
 
@@ -49,8 +49,8 @@ class Task:
     run_id: str
     episode: int = spec(ge=0)
     k: int = spec(ge=0)
-    dt_s: float = spec(gt=0.0, le=10.0)
-    path: tuple[Point, ...] = spec(min_len=2, max_len=100_000)
+    dt_s: float = spec(gt=0.0, le=MAX_CONTROL_DT_S)
+    path: tuple[Point, ...] = spec(min_len=2, max_len=MAX_PATH_POINTS)
     path_spacing_m: float = spec(gt=0.0)
     goal_radius_m: float = spec(gt=0.0)
     time_limit_s: float = spec(gt=0.0)
@@ -59,7 +59,7 @@ class Task:
     max_w_radps: float = spec(gt=0.0)
     max_acc_v_mps2: float = spec(gt=0.0)
     max_acc_w_radps2: float = spec(gt=0.0)
-    ray_angles_rad: tuple[float, ...] = spec(max_len=4096)
+    ray_angles_rad: tuple[float, ...] = spec(max_len=MAX_RAYS)
     max_range_m: float = spec(gt=0.0)
 
 
@@ -76,9 +76,9 @@ class World:
     episode: int = spec(ge=0)
     k: int = spec(ge=0)
     arena: tuple[float, ...] = spec(min_len=4, max_len=4)
-    obstacles: tuple[dict, ...] = spec(max_len=10_000)
+    obstacles: tuple[dict, ...] = spec(max_len=MAX_OBSTACLES)
     start: tuple[float, ...] = spec(min_len=3, max_len=3)
-    config: dict = spec()
+    config: Scenario = spec()  # the scenario
 
 
 @dataclass(frozen=True)
@@ -107,16 +107,15 @@ class Observation:
     theta_rad: float = spec()
     v_mps: float = spec()
     w_radps: float = spec()
-    ranges_m: tuple[float, ...] = spec(max_len=4096)
-    ray_angles_rad: tuple[float, ...] = spec(max_len=4096)
+    ranges_m: tuple[float, ...] = spec(max_len=MAX_RAYS)
+    ray_angles_rad: tuple[float, ...] = spec(max_len=MAX_RAYS)
 
-    def problems(self) -> str | None:
-        """What is wrong across fields, if anything (the decoder rejects the message)."""
+    def problems(self) -> Iterator[Problem]:
+        """What is wrong across fields (the decoder rejects the message)."""
         if len(self.ranges_m) != len(self.ray_angles_rad):
-            return f"obs has {len(self.ranges_m)} ranges but {len(self.ray_angles_rad)} ray angles"
+            yield "ranges_m", f"has {len(self.ranges_m)} ranges but ray_angles_rad has {len(self.ray_angles_rad)}"
         if not -math.pi <= self.theta_rad <= math.pi:
-            return f"obs theta_rad {self.theta_rad} is outside [-pi, pi]"
-        return None
+            yield "theta_rad", f"is outside [-pi, pi], got {self.theta_rad}"
 
 
 @dataclass(frozen=True)
@@ -158,19 +157,18 @@ class StepRecord:
     segment: int = spec(ge=0)
     min_clearance_m: float = spec()
     collision: bool = spec()
-    movers: tuple[Point, ...] = spec(max_len=10_000)
+    movers: tuple[Point, ...] = spec(max_len=MAX_OBSTACLES)
     cmd_v_mps: float | None = spec()
     cmd_w_radps: float | None = spec()
     cmd_behaviour: str | None = spec(choices=BEHAVIOURS)
 
-    def problems(self) -> str | None:
-        """What is wrong across fields, if anything (the decoder rejects the message)."""
+    def problems(self) -> Iterator[Problem]:
+        """What is wrong across fields (the decoder rejects the message)."""
         given = [x is not None for x in (self.cmd_v_mps, self.cmd_w_radps, self.cmd_behaviour)]
         if self.k == 0 and any(given):
-            return "step record 0 carries a command, but no command was applied before step 0"
+            yield "cmd_v_mps", "is set in step record 0, but no command is applied before step 0"
         if self.k > 0 and not all(given):
-            return f"step record {self.k} lacks the command applied over the period before it (cmd_*)"
-        return None
+            yield "cmd_v_mps", f"and cmd_w_radps, cmd_behaviour must all be set in step record {self.k} (k > 0)"
 
 
 @dataclass(frozen=True)

@@ -16,10 +16,12 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bus_schemas.errors import BusError
+
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
-class TransportError(Exception):
+class TransportError(BusError):
     """A zenoh configuration that cannot be used."""
 
 

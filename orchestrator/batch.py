@@ -19,8 +19,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from bus_schemas.scenario import Scenario
 from orchestrator.run import Host, RunConfig, RunError
-from plant.scenario import Scenario
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 

@@ -175,7 +175,7 @@ def _fresh_dir(path: Path, force: bool, what: str) -> Path:
 
 
 def _load_scenario(name: str, dynamics: str | None):
-    from plant.scenario import load
+    from bus_schemas.scenario import load
 
     scenario = load(name)
     if dynamics is not None:
@@ -195,8 +195,8 @@ def _json_object(text: str, flag: str) -> dict:
 
 def _run(args: argparse.Namespace) -> int:
     from bus_schemas import validate_run_id
+    from bus_schemas.scenario import ScenarioError
     from orchestrator.run import INTERRUPTED_REASON, RunConfig, RunError, new_run_id, run
-    from plant.scenario import ScenarioError
 
     try:
         scenario = _load_scenario(args.scenario, args.dynamics)
@@ -263,9 +263,9 @@ def _one_line(s: dict, out: Path) -> str:
 def _batch(args: argparse.Namespace) -> int:
     import time
 
+    from bus_schemas.scenario import ScenarioError
     from orchestrator.batch import Episode, format_table, parse_seeds, run_batch
     from orchestrator.run import RunConfig
-    from plant.scenario import ScenarioError
 
     try:
         scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or ["fig4_static"])]
@@ -349,7 +349,7 @@ def _controllers() -> int:
 
 
 def _scenarios() -> int:
-    from plant.scenario import builtin_names, describe
+    from bus_schemas.scenario import builtin_names, describe
 
     for name in builtin_names():
         print(f"{name:16s} {describe(name)}")

@@ -53,7 +53,7 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
         steps = {k: r for k, r in steps.items() if k <= end.k}
     records = [steps[k] for k in sorted(steps)]
     config = world.config if world is not None else reset.scenario if reset is not None else None
-    dt = float(config["sim"]["control_dt_s"]) if config else 0.0
+    dt = config.sim.control_dt_s if config else 0.0
     # the command for step k, as the plant applied it, is carried by its step record k + 1
     cmds = [(r.cmd_v_mps, r.cmd_w_radps, r.cmd_behaviour) for r in records if r.k > 0]
     if end is not None:
@@ -73,7 +73,7 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     rejoin = _rejoin_times([abs(x) for x in d], behaviours, dt)
     ref_length = None
     if config is not None:
-        path = config["path"]["vertices"]
+        path = config.path.vertices
         ref_length = sum(math.dist(a, b) for a, b in zip(path, path[1:], strict=False))
     return {
         "outcome": outcome,

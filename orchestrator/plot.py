@@ -31,12 +31,12 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
         from orchestrator.recorder import LogError
 
         raise LogError(f"{log} holds no episode to plot (no world or step messages)")
-    title = f"{world.config.get('name', '')}: {end.outcome if end else 'no end'} at step {end.k if end else '-'}"
+    title = f"{world.config.name}: {end.outcome if end else 'no end'} at step {end.k if end else '-'}"
 
     fig, ax = plt.subplots(figsize=(9, 5.5))
     xmin, ymin, xmax, ymax = world.arena
     ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, lw=2, color="0.3"))
-    path = world.config["path"]["vertices"]
+    path = world.config.path.vertices
     ax.plot([p[0] for p in path], [p[1] for p in path], "-", color="k", lw=1.5, label="specified path")
     for o in world.obstacles:
         if o.get("moving"):

@@ -16,13 +16,13 @@ from typing import Any
 
 from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, encode
 from bus_schemas.inbox import Inbox
+from bus_schemas.scenario import Scenario
 from bus_schemas.transport import BusOptions, TransportError, open_session
 from orchestrator.follow import INTERRUPTED_REASON, Follower
 from orchestrator.inspect import decode_all
 from orchestrator.metrics import summarize
 from orchestrator.procs import Children, free_loopback_port
 from orchestrator.recorder import Recorder
-from plant.scenario import Scenario
 
 
 class RunError(Exception):
@@ -204,7 +204,7 @@ class Host:
         follower = Follower(self.keys, cfg.episode, self.inbox, recorder, cfg.step_timeout_s, self.cancel,
                             self._plant_exited, on_step=lambda k, b: progress.update(k, k * dt, b))
         try:
-            reset = Reset(run_id=self.run_id, episode=cfg.episode, k=0, seed=seed, scenario=scenario.to_dict(),
+            reset = Reset(run_id=self.run_id, episode=cfg.episode, k=0, seed=seed, scenario=scenario,
                           step_timeout_s=cfg.step_timeout_s)
             self.session.put(self.keys.msg("reset"), encode(reset))
             override = follower.run()

@@ -28,10 +28,10 @@ from bus_schemas import (
     validate_run_id,
 )
 from bus_schemas import World as WorldMsg
+from bus_schemas.geometry import wrap_angle
 from bus_schemas.inbox import Event, Inbox
+from bus_schemas.scenario import Scenario, ScenarioError
 from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
-from plant.path import wrap_angle
-from plant.scenario import Scenario, ScenarioError
 from plant.world import World
 
 
@@ -127,7 +127,7 @@ class PlantNode:
         applied: Command | None = None  # the command applied over the period before step k
         try:
             try:
-                scenario = Scenario.from_dict(reset.scenario, source="reset message")
+                scenario = reset.scenario  # validated with the message
                 self.world.reset(scenario, reset.seed)
             except ScenarioError as err:
                 raise Abort(f"plant rejected the scenario: {err}") from err
@@ -160,7 +160,7 @@ class PlantNode:
         self._publish("world", WorldMsg(
             self.keys.run_id, reset.episode, 0, tuple(sc.arena.bounds),
             tuple(o.as_map() for o in w.obstacles),
-            (w.truth.x, w.truth.y, w.truth.theta), sc.to_dict(),
+            (w.truth.x, w.truth.y, w.truth.theta), sc,
         ))
         if not self.present["controller"]:
             raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")

@@ -2,13 +2,13 @@
 
 Moving obstacles follow the paper's section VI: their speed never exceeds a set fraction of the
 robot's maximum speed and their heading changes at a bounded rate (checked on load, see
-plant/scenario.py). They are kinematic: this module moves them in 2D, the world teleports their
+bus_schemas/scenario.py). They are kinematic: this module moves them in 2D, the world teleports their
 pybullet bodies. Modes:
 
 - ``straight``: constant speed and heading.
 - ``wander``: constant speed, turn rate a bounded random walk, |turn rate| <= turn_rate_max.
 - ``cross_path``: ``straight`` from a start computed so that it crosses the path in front of the
-  robot (paper Fig. 6, :func:`plant.scenario.cross_path_start`).
+  robot (paper Fig. 6, :func:`bus_schemas.scenario.cross_path_start`).
 - ``waypoints``: scripted, piecewise linear in time between ``waypoints`` at ``times_s``, holding
   the first point before the first time and the last point after the last time. Scripted movers
   follow their script through everything (they do not bounce).

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from bus_schemas.scenario import WHEEL_WIDTH_M, RobotSpec
 from plant.bullet import quiet_c_output
-from plant.scenario import WHEEL_WIDTH_M, RobotSpec
 
 KINEMATIC_HEIGHT_M = 0.2
 BODY_CLEARANCE_M = 0.02  # gap under the wheeled robot's body

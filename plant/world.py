@@ -25,11 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from bus_schemas.geometry import resample, tracking_error
+from bus_schemas.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError
+from bus_schemas.scenario_rules import cross_path_start
 from plant.bullet import connect_direct
 from plant.obstacles import Mover, MoverField, Shapes
-from plant.path import resample, tracking_error
 from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
-from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError, cross_path_start
 
 __all__ = ["World", "Obstacle", "RobotState", "ray_angles", "unicycle_step", "CLEARANCE_CAP_M"]
 
@@ -416,7 +417,7 @@ class World:
         return float(best)
 
     def tracking(self) -> tuple[float, float, int]:
-        """(cross-track [m], heading error [rad], segment) of the true pose (plant/path.py)."""
+        """(cross-track [m], heading error [rad], segment) of the true pose (bus_schemas/geometry.py)."""
         s = self._truth
         return tracking_error(self.path, s.x, s.y, s.theta)
 

@@ -4,10 +4,10 @@ import socket
 
 import pytest
 
+from bus_schemas.scenario import load
 from orchestrator import run as run_module
 from orchestrator.procs import free_loopback_port
 from orchestrator.run import Host, RunConfig
-from plant.scenario import load
 
 pytestmark = pytest.mark.slow  # real processes, whole episodes
 

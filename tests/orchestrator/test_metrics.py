@@ -6,9 +6,10 @@ import random
 import pytest
 
 from bus_schemas import Command, End, Observation, Ready, Reset, StepRecord, World
+from bus_schemas.scenario import PathSpec, Scenario
 from orchestrator.metrics import summarize
 
-SCENARIO = {"sim": {"control_dt_s": 0.1}, "path": {"vertices": [[0.0, 0.0], [1.0, 0.0]]}}
+SCENARIO = Scenario(path=PathSpec(vertices=((0.0, 0.0), (1.0, 0.0))))  # control_dt_s 0.1 s
 
 
 def _step(k: int, d: float, applied: Command | None) -> StepRecord:

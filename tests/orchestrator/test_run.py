@@ -247,7 +247,7 @@ def test_malformed_commands_on_the_bus_are_counted_and_do_not_move_the_simulatio
 
 def test_same_seed_gives_identical_bytes_however_slowly_the_controller_answers(tmp_path):
     noisy = tmp_path / "noisy.toml"
-    noisy.write_text((REPO / "plant" / "scenarios" / "random_dynamic.toml").read_text()
+    noisy.write_text((REPO / "bus_schemas" / "scenarios" / "random_dynamic.toml").read_text()
                      + "\n[sensor]\nnoise_std_m = 0.02\ndropout = 0.05\n")
     fast, slow, other = tmp_path / "fast", tmp_path / "slow", tmp_path / "other"
     common = ["--scenario", str(noisy), "--run-id", "det", "--quiet"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from plant.scenario import Scenario
+from bus_schemas.scenario import Scenario
 from plant.world import World
 
 

@@ -12,8 +12,8 @@ import sys
 import pytest
 
 from bus_schemas import Observation, encode
-from plant.path import wrap_angle
-from plant.scenario import Scenario, builtin_names, load
+from bus_schemas.geometry import wrap_angle
+from bus_schemas.scenario import Scenario, builtin_names, load
 from plant.world import World
 from tests.helpers import REPO
 
@@ -76,7 +76,7 @@ _CHILD = """
 import hashlib, sys
 sys.path.insert(0, {repo!r})
 from tests.plant.test_determinism import noisy, stream
-from plant.scenario import load
+from bus_schemas.scenario import load
 from plant.world import World
 sc = noisy(load("random_dynamic").with_overrides(robot={{"dynamics": "wheeled"}}))
 with World() as w:

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from bus_schemas.scenario import load
 from plant.obstacles import Shapes
-from plant.scenario import load
 from plant.world import World
 from tests.plant.conftest import scenario
 
@@ -62,7 +62,7 @@ def test_movers_keep_their_speed_and_turn_rate_bounds_and_stay_in_the_arena(worl
 
 
 def test_a_faster_mover_is_rejected_unless_the_scenario_opts_out():
-    from plant.scenario import ScenarioError
+    from bus_schemas.scenario import ScenarioError
 
     fast = {"moving": [{"mode": "straight", "x": 5.0, "y": 2.0, "speed_mps": 0.6}]}
     with pytest.raises(ScenarioError, match="moving_limits.allow_exceeding"):

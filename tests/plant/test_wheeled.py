@@ -7,8 +7,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from bus_schemas.scenario import RobotSpec
 from plant.robot import diffbot_urdf
-from plant.scenario import RobotSpec
 from tests.plant.conftest import scenario
 
 WHEELED = {"dynamics": "wheeled"}

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from plant.path import arc_lengths, point_at, project, resample
-from plant.scenario import ScenarioError, builtin_names, load
+from bus_schemas.geometry import arc_lengths, point_at, project, resample
+from bus_schemas.scenario import ScenarioError, builtin_names, load
 from plant.world import World
 from tests.plant.conftest import scenario
 

@@ -1,8 +1,11 @@
-"""The reference path: a polyline resampled into equally spaced points (the paper's section II),
-and the ground-truth tracking errors against it, used by the referee.
+"""Plane geometry every participant shares: the one angle wrap, and the reference polyline.
 
-Sign convention (eq. (3) without the absolute value): the lateral error is
-cross(B - A, P - A) / |B - A|, positive when the robot is left of the direction A -> B.
+Pure functions, no I/O. The plant uses them to build and judge a world, the scenario schema to
+check one, the controller to read its task.
+
+Sign conventions (paper section II, eq. (3) without the absolute value): angles are radians,
+counter-clockwise positive; a point's lateral offset from a segment A -> B is
+cross(B - A, P - A) / |B - A|, positive left of the direction of travel.
 """
 
 from __future__ import annotations
@@ -11,13 +14,18 @@ import math
 
 import numpy as np
 
+TAU = 2.0 * math.pi
+
+
+def wrap_angle(angle_rad: float) -> float:
+    """The angle wrapped to [-pi, pi): the exact IEEE remainder, with +pi mapped to -pi."""
+    r = math.remainder(angle_rad, TAU)
+    return -math.pi if r >= math.pi else r
+
 
 def resample(vertices: tuple[tuple[float, float], ...], spacing_m: float) -> np.ndarray:
-    """Points along the polyline every ``spacing_m`` metres, keeping every vertex (corners stay sharp).
-
-    Each edge is split into ceil(length / spacing) equal parts, so spacing is at most ``spacing_m``
-    and exactly equal within an edge.
-    """
+    """Points along the polyline every ``spacing_m`` metres at most, keeping every vertex (corners
+    stay sharp): each edge is split into ceil(length / spacing) equal parts."""
     pts = [np.asarray(vertices[0], dtype=float)]
     for a, b in zip(vertices[:-1], vertices[1:], strict=True):
         a, b = np.asarray(a, float), np.asarray(b, float)
@@ -27,9 +35,15 @@ def resample(vertices: tuple[tuple[float, float], ...], spacing_m: float) -> np.
     return np.array(pts)
 
 
-def wrap_angle(angle: float) -> float:
-    """Wrap to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+def resampled_count(vertices: tuple[tuple[float, float], ...], spacing_m: float) -> int:
+    """How many points :func:`resample` makes, without making them."""
+    return 1 + sum(max(1, math.ceil(math.dist(a, b) / spacing_m - 1e-9))
+                   for a, b in zip(vertices[:-1], vertices[1:], strict=True))
+
+
+def arc_lengths(points: np.ndarray) -> np.ndarray:
+    """Distance along the polyline from its first point to each point [m]."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
 
 
 def tracking_error(points: np.ndarray, x: float, y: float, theta: float) -> tuple[float, float, int]:
@@ -47,15 +61,6 @@ def tracking_error(points: np.ndarray, x: float, y: float, theta: float) -> tupl
     d = math.copysign(math.sqrt(dist2[i]), cross) if cross != 0 else math.sqrt(dist2[i])
     heading = wrap_angle(math.atan2(ab[i, 1], ab[i, 0]) - theta)
     return float(d), float(heading), i
-
-
-def length(points: np.ndarray) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-
-
-def arc_lengths(points: np.ndarray) -> np.ndarray:
-    """Distance along the polyline from its first point to each point [m]."""
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
 
 
 def project(points: np.ndarray, x: float, y: float) -> float:
@@ -78,3 +83,15 @@ def point_at(points: np.ndarray, s_m: float) -> tuple[np.ndarray, np.ndarray]:
     ab = points[i + 1] - points[i]
     seg = float(np.linalg.norm(ab))
     return points[i] + ab * ((s_m - along[i]) / seg), ab / seg
+
+
+def disc_gap(x: float, y: float, radius: float, shape: str, cx: float, cy: float, size: tuple[float, ...],
+             yaw: float = 0.0) -> float:
+    """Signed gap [m] between a disc at (x, y) and a static ``cylinder`` (size (r,)) or ``box``
+    (size (sx, sy), full sides, rotated by yaw [rad]) centred at (cx, cy); negative when they overlap."""
+    if shape == "cylinder":
+        return math.hypot(x - cx, y - cy) - size[0] - radius
+    c, s = math.cos(yaw), math.sin(yaw)
+    ax = abs(c * (x - cx) + s * (y - cy)) - size[0] / 2.0  # in the box frame
+    ay = abs(c * (y - cy) - s * (x - cx)) - size[1] / 2.0
+    return math.hypot(max(ax, 0.0), max(ay, 0.0)) + min(max(ax, ay), 0.0) - radius

@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from plant.scenario import Scenario, ScenarioError, builtin_names, describe, load
+from bus_schemas.scenario import Scenario, ScenarioError, builtin_names, builtin_text, describe, load
 
 BASE = {
     "path": {"vertices": [[0.0, 0.0], [10.0, 0.0]]},
@@ -154,9 +154,8 @@ def test_builtins_round_trip_through_a_plain_map(name):
 
 
 def test_a_file_copied_from_a_builtin_can_switch_to_wheeled(tmp_path):
-    from importlib import resources
 
-    text = (resources.files("plant") / "scenarios" / "fig4_static.toml").read_text()
+    text = builtin_text("fig4_static")
     path = tmp_path / "mine.toml"
     path.write_text(text.replace("[robot]\n", '[robot]\ndynamics = "wheeled"\n'))
     sc = load(str(path))
@@ -173,7 +172,7 @@ def _doc() -> str:
 def test_readme_documents_every_scenario_key():
     import dataclasses
 
-    from plant.scenario import MovingObstacle, StaticObstacle
+    from bus_schemas.scenario import MovingObstacle, StaticObstacle
 
     doc = _doc()
     missing = []

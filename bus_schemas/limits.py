@@ -1,0 +1,8 @@
+"""The protocol's limits, stated once: what the messages can carry, so what a scenario may ask for."""
+
+from __future__ import annotations
+
+MAX_CONTROL_DT_S = 10.0  # one control period [s] (Task.dt_s, SimSpec.control_dt_s)
+MAX_PATH_POINTS = 100_000  # resampled path points (Task.path)
+MAX_RAYS = 4096  # range readings per observation (Observation.ranges_m, Task.ray_angles_rad, SensorSpec.rays)
+MAX_OBSTACLES = 10_000  # obstacles of a world (World.obstacles, StepRecord.movers)
