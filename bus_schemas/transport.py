@@ -27,12 +27,17 @@ class TransportError(BusError):
 
 @dataclass(frozen=True)
 class BusOptions:
-    """Where a participant listens and connects; ``config_file`` is a zenoh JSON5 config."""
+    """Where a participant listens and connects, as the flags say; ``config_file`` is a zenoh JSON5 config.
+
+    Empty ``listen`` or ``connect`` means the flags did not name them (the config file, then the
+    default, applies); ``no_listen`` names an empty listen list (a client that listens nowhere).
+    """
 
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     config_file: str | None = None
     extra: dict[str, str] = field(default_factory=dict)
+    no_listen: bool = False
 
 
 def zenoh_reason(err: Exception) -> str:
@@ -59,46 +64,84 @@ def add_bus_flags(parser: argparse.ArgumentParser) -> None:
         "--connect", action="append", default=[], metavar="ENDPOINT",
         help=f"zenoh endpoint of the plant to connect to (default {DEFAULT_ENDPOINT}); repeatable",
     )
-    group.add_argument("--zenoh-config", metavar="FILE", help="a zenoh JSON5 config file; flags win over it")
+    group.add_argument("--no-listen", action="store_true", help="listen on no endpoint (wins over the config file)")
+    group.add_argument("--zenoh-config", metavar="FILE",
+                       help="a zenoh JSON5 config file, applied as written; a flag overrides only what it names")
 
 
 def bus_options(args: argparse.Namespace) -> BusOptions:
-    return BusOptions(tuple(args.listen), tuple(args.connect), args.zenoh_config)
+    return BusOptions(tuple(args.listen), tuple(args.connect), args.zenoh_config,
+                      no_listen=getattr(args, "no_listen", False))
+
+
+def _load_file(path_text: str):
+    import zenoh
+
+    path = Path(path_text)
+    if not path.is_file():
+        raise TransportError(f"zenoh config file {path} does not exist")
+    try:
+        return zenoh.Config.from_file(str(path))
+    except Exception as err:  # zenoh raises ZError with the parser's message
+        raise TransportError(f"zenoh config file {path} is invalid: {zenoh_reason(err)}") from err
+
+
+def file_endpoints(config_file: str | None, kind: str) -> tuple[str, ...]:
+    """The ``listen`` or ``connect`` endpoints a config file names (empty if it names none)."""
+    if not config_file:
+        return ()
+    import zenoh
+
+    conf, default = _load_file(config_file), zenoh.Config()
+    key = f"{kind}/endpoints"
+    if conf.get_json(key) == default.get_json(key):
+        return ()
+    value = json.loads(conf.get_json(key))
+    return tuple(value) if isinstance(value, list) else ()
 
 
 def make_config(role: str, options: BusOptions):
-    """Build the zenoh Config of a participant: ``plant`` listens, the others connect."""
+    """Build the zenoh Config of a participant: ``plant`` listens (a router), the others connect (clients).
+
+    A config file is applied as written. Where it is silent, the product's defaults fill in: the
+    role's mode, scouting off, the plant listening on ``DEFAULT_ENDPOINT`` and the clients
+    connecting to it (and listening nowhere). Flags override only what they name.
+    """
     import zenoh
 
-    if options.config_file:
-        path = Path(options.config_file)
-        if not path.is_file():
-            raise TransportError(f"zenoh config file {path} does not exist")
-        try:
-            conf = zenoh.Config.from_file(str(path))
-        except Exception as err:  # zenoh raises ZError with the parser's message
-            raise TransportError(f"zenoh config file {path} is invalid: {zenoh_reason(err)}") from err
-    else:
-        conf = zenoh.Config()
+    conf = _load_file(options.config_file) if options.config_file else zenoh.Config()
+    default = zenoh.Config()
+
+    def put(key: str, value) -> None:
+        conf.insert_json5(key, json.dumps(value))
+
+    def unset(key: str) -> bool:  # the file does not name this key
+        return conf.get_json(key) == default.get_json(key)
+
     try:
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        conf.insert_json5("scouting/gossip/enabled", "false")
-        if role == "plant":
-            conf.insert_json5("mode", json.dumps("router"))
-            listen = list(options.listen) or [DEFAULT_ENDPOINT]
-            conf.insert_json5("listen/endpoints", json.dumps(listen))
-            if options.connect:
-                conf.insert_json5("connect/endpoints", json.dumps(list(options.connect)))
-        else:
-            conf.insert_json5("mode", json.dumps("client"))
-            connect = list(options.connect) or [DEFAULT_ENDPOINT]
-            conf.insert_json5("connect/endpoints", json.dumps(connect))
-            conf.insert_json5("listen/endpoints", json.dumps(list(options.listen)))
+        for key in ("scouting/multicast/enabled", "scouting/gossip/enabled"):
+            if unset(key):
+                put(key, False)
+        if unset("mode"):
+            put("mode", "router" if role == "plant" else "client")
+        listen_unset, connect_unset = unset("listen/endpoints"), unset("connect/endpoints")
+        if options.no_listen or options.listen or listen_unset:
+            put("listen/endpoints", [] if options.no_listen else list(options.listen) or (
+                [DEFAULT_ENDPOINT] if role == "plant" else []))
+        if options.connect or (connect_unset and role != "plant"):
+            put("connect/endpoints", list(options.connect) or [DEFAULT_ENDPOINT])
         for key, value in options.extra.items():
             conf.insert_json5(key, value)
     except Exception as err:
         raise TransportError(f"bad zenoh setting: {zenoh_reason(err)}") from err
     return conf
+
+
+def endpoints(role: str, options: BusOptions) -> tuple[str, ...]:
+    """Where the participant listens (plant) or connects (clients), as :func:`make_config` sets it."""
+    kind = "listen" if role == "plant" else "connect"
+    named = options.listen if role == "plant" else options.connect
+    return named or file_endpoints(options.config_file, kind) or (DEFAULT_ENDPOINT,)
 
 
 def open_session(role: str, options: BusOptions, wait_s: float = 0.0, give_up=None):
@@ -122,7 +165,7 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0, give_up=No
                 time.sleep(0.1)
                 conf = make_config(role, options)
                 continue
-            where = ", ".join(options.listen or options.connect or (DEFAULT_ENDPOINT,))
+            where = ", ".join(endpoints(role, options))
             verb = "listen on" if role == "plant" else "connect to the plant at"
             reason = zenoh_reason(err)
             raise TransportError(f"{role} cannot {verb} {where}: {reason}") from err

@@ -1,0 +1,70 @@
+"""The zenoh configuration: a config file is applied as written, flags override only what they name."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bus_schemas import Keys
+from bus_schemas.transport import DEFAULT_ENDPOINT, BusOptions, TransportError, endpoints, make_config, open_session
+from tests.helpers import free_port, wait_for
+
+
+def _get(conf, key: str):
+    return json.loads(conf.get_json(key))
+
+
+def _file(tmp_path, text: str) -> str:
+    path = tmp_path / "zenoh.json5"
+    path.write_text(text)
+    return str(path)
+
+
+def test_defaults_when_nothing_is_named():
+    plant = make_config("plant", BusOptions())
+    assert _get(plant, "mode") == "router" and _get(plant, "listen/endpoints") == [DEFAULT_ENDPOINT]
+    assert _get(plant, "scouting/multicast/enabled") is False and _get(plant, "scouting/gossip/enabled") is False
+    client = make_config("controller", BusOptions())
+    assert _get(client, "mode") == "client" and _get(client, "connect/endpoints") == [DEFAULT_ENDPOINT]
+    assert _get(client, "listen/endpoints") == []
+
+
+def test_a_config_file_is_applied_as_written_and_flags_override_only_what_they_name(tmp_path):
+    conf_file = _file(tmp_path, """{
+      listen: { endpoints: ["tcp/127.0.0.1:17001"] },
+      connect: { endpoints: ["tcp/127.0.0.1:17002"] },
+      scouting: { multicast: { enabled: false } },
+      transport: { link: { tx: { lease: 3000 } } },
+    }""")
+    plant = make_config("plant", BusOptions(config_file=conf_file))
+    assert _get(plant, "listen/endpoints") == ["tcp/127.0.0.1:17001"]
+    assert _get(plant, "connect/endpoints") == ["tcp/127.0.0.1:17002"]
+    assert _get(plant, "transport/link/tx/lease") == 3000
+    assert endpoints("plant", BusOptions(config_file=conf_file)) == ("tcp/127.0.0.1:17001",)
+    flagged = make_config("plant", BusOptions(listen=("tcp/127.0.0.1:17003",), config_file=conf_file))
+    assert _get(flagged, "listen/endpoints") == ["tcp/127.0.0.1:17003"]
+    assert _get(flagged, "connect/endpoints") == ["tcp/127.0.0.1:17002"]  # not named by a flag: the file's
+    client = make_config("controller", BusOptions(config_file=conf_file, no_listen=True))
+    assert _get(client, "connect/endpoints") == ["tcp/127.0.0.1:17002"] and _get(client, "listen/endpoints") == []
+    assert endpoints("controller", BusOptions(config_file=conf_file)) == ("tcp/127.0.0.1:17002",)
+
+
+def test_a_bad_file_is_one_line(tmp_path):
+    with pytest.raises(TransportError, match="is invalid"):
+        make_config("plant", BusOptions(config_file=_file(tmp_path, "{ mode: ")))
+    with pytest.raises(TransportError, match="does not exist"):
+        make_config("plant", BusOptions(config_file=str(tmp_path / "none.json5")))
+
+
+@pytest.mark.slow
+def test_a_hand_started_plant_listens_on_the_endpoint_its_file_names(tmp_path, procs):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    conf_file = _file(tmp_path, json.dumps({"listen": {"endpoints": [endpoint]}}))
+    procs.start("-m", "plant", "--run-id", "fromfile", "--zenoh-config", conf_file, log="plant.log")
+    seen = []
+    with open_session("orchestrator", BusOptions(connect=(endpoint,)), wait_s=20) as session:
+        sub = session.liveliness().declare_subscriber(Keys("fromfile").alive("plant"), lambda s: seen.append(s),
+                                                      history=True)
+        wait_for(lambda: seen, 20, "the plant's liveliness token through the file's endpoint")
+        sub.undeclare()
