@@ -54,12 +54,10 @@ class Arbiter:
     def __init__(self, config: ArbiterConfig) -> None:
         self.config = config
         self.avoiding = False
-        self.steps_in_state = 0
         self.clear_steps = 0
 
     def reset(self) -> None:
         self.avoiding = False
-        self.steps_in_state = 0
         self.clear_steps = 0
 
     def update(self, front_m: float, side_m: float) -> Decision:
@@ -68,11 +66,10 @@ class Arbiter:
         started = released = False
         if not self.avoiding:
             if front_m < cfg.on_front_m or side_m < cfg.on_side_m:
-                self.avoiding, started, self.steps_in_state, self.clear_steps = True, True, 0, 0
+                self.avoiding, started, self.clear_steps = True, True, 0
         else:
             clear = front_m > cfg.off_front_m and side_m > cfg.off_side_m
             self.clear_steps = self.clear_steps + 1 if clear else 0
             if self.clear_steps >= max(cfg.min_dwell_steps, 1):
-                self.avoiding, released, self.steps_in_state = False, True, 0
-        self.steps_in_state += 1
+                self.avoiding, released = False, True
         return Decision("avoid" if self.avoiding else "track", started, released)
