@@ -85,7 +85,8 @@ class ControllerNode:
                 self.controller.reset(msg)
                 self.episode, self.next_k = msg.episode, 0
                 self.pub_ready.put(encode(Ready(
-                    self.keys.run_id, msg.episode, 0, self.name, self.controller.params(),
+                    run_id=self.keys.run_id, episode=msg.episode, k=0,
+                    controller=self.name, params=self.controller.params(),
                 )))
                 continue
             if msg.episode != self.episode or msg.k != self.next_k:
@@ -94,7 +95,8 @@ class ControllerNode:
                 continue
             action = self.controller.act(msg)
             self.pub_cmd.put(encode(Command(
-                self.keys.run_id, msg.episode, msg.k, float(action.v_mps), float(action.w_radps), action.behaviour,
+                run_id=self.keys.run_id, episode=msg.episode, k=msg.k,
+                v_mps=float(action.v_mps), w_radps=float(action.w_radps), behaviour=action.behaviour,
             )))
             self.next_k += 1
 
