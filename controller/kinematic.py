@@ -117,7 +117,11 @@ def unicycle_step(
     w_radps: np.ndarray | float,
     dt_s: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (1) integrated exactly over dt with constant (v, w); vectorised."""
+    """Eq. (1) integrated exactly over dt with constant (v, w); vectorised.
+
+    Kept apart from the plant's scalar ``plant.robot.unicycle_step`` on purpose: this one steps many
+    rollouts at once as arrays (training, benchmarks), the plant's integrates one robot per substep.
+    """
     x, y, th = np.asarray(x_m, float), np.asarray(y_m, float), np.asarray(theta_rad, float)
     v, w = np.asarray(v_mps, float), np.asarray(w_radps, float)
     dth = w * dt_s
