@@ -9,6 +9,18 @@ A controller maps an observation to a command and does no I/O: the node shell
 - ``act(obs)`` is called once per control step k, in order, and returns an :class:`Action`.
   It must be deterministic given the task and the observations so far: no wall clock, no
   unseeded randomness.
+
+:mod:`controller.testing` checks all of this on any controller class (``check_controller``).
+
+Every error the package raises is a :class:`ControllerError`, so a caller catches one class:
+
+- :class:`UnknownControllerError` (here): a name that is no alias and no importable ``module:Class``
+- :class:`LifecycleError` (here): act before reset
+- ``ConformanceError`` (:mod:`controller.testing`): a controller that fails the conformance checks
+- ``ArbiterConfigError`` (:mod:`controller.arbiter`), ``FlcConfigError`` (:mod:`controller.flc`),
+  ``FnnParamsError`` (:mod:`controller.fnn`), ``PathError`` (:mod:`controller.geometry`),
+  ``TrainingError`` (:mod:`controller.train`): invalid options, parameters, paths or settings
+- bad options of a controller, or an ``act`` that returns no :class:`Action`: plain :class:`ControllerError`
 """
 
 from __future__ import annotations

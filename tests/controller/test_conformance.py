@@ -1,27 +1,27 @@
-"""The contract every registered controller keeps (controller/base.py), parametrised over the registry."""
+"""The contract every registered controller keeps: the conformance kit (controller/testing.py),
+parametrised over the registry, and what the built-ins promise beyond it (limits, JSON params)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
 import pytest
 
-from bus_schemas import Observation, Task
-from controller.base import REGISTRY, Action, LifecycleError, UnknownControllerError, make
+from controller import kinematic as km
+from controller.base import REGISTRY, LifecycleError, UnknownControllerError, make
+from controller.testing import CHECKS, check_controller, default_task, scripted_observations
 
-ANGLES = tuple(-math.pi + 2 * math.pi * i / 32 for i in range(32))
-TASK = Task("conf", 3, 0, 0.1, tuple((0.25 * i, 0.0) for i in range(41)), 0.25, 0.25, 60.0, 0.2,
-            0.5, 1.5, 1.0, 4.0, ANGLES, 3.0)
-
-
-def _observations(n: int = 30) -> list[Observation]:
-    out = []
-    for k in range(n):
-        # an obstacle drifting in from the front left, the robot off the path
-        ranges = tuple(1.2 if abs(a - 0.4) < 0.3 else 3.0 for a in ANGLES) if 10 <= k < 20 else (3.0,) * 32
-        out.append(Observation("conf", 3, k, 0.1 * k, 0.03 * k, 0.4, 0.2, 0.3, 0.0, ranges, ANGLES))
-    return out
+# a second task: an L-shaped path, 8 rays over the front half, 20 Hz
+OTHER_TASK = km.make_task(
+    km.polyline_path([(0.0, 0.0), (3.0, 0.0), (3.0, 3.0)], 0.2), dt_s=0.05,
+    ray_angles_rad=[-math.pi / 2 + math.pi * i / 7 for i in range(8)], run_id="conf", episode=2,
+)
+TASKS = [
+    default_task(), OTHER_TASK,
+    dataclasses.replace(default_task(), ray_angles_rad=(0.0,)),
+]
 
 
 @pytest.fixture(params=sorted(REGISTRY))
@@ -29,32 +29,32 @@ def name(request):
     return request.param
 
 
+@pytest.mark.parametrize("check", CHECKS)
+def test_registered_controllers_conform(name, check):
+    check_controller(lambda: make(name), checks=[check])
+
+
+def test_registered_controllers_conform_on_another_task(name):
+    check_controller(lambda: make(name), OTHER_TASK)
+
+
 def test_act_before_reset_is_an_error(name):
     with pytest.raises(LifecycleError, match="before reset"):
-        make(name).act(_observations(1)[0])
+        make(name).act(scripted_observations(default_task(), 1)[0])
 
 
-def test_actions_are_valid_and_within_the_limits(name):
+@pytest.mark.parametrize("task", TASKS, ids=["default", "other", "one_ray"])
+def test_actions_are_within_the_limits(name, task):
+    """Not part of the contract (the plant applies the limits), but the built-ins keep them."""
     ctrl = make(name)
-    ctrl.reset(TASK)
-    for obs in _observations():
-        action = ctrl.act(obs)
-        assert isinstance(action, Action)
-        assert math.isfinite(action.v_mps) and math.isfinite(action.w_radps)
-        assert abs(action.v_mps) <= TASK.max_v_mps + 1e-9
-        assert abs(action.w_radps) <= TASK.max_w_radps + 1e-9
-
-
-def test_deterministic_and_reset_clears_the_episode(name):
-    ctrl = make(name)
-    ctrl.reset(TASK)
-    first = [ctrl.act(obs) for obs in _observations()]
-    ctrl.reset(TASK)
-    again = [ctrl.act(obs) for obs in _observations()]
-    other = make(name)
-    other.reset(TASK)
-    fresh = [other.act(obs) for obs in _observations()]
-    assert first == again == fresh
+    ctrl.reset(task)
+    v = [ctrl.act(obs).v_mps for obs in scripted_observations(task)]
+    w = [ctrl.act(obs).w_radps for obs in scripted_observations(task, obstacle=False)]
+    run = km.simulate(make(name), task, (0.0, 0.3, 0.3), [km.Circle(*task.path[len(task.path) // 4], 0.3)],
+                      max_steps=150)
+    assert all(abs(x) <= task.max_v_mps + 1e-9 for x in [*v, *run.cmd_v_mps])
+    assert all(abs(x) <= task.max_w_radps + 1e-9 for x in [*w, *run.cmd_w_radps])
+    assert all(math.isfinite(x) for x in [*v, *w, *run.cmd_v_mps, *run.cmd_w_radps])
 
 
 def test_params_are_json(name):
