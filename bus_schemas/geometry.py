@@ -18,9 +18,20 @@ TAU = 2.0 * math.pi
 
 
 def wrap_angle(angle_rad: float) -> float:
-    """The angle wrapped to [-pi, pi): the exact IEEE remainder, with +pi mapped to -pi."""
-    r = math.remainder(angle_rad, TAU)
-    return -math.pi if r >= math.pi else r
+    """The angle wrapped to [-pi, pi), exactly (no rounding: fmod is exact, and so is the one
+    correction by 2 pi, by Sterbenz's lemma)."""
+    r = math.fmod(angle_rad, TAU)
+    if r >= math.pi:
+        return r - TAU
+    if r < -math.pi:
+        return r + TAU
+    return r
+
+
+def wrap_angles(angles_rad: np.ndarray) -> np.ndarray:
+    """:func:`wrap_angle` of every element (the same values, vectorised)."""
+    r = np.fmod(np.asarray(angles_rad, dtype=float), TAU)
+    return np.where(r >= math.pi, r - TAU, np.where(r < -math.pi, r + TAU, r))
 
 
 def resample(vertices: tuple[tuple[float, float], ...], spacing_m: float) -> np.ndarray:

@@ -45,6 +45,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from bus_schemas.geometry import wrap_angles
 from controller.base import ControllerError
 
 LEFT, FRONT, RIGHT, REAR = 0, 1, 2, 3
@@ -125,7 +126,7 @@ def group_masks(
 ) -> np.ndarray:
     """(4, n) booleans: which bearings belong to the left, front, right and rear groups (each sector
     widened by ``margin_rad`` on both sides, so that neighbouring sectors then overlap)."""
-    a = np.remainder(np.asarray(ray_angles_rad, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    a = wrap_angles(ray_angles_rad)
     fh, sm = config.front_half_angle_rad, config.side_max_angle_rad
     front = np.abs(a) <= fh + margin_rad
     left = (a > fh - margin_rad) & (a <= sm + margin_rad)
@@ -167,7 +168,7 @@ def scan_groups(
     x, y, theta = pose
     hit = r < max_range_m
     hits = np.column_stack([x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])])
-    wrapped = np.remainder(a + math.pi, 2.0 * math.pi) - math.pi
+    wrapped = wrap_angles(a)
     front_left, front_right = masks[FRONT] & (wrapped > 0.0), masks[FRONT] & (wrapped < 0.0)
     balance = 0.0
     if front_left.any() and front_right.any():

@@ -6,7 +6,7 @@ Conventions (used by every controller module):
   ``cross(B - A, P - A) / |B - A|``: **positive when the robot P is left of the direction A -> B**
   (the paper's "above the path" for a path drawn left to right is the opposite sign; we use the
   cross product and say so).
-- ``heading_err`` is the paper's theta: ``wrap(heading - path_angle)`` in [-pi, pi], positive when
+- ``heading_err`` is the paper's theta: ``wrap(heading - path_angle)`` in [-pi, pi), positive when
   the robot is turned counter-clockwise from the path direction.
 - Progress along the path only moves forward: a :class:`PathTracker` holds the index of the current
   segment and never decreases it, so after a detour the robot rejoins the segment it left.
@@ -21,6 +21,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from bus_schemas.geometry import wrap_angle
 from controller.base import ControllerError
 
 Point = tuple[float, float]
@@ -30,11 +31,6 @@ _MIN_SEGMENT_M = 1e-9
 
 class PathError(ControllerError):
     """A path the tracker cannot follow (too few points, all points equal, not finite)."""
-
-
-def wrap_angle(angle_rad: float) -> float:
-    """The angle wrapped to [-pi, pi]."""
-    return math.remainder(angle_rad, 2.0 * math.pi)
 
 
 def signed_distance(a: Point, b: Point, p: Point) -> float:

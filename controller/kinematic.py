@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bus_schemas import Observation, Task
+from bus_schemas.geometry import wrap_angles
 from controller.base import Controller
 
 Point = tuple[float, float]
@@ -128,7 +129,7 @@ def unicycle_step(
     # Chord of the arc: length v*dt*sinc(dth/2), direction theta + dth/2 (exact, also for w -> 0).
     chord = v * dt_s * np.sinc(dth / (2.0 * math.pi))
     mid = th + 0.5 * dth
-    return x + chord * np.cos(mid), y + chord * np.sin(mid), np.remainder(th + dth + math.pi, 2 * math.pi) - math.pi
+    return x + chord * np.cos(mid), y + chord * np.sin(mid), wrap_angles(th + dth)
 
 
 def ray_cast(

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from bus_schemas import Observation, Task
+from bus_schemas.geometry import wrap_angle
 from controller.base import Action, ControllerError
 
 
@@ -65,7 +66,7 @@ class PurePursuit:
                 break
         dx, dy = target - pos
         alpha = math.atan2(dy, dx) - obs.theta_rad
-        alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
+        alpha = wrap_angle(alpha)
         distance = max(math.hypot(dx, dy), 1e-6)
         curvature = 2.0 * math.sin(alpha) / distance
         v = p.speed_frac * task.max_v_mps
