@@ -26,6 +26,8 @@ Every error the package raises is a :class:`ControllerError`, so a caller catche
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -88,18 +90,37 @@ def make(name: str, options: Mapping[str, Any] | None = None) -> Controller:
         raise UnknownControllerError(
             f"unknown controller {name!r}: use one of {known}, or 'package.module:Class'"
         )
-    module_name, _, attr = target.partition(":")
-    try:
-        cls = getattr(importlib.import_module(module_name), attr)
-    except (ImportError, AttributeError) as err:
-        raise UnknownControllerError(f"cannot import controller {target!r}: {err}") from err
+    cls = _load(target)
     try:
         controller = cls(**dict(options or {}))
     except TypeError as err:
         raise ControllerError(f"bad options for controller {name!r}: {err}") from err
+    except Exception as err:  # the user's constructor failed: one line, not its traceback
+        raise ControllerError(f"controller {name!r} failed to start: {type(err).__name__}: {err}") from err
     if not isinstance(controller, Controller):
         raise ControllerError(f"{target} does not implement reset(task), act(obs) and params()")
     return OrderEnforcing(controller)
+
+
+def _load(target: str) -> type:
+    """The class named by ``module:Class``; modules are found in the current directory too, as
+    ``python -m`` finds them (a console script does not put it on the path)."""
+    module_name, _, attr = target.partition(":")
+    if os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.append(os.getcwd())
+    try:
+        module = importlib.import_module(module_name)
+    except SyntaxError as err:
+        raise UnknownControllerError(
+            f"cannot import controller {target!r}: syntax error in {err.filename}, line {err.lineno}: {err.msg}"
+        ) from err
+    except Exception as err:  # ImportError, or whatever the module raised while it was imported
+        raise UnknownControllerError(f"cannot import controller {target!r}: {type(err).__name__}: {err}") from err
+    try:
+        return getattr(module, attr)
+    except AttributeError as err:
+        raise UnknownControllerError(f"cannot import controller {target!r}: module {module_name!r} has no {attr!r}") \
+            from err
 
 
 class OrderEnforcing:
