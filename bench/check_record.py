@@ -27,7 +27,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestrator.inspect import decode_all, episode_problems  # noqa: E402
+from orchestrator.logview import decode_all, episode_problems  # noqa: E402
 from orchestrator.recorder import read_log  # noqa: E402
 
 

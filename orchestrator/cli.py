@@ -309,7 +309,7 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    from orchestrator.inspect import inspect_log
+    from orchestrator.logview import inspect_log
     from orchestrator.recorder import LogError
 
     path = _log_path(args.log)

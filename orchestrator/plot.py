@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 
 from bus_schemas import End, StepRecord, World
-from orchestrator.inspect import load_log
+from orchestrator.logview import load_log
 
 
 def plot_run(log: Path, out_dir: Path) -> list[Path]:

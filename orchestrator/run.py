@@ -18,7 +18,7 @@ from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, encode
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, TransportError, open_session
 from orchestrator.follow import INTERRUPTED_REASON, Follower
-from orchestrator.inspect import decode_all
+from orchestrator.logview import decode_all
 from orchestrator.metrics import summarize
 from orchestrator.procs import Children, free_loopback_port
 from orchestrator.recorder import Recorder

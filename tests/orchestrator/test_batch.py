@@ -45,7 +45,7 @@ def test_batch_bad_input(tmp_path):
 
 @pytest.mark.slow
 def test_batch_reuses_processes_and_matches_single_runs(tmp_path):
-    from orchestrator.inspect import inspect_log
+    from orchestrator.logview import inspect_log
     from tests.orchestrator.test_run import RESULT_KEYS
 
     out = tmp_path / "batch"

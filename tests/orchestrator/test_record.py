@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from bus_schemas import Observation, StepRecord
-from orchestrator.inspect import decode_all, episode_problems
+from orchestrator.logview import decode_all, episode_problems
 from orchestrator.recorder import read_log
 from tests.helpers import cosim, free_port, logged_step, read_summary, wait_for, wait_for_step
 from tests.orchestrator.test_run import _children_of, _zombie
