@@ -19,7 +19,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from orchestrator.run import Host, RunConfig, RunError
+from orchestrator.errors import RunError
+from orchestrator.run import Host, RunConfig
 from plant.scenario import Scenario
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")

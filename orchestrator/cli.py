@@ -14,12 +14,7 @@ import sys
 from pathlib import Path
 
 from bus_schemas.transport import TransportError, add_bus_flags, bus_options, make_config
-
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-
-
-class CliError(Exception):
-    """Bad input from the user: printed as one line, exit code 2."""
+from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, CliError, CosimError, LogError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -100,9 +95,9 @@ def main(argv: list[str] | None = None) -> int:
             return _scenarios()
         if args.command == "controllers":
             return _controllers()
-    except CliError as err:
+    except CosimError as err:
         print(f"cosim {args.command}: {err}", file=sys.stderr)
-        return EXIT_USAGE
+        return err.exit_code
     except KeyboardInterrupt:
         print(f"cosim {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -195,7 +190,8 @@ def _json_object(text: str, flag: str) -> dict:
 
 def _run(args: argparse.Namespace) -> int:
     from bus_schemas import validate_run_id
-    from orchestrator.run import INTERRUPTED_REASON, RunConfig, RunError, new_run_id, run
+    from orchestrator.errors import RunError
+    from orchestrator.run import INTERRUPTED_REASON, RunConfig, new_run_id, run
     from plant.scenario import ScenarioError
 
     try:
@@ -233,8 +229,6 @@ def _run(args: argparse.Namespace) -> int:
     print(_one_line(summary, out))
     if args.plot:
         from orchestrator.plot import plot_run
-        from orchestrator.recorder import LogError
-
         try:
             for path in plot_run(out / "run.mcap", out):
                 print(f"figure: {path}")
@@ -295,28 +289,19 @@ def _log_path(arg: str) -> Path:
 
 def _plot(args: argparse.Namespace) -> int:
     from orchestrator.plot import plot_run
-    from orchestrator.recorder import LogError
 
     path = _log_path(args.log)
     out = _out_dir(Path(args.out)) if args.out else path.parent
-    try:
-        written = plot_run(path, out)
-    except LogError as err:
-        raise CliError(str(err)) from err
-    for p in written:
+    for p in plot_run(path, out):
         print(p)
     return EXIT_OK
 
 
 def _inspect(args: argparse.Namespace) -> int:
     from orchestrator.logview import inspect_log
-    from orchestrator.recorder import LogError
 
     path = _log_path(args.log)
-    try:
-        report = inspect_log(path)
-    except LogError as err:
-        raise CliError(str(err)) from err
+    report = inspect_log(path)  # a log that cannot be read is a LogError: exit 2
     if args.json:
         print(json.dumps(report["summary"], indent=2, sort_keys=True))
     else:

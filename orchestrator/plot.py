@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 
 from bus_schemas import End, StepRecord, World
+from orchestrator.errors import LogError
 from orchestrator.logview import load_log
 
 
@@ -28,8 +29,6 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
     world = next((m for m in messages if isinstance(m, World)), None)
     end = next((m for m in messages if isinstance(m, End)), None)
     if world is None or not steps:
-        from orchestrator.recorder import LogError
-
         raise LogError(f"{log} holds no episode to plot (no world or step messages)")
     title = f"{world.config.get('name', '')}: {end.outcome if end else 'no end'} at step {end.k if end else '-'}"
 

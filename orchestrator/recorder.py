@@ -25,12 +25,9 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from bus_schemas import SCHEMA_VERSION
+from orchestrator.errors import LogError
 
 FLUSH_PERIOD_S = 0.5  # a message is on disk at most this long after it was logged
-
-
-class LogError(Exception):
-    """A log file that cannot be read."""
 
 
 class Recorder:

@@ -17,16 +17,13 @@ from typing import Any
 from bus_schemas import SCHEMA_VERSION, End, Keys, Reset, encode
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, TransportError, open_session
+from orchestrator.errors import RunError
 from orchestrator.follow import INTERRUPTED_REASON, Follower
 from orchestrator.logview import decode_all
 from orchestrator.metrics import summarize
 from orchestrator.procs import Children, free_loopback_port
 from orchestrator.recorder import Recorder
 from plant.scenario import Scenario
-
-
-class RunError(Exception):
-    """A run that could not be started; the message says what to do."""
 
 
 @dataclass(frozen=True)
