@@ -19,8 +19,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
-from orchestrator.run import Host, RunConfig
+from orchestrator.host import Host
+from orchestrator.run import run_episode
 from plant.scenario import Scenario
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
@@ -92,7 +94,7 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
                         host = Host(cfg, out / "hosts" / f"{ep.controller.replace(':', '.')}-{index}", cancel)
                         hosts[ep.controller] = host
                         host.start()
-                    summary = host.episode(ep.scenario, ep.seed, out / ep.label(index))
+                    summary = run_episode(host, ep.scenario, ep.seed, out / ep.label(index))
                 except Exception as err:  # recorded as an aborted episode, never a lost one
                     if host is not None:
                         host.broken = True

@@ -190,8 +190,10 @@ def _json_object(text: str, flag: str) -> dict:
 
 def _run(args: argparse.Namespace) -> int:
     from bus_schemas import validate_run_id
+    from orchestrator.config import RunConfig
     from orchestrator.errors import RunError
-    from orchestrator.run import INTERRUPTED_REASON, RunConfig, new_run_id, run
+    from orchestrator.host import new_run_id
+    from orchestrator.run import INTERRUPTED_REASON, run
     from plant.scenario import ScenarioError
 
     try:
@@ -258,7 +260,7 @@ def _batch(args: argparse.Namespace) -> int:
     import time
 
     from orchestrator.batch import Episode, format_table, parse_seeds, run_batch
-    from orchestrator.run import RunConfig
+    from orchestrator.config import RunConfig
     from plant.scenario import ScenarioError
 
     try:

@@ -4,9 +4,11 @@ import socket
 
 import pytest
 
-from orchestrator import run as run_module
+from orchestrator import host as host_module
+from orchestrator.config import RunConfig
+from orchestrator.host import Host
 from orchestrator.procs import free_loopback_port
-from orchestrator.run import Host, RunConfig
+from orchestrator.run import run_episode
 from plant.scenario import load
 
 pytestmark = pytest.mark.slow  # real processes, whole episodes
@@ -16,12 +18,12 @@ def test_a_port_taken_between_choosing_and_listening_is_retried(tmp_path, monkey
     taken = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     taken.bind(("127.0.0.1", 0))
     ports = iter([taken.getsockname()[1], free_loopback_port()])
-    monkeypatch.setattr(run_module, "free_loopback_port", lambda: next(ports))
+    monkeypatch.setattr(host_module, "free_loopback_port", lambda: next(ports))
     host = Host(RunConfig(scenario=load("straight"), quiet=True), tmp_path / "logs")
     try:
         host.start()
-        summary = host.episode(load("straight"), 0, tmp_path / "ep0")
-        again = host.episode(load("straight"), 1, tmp_path / "ep1")
+        summary = run_episode(host, load("straight"), 0, tmp_path / "ep0")
+        again = run_episode(host, load("straight"), 1, tmp_path / "ep1")
     finally:
         failed = host.close()
         taken.close()

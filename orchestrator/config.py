@@ -1,0 +1,55 @@
+"""A run's configuration, and the defaults and bounds of the ``cosim`` command line, each written once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from bus_schemas import Reset
+from bus_schemas.transport import BusOptions
+from plant.scenario import Scenario
+
+
+def _protocol_limit(message: type, name: str, bound: str) -> Any:
+    """A field's limit as the bus schema declares it, so the command line takes what the bus carries."""
+    return next(f.metadata[bound] for f in fields(message) if f.name == name)
+
+
+SEED_MAX = _protocol_limit(Reset, "seed", "le")
+STEP_TIMEOUT_MAX_S = _protocol_limit(Reset, "step_timeout_s", "le")  # [s]
+
+
+@dataclass(frozen=True)
+class Defaults:
+    """What ``cosim run`` and ``cosim batch`` use for a flag that is not given."""
+
+    scenario: str = "fig4_static"
+    controller: str = "fnn_flc"
+    seed: int = 0
+    step_timeout_s: float = 2.0  # [s] the plant waits this long for each command before aborting
+    wait_s: float = 20.0  # [s] for the participants' liveliness tokens
+    runs_dir: Path = Path("runs")  # runs/<run-id>, runs/batch-<time>
+    batch_seeds: str = "0-9"
+    batch_jobs: int = 2
+
+
+DEFAULTS = Defaults()
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One run: what to run, where to log it, and how to reach (or start) its participants."""
+
+    scenario: Scenario
+    controller: str = DEFAULTS.controller
+    controller_options: dict[str, Any] = field(default_factory=dict)
+    seed: int = DEFAULTS.seed
+    out_dir: Path = DEFAULTS.runs_dir / "latest"
+    step_timeout_s: float = DEFAULTS.step_timeout_s
+    run_id: str | None = None
+    attach: bool = False
+    bus: BusOptions = BusOptions()
+    wait_s: float = DEFAULTS.wait_s
+    quiet: bool = False
+    episode: int = 0

@@ -1,0 +1,155 @@
+"""Process supervision: a run's plant and controller, started here or attached to, the orchestrator's
+zenoh session to them, their liveliness, and stopping what was started.
+
+Starting the processes costs about a second; a batch reuses one host for many episodes
+(``orchestrator.run.run_episode``), numbered 0, 1, 2, ... on the host's run id.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from bus_schemas import Keys, encode
+from bus_schemas.inbox import Inbox
+from bus_schemas.transport import BusOptions, TransportError, open_session
+from orchestrator.config import RunConfig
+from orchestrator.errors import RunError
+from orchestrator.procs import Children, free_loopback_port
+
+
+def new_run_id() -> str:
+    return f"r{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(3)}"
+
+
+class Host:
+    """A plant and a controller (started here, or attached to) and the orchestrator's session to them."""
+
+    def __init__(self, cfg: RunConfig, log_dir: Path, cancel: threading.Event | None = None) -> None:
+        self.cfg = cfg
+        self.run_id = cfg.run_id or new_run_id()
+        self.keys = Keys(self.run_id)
+        self.log_dir = log_dir
+        self.cancel = cancel or threading.Event()
+        self.children = Children()
+        self.session = None
+        self.subs: list[Any] = []
+        self.token = None
+        self.inbox = Inbox()  # every message of the run and the participants' liveliness, as received
+        self._next_episode = cfg.episode
+        self.broken = False  # a participant failed: the host serves no further episode
+
+    def start(self) -> None:
+        """Start (or reach) the participants and wait until both are on the bus; RunError if they are not."""
+        cfg = self.cfg
+        if cfg.attach:
+            bus = BusOptions(connect=cfg.bus.connect, config_file=cfg.bus.config_file)
+            try:
+                self.session = open_session("orchestrator", bus, wait_s=cfg.wait_s)
+            except TransportError as err:
+                raise RunError(str(err)) from err
+        else:
+            self._spawn()
+        self._wait_for_participants()
+
+    def next_episode(self) -> int:
+        """The id of the next episode run through this host."""
+        episode, self._next_episode = self._next_episode, self._next_episode + 1
+        return episode
+
+    def publish(self, message: Any) -> None:
+        """Put a bus message on its key of this run."""
+        self.session.put(self.keys.msg(message.TYPE), encode(message))
+
+    def _spawn(self, attempts: int = 3) -> None:
+        """Start the plant on a free loopback port and the controller; a port taken in between is retried."""
+        cfg = self.cfg
+        common = ["--run-id", self.run_id, "--parent-pid", str(os.getpid()),
+                  *_flag("--zenoh-config", cfg.bus.config_file)]
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for attempt in range(attempts):
+            endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+            plant = self.children.start("plant", [*common, "--listen", endpoint], self.log_dir / "plant.log")
+            self.children.start("controller", [
+                *common, "--connect", endpoint, "--controller", cfg.controller,
+                "--options", json.dumps(cfg.controller_options),
+            ], self.log_dir / "controller.log")
+            bus = BusOptions(connect=(endpoint,), config_file=cfg.bus.config_file)
+            try:
+                self.session = open_session("orchestrator", bus, wait_s=cfg.wait_s,
+                                            give_up=lambda p=plant: p.exited() is not None)
+                return
+            except TransportError as err:
+                port_taken = plant.exited() is not None and "cannot listen" in plant.log_tail(5)
+                hint = _child_hint(self.children)
+                self.children.stop_all()
+                if not port_taken or attempt == attempts - 1:
+                    raise RunError(f"{err}{hint}") from err
+                self.children.items.clear()  # the port was taken after all: try another
+
+    def _wait_for_participants(self) -> None:
+        cfg, run_id = self.cfg, self.run_id
+        keys = self.keys
+        self.subs.append(self.session.declare_subscriber(keys.all, self.inbox.on_sample))
+        self.subs.append(self.session.liveliness().declare_subscriber(keys.alive_all, self.inbox.on_alive,
+                                                                      history=True))
+        present = {"plant": False, "controller": False}
+        deadline = time.monotonic() + cfg.wait_s
+        while not all(present.values()):
+            if self.cancel.is_set():
+                raise KeyboardInterrupt
+            for child in self.children.items:
+                if child.exited() is not None:
+                    raise RunError(f"the {child.role} process exited with code {child.exited()} before the "
+                                   f"episode started: {child.log_tail()}")
+            if time.monotonic() > deadline:
+                absent = [r for r, p in present.items() if not p]
+                missing = " and ".join(absent)
+                hint = "" if not cfg.attach else " (start it with: " + "; ".join(
+                    f"cosim-{r} --run-id {run_id}" for r in absent) + ")"
+                raise RunError(f"{missing} did not appear on the bus within {cfg.wait_s:g} s{hint}")
+            event = self.inbox.get(0.1)
+            if event is not None and event.kind == "alive":
+                role = event.key.rsplit("/", 1)[-1]
+                if role in present:
+                    present[role] = event.present
+        self.token = self.session.liveliness().declare_token(keys.alive("orchestrator"))
+
+    def plant_exited(self) -> int | None:
+        """The exit code of a plant started here that has exited; None while it runs (or if attached)."""
+        return next((c.exited() for c in self.children.items if c.role == "plant"), None)
+
+    def failed(self) -> dict[str, dict[str, Any]]:
+        """The participants started here that failed: role -> exit code and last log line."""
+        return {c.role: {"exit_code": c.exited(), "log_tail": c.log_tail(1)}
+                for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop
+
+    def close(self) -> dict[str, dict[str, Any]]:
+        """Stop what was started here; returns the participants that failed. Safe to call twice."""
+        for sub in self.subs:
+            sub.undeclare()
+        self.subs = []
+        if self.token is not None:
+            self.token.undeclare()
+            self.token = None
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+        self.children.stop_all()
+        return self.failed()
+
+
+def _flag(name: str, value: str | None) -> list[str]:
+    return [name, value] if value else []
+
+
+def _child_hint(children: Children) -> str:
+    for child in children.items:
+        if child.exited() is not None:
+            return f" (the {child.role} exited: {child.log_tail()})"
+    return ""
