@@ -23,6 +23,7 @@ from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 from orchestrator.host import Host
 from orchestrator.run import run_episode
+from orchestrator.summary import Summary
 from plant.scenario import Scenario
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
@@ -38,6 +39,54 @@ class Episode:
         """The episode's directory name: unique in the batch (its index) and safe as a path."""
         name = _SAFE.sub("_", f"{self.scenario.name}__{self.controller}__seed{self.seed}")
         return f"{index:04d}_{name}"
+
+
+@dataclass(frozen=True)
+class Result:
+    """What became of one episode of a batch: its summary, or why it has none."""
+
+    episode: Episode
+    dir: Path
+    summary: Summary | None
+    reason: str = ""  # why there is no summary (the episode could not run)
+
+    @property
+    def outcome(self) -> str:
+        return self.summary.outcome if self.summary is not None else "aborted"
+
+    @property
+    def group(self) -> tuple[str, str]:
+        """(scenario, controller) as the summary names them."""
+        if self.summary is not None:
+            return self.summary.scenario, self.summary.controller
+        return self.episode.scenario.name, self.episode.controller
+
+    @property
+    def seed(self) -> int:
+        return self.episode.seed
+
+    def metric(self, name: str) -> Any:
+        """One of the summary's metrics; None without a summary."""
+        return getattr(self.summary.metrics, name) if self.summary is not None else None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The episode's entry in batch.json: its summary.json and its directory."""
+        if self.summary is not None:
+            return {**self.summary.to_dict(), "dir": str(self.dir)}
+        ep = self.episode
+        return {"outcome": "aborted", "reason": self.reason, "scenario": ep.scenario.name,
+                "controller": ep.controller, "seed": ep.seed, "dir": str(self.dir)}
+
+
+@dataclass(frozen=True)
+class Report:
+    """A batch's results, in episode order, and the table that compares them (batch.json)."""
+
+    episodes: list[Result]
+    table: list[dict[str, Any]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"episodes": [r.to_dict() for r in self.episodes], "table": self.table}
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -63,10 +112,10 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(seeds)
 
 
-def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False) -> dict[str, Any]:
+def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False) -> Report:
     """Run every episode, ``jobs`` at a time; returns (and writes out/batch.json) the table."""
     out.mkdir(parents=True, exist_ok=True)
-    results: dict[int, dict[str, Any]] = {}
+    results: dict[int, Result] = {}
     lock = threading.Lock()
     cancel = threading.Event()
     queue = list(enumerate(episodes))
@@ -94,21 +143,20 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
                         host = Host(cfg, out / "hosts" / f"{ep.controller.replace(':', '.')}-{index}", cancel)
                         hosts[ep.controller] = host
                         host.start()
-                    summary = run_episode(host, ep.scenario, ep.seed, out / ep.label(index))
+                    summary = Result(ep, out / ep.label(index), run_episode(host, ep.scenario, ep.seed,
+                                                                            out / ep.label(index)))
                 except Exception as err:  # recorded as an aborted episode, never a lost one
                     if host is not None:
                         host.broken = True
                     reason = str(err) if isinstance(err, RunError) else (
                         f"orchestrator error: {type(err).__name__}: {err}")
-                    summary = {"outcome": "aborted", "reason": reason,
-                               "scenario": ep.scenario.name, "controller": ep.controller, "seed": ep.seed}
+                    summary = Result(ep, out / ep.label(index), None, reason)
                 except KeyboardInterrupt:
                     if host is not None:
                         host.broken = True
-                    summary = {"outcome": "aborted", "reason": "interrupted", "scenario": ep.scenario.name,
-                               "controller": ep.controller, "seed": ep.seed}
+                    summary = Result(ep, out / ep.label(index), None, "interrupted")
                 with lock:
-                    results[index] = {**summary, "dir": str(out / ep.label(index))}
+                    results[index] = summary
                     if bar is not None:
                         bar.update(1)
         finally:
@@ -129,44 +177,44 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
     finally:
         if bar is not None:
             bar.close()
-    rows = table([results[i] for i in sorted(results)])
-    report = {"episodes": [results[i] for i in sorted(results)], "table": rows}
-    (out / "batch.json").write_text(json.dumps(report, indent=2, sort_keys=True, default=str) + "\n")
+    ordered = [results[i] for i in sorted(results)]
+    report = Report(episodes=ordered, table=table(ordered))
+    (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
     if cancel.is_set():
         raise KeyboardInterrupt
     return report
 
 
-def table(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def table(results: list[Result]) -> list[dict[str, Any]]:
     """One row per (scenario, controller): rates over seeds, means over the reached episodes."""
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, str], list[Result]] = {}
     for r in results:
-        groups.setdefault((r["scenario"], r["controller"]), []).append(r)
+        groups.setdefault(r.group, []).append(r)
     rows = []
     for (scenario, controller), rs in groups.items():
         n = len(rs)
-        reached = [r for r in rs if r["outcome"] == "reached"]
-
-        def mean(key: str, among: list[dict[str, Any]] = rs) -> float | None:
-            values = [r[key] for r in among if r.get(key) is not None]
-            return statistics.fmean(values) if values else None
-
+        reached = [r for r in rs if r.outcome == "reached"]
+        clearances = [c for c in (r.metric("min_clearance_m") for r in rs) if c is not None]
         rows.append({
             "scenario": scenario, "controller": controller, "episodes": n,
             "success": len(reached) / n,
-            "collision": sum(r["outcome"] == "collision" for r in rs) / n,
-            "timeout": sum(r["outcome"] == "timeout" for r in rs) / n,
-            "aborted": sum(r["outcome"] == "aborted" for r in rs) / n,
-            "cross_track_rms_m": mean("cross_track_rms_m"),
-            "cross_track_max_m": mean("cross_track_max_m"),
-            "heading_rms_rad": mean("heading_rms_rad"),
-            "min_clearance_m": min((r["min_clearance_m"] for r in rs if r.get("min_clearance_m") is not None),
-                                   default=None),
-            "time_to_goal_s": mean("time_to_goal_s", reached),
-            "rejoin_time_s": mean("rejoin_time_s"),
-            "failed_seeds": sorted(r["seed"] for r in rs if r["outcome"] != "reached"),
+            "collision": sum(r.outcome == "collision" for r in rs) / n,
+            "timeout": sum(r.outcome == "timeout" for r in rs) / n,
+            "aborted": sum(r.outcome == "aborted" for r in rs) / n,
+            "cross_track_rms_m": _mean(rs, "cross_track_rms_m"),
+            "cross_track_max_m": _mean(rs, "cross_track_max_m"),
+            "heading_rms_rad": _mean(rs, "heading_rms_rad"),
+            "min_clearance_m": min(clearances, default=None),
+            "time_to_goal_s": _mean(reached, "time_to_goal_s"),
+            "rejoin_time_s": _mean(rs, "rejoin_time_s"),
+            "failed_seeds": sorted(r.seed for r in rs if r.outcome != "reached"),
         })
     return rows
+
+
+def _mean(results: list[Result], name: str) -> float | None:
+    values = [v for v in (r.metric(name) for r in results) if v is not None]
+    return statistics.fmean(values) if values else None
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:

@@ -12,9 +12,13 @@ import os
 import signal
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bus_schemas.transport import TransportError, add_bus_flags, bus_options, make_config
 from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, CliError, CosimError, LogError
+
+if TYPE_CHECKING:
+    from orchestrator.summary import Summary
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -236,10 +240,10 @@ def _run(args: argparse.Namespace) -> int:
                 print(f"figure: {path}")
         except LogError as err:
             print(f"cosim run: no figures: {err}", file=sys.stderr)
-    for role, info in summary.get("failed_participants", {}).items():
-        print(f"cosim run: the {role} exited with code {info['exit_code']}: {info['log_tail']}", file=sys.stderr)
-    if summary["outcome"] == "aborted":
-        return EXIT_INTERRUPTED if summary["reason"] == INTERRUPTED_REASON else EXIT_FAILED
+    for role, failure in (summary.failed_participants or {}).items():
+        print(f"cosim run: the {role} exited with code {failure.exit_code}: {failure.log_tail}", file=sys.stderr)
+    if summary.outcome == "aborted":
+        return EXIT_INTERRUPTED if summary.reason == INTERRUPTED_REASON else EXIT_FAILED
     return EXIT_OK
 
 
@@ -247,12 +251,13 @@ def _fmt(value, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
-def _one_line(s: dict, out: Path) -> str:
+def _one_line(s: Summary, out: Path) -> str:
+    m = s.metrics
     return (
-        f"{s['outcome']}: {s['scenario']} / {s['controller']} seed {s['seed']}, {s['steps']} steps, "
-        f"{s['sim_time_s']:.1f} s sim, cross-track rms {_fmt(s['cross_track_rms_m'], '.3f')} m, "
-        f"min clearance {_fmt(s['min_clearance_m'], '.2f')} m, {s['collisions']} collisions"
-        f" ({s['reason']}) -> {out}"
+        f"{m.outcome}: {s.scenario} / {s.controller} seed {s.seed}, {m.steps} steps, "
+        f"{m.sim_time_s:.1f} s sim, cross-track rms {_fmt(m.cross_track_rms_m, '.3f')} m, "
+        f"min clearance {_fmt(m.min_clearance_m, '.2f')} m, {m.collisions} collisions"
+        f" ({m.reason}) -> {out}"
     )
 
 
@@ -279,9 +284,9 @@ def _batch(args: argparse.Namespace) -> int:
     episodes = [Episode(sc, c, seed) for sc in scenarios for c in controllers for seed in seeds]
     base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
     report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)
-    print(format_table(report["table"]))
+    print(format_table(report.table))
     print(f"-> {out / 'batch.json'}")
-    return EXIT_FAILED if any(r["aborted"] > 0 for r in report["table"]) else EXIT_OK
+    return EXIT_FAILED if any(r["aborted"] > 0 for r in report.table) else EXIT_OK
 
 
 def _log_path(arg: str) -> Path:
@@ -304,23 +309,24 @@ def _inspect(args: argparse.Namespace) -> int:
 
     path = _log_path(args.log)
     report = inspect_log(path)  # a log that cannot be read is a LogError: exit 2
+    summary = report.summary.to_dict()
     if args.json:
-        print(json.dumps(report["summary"], indent=2, sort_keys=True))
+        print(json.dumps(summary, indent=2, sort_keys=True))
     else:
         print(f"log {path}")
-        for topic, n in report["channels"].items():
+        for topic, n in report.channels.items():
             print(f"  {n:7d}  {topic}")
-        lo, hi = report["step_range"]
-        print(f"steps {lo}..{hi}   rejected on decode: {report['undecodable']}")
-        problems = report["episode_problems"]
+        lo, hi = report.step_range
+        print(f"steps {lo}..{hi}   rejected on decode: {report.undecodable}")
+        problems = report.episode_problems
         print("record: " + ("one whole episode (every step's obs, cmd and step record, once each)" if not problems
                             else "; ".join(problems)))
-        for key, value in report["summary"].items():
+        for key, value in summary.items():
             if key != "controller_params":
                 print(f"  {key}: {value}")
-    if not report["complete"]:  # what is there was shown; the exit code says it is not all
-        last = report["last_step"]
-        print(f"cosim inspect: {path} was cut short: {report['problem']}; it holds the episode up to step "
+    if not report.complete:  # what is there was shown; the exit code says it is not all
+        last = report.last_step
+        print(f"cosim inspect: {path} was cut short: {report.problem}; it holds the episode up to step "
               f"{'-' if last is None else last}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK

@@ -21,6 +21,7 @@ from bus_schemas.transport import BusOptions, TransportError, open_session
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 from orchestrator.procs import Children, free_loopback_port
+from orchestrator.summary import ParticipantFailure
 
 
 def new_run_id() -> str:
@@ -124,12 +125,12 @@ class Host:
         """The exit code of a plant started here that has exited; None while it runs (or if attached)."""
         return next((c.exited() for c in self.children.items if c.role == "plant"), None)
 
-    def failed(self) -> dict[str, dict[str, Any]]:
-        """The participants started here that failed: role -> exit code and last log line."""
-        return {c.role: {"exit_code": c.exited(), "log_tail": c.log_tail(1)}
+    def failed(self) -> dict[str, ParticipantFailure]:
+        """The participants started here that failed, by role."""
+        return {c.role: ParticipantFailure(exit_code=c.exited(), log_tail=c.log_tail(1))
                 for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop
 
-    def close(self) -> dict[str, dict[str, Any]]:
+    def close(self) -> dict[str, ParticipantFailure]:
         """Stop what was started here; returns the participants that failed. Safe to call twice."""
         for sub in self.subs:
             sub.undeclare()

@@ -12,6 +12,7 @@ from typing import Any
 from bus_schemas import Command, End, Observation, SchemaError, StepRecord, decode
 from orchestrator.metrics import summarize
 from orchestrator.recorder import read_log
+from orchestrator.summary import Metrics
 
 
 def decode_all(payloads: Iterable[bytes]) -> list[Any]:
@@ -80,18 +81,33 @@ def episode_problems(messages: list[Any]) -> list[str]:
     return out
 
 
-def inspect_log(path: Path) -> dict[str, Any]:
+@dataclass(frozen=True)
+class LogReport:
+    """What ``cosim inspect`` shows of a run.mcap."""
+
+    channels: dict[str, int]  # messages per topic, by topic
+    step_range: tuple[int | None, int | None]  # of the observations
+    undecodable: int
+    complete: bool  # the writer finished the file
+    problem: str  # why it is not complete ("" when it is)
+    last_step: int | None  # the last ground-truth step the log holds
+    episode_problems: list[str]  # what keeps it from being one whole, separated episode
+    summary: Metrics  # recomputed from the log alone
+
+
+def inspect_log(path: Path) -> LogReport:
     log = load_log(path)
     ks = [m.k for m in log.messages if isinstance(m, Observation)]
     steps = [m.k for m in log.messages if isinstance(m, StepRecord)]
-    return {
-        "channels": dict(sorted(log.channels.items())),
-        "step_range": (min(ks), max(ks)) if ks else (None, None),
-        "undecodable": log.undecodable,
-        "complete": log.complete,
-        "problem": log.problem,
-        "last_step": max(steps) if steps else None,  # the last ground-truth step the log holds
-        "episode_problems": episode_problems(log.messages),
-        "summary": summarize(log.messages, fallback_outcome=None if log.complete else (
-            "aborted", f"the log was cut short after step {max(steps) if steps else '-'}")),
-    }
+    last = max(steps) if steps else None
+    return LogReport(
+        channels=dict(sorted(log.channels.items())),
+        step_range=(min(ks), max(ks)) if ks else (None, None),
+        undecodable=log.undecodable,
+        complete=log.complete,
+        problem=log.problem,
+        last_step=last,
+        episode_problems=episode_problems(log.messages),
+        summary=summarize(log.messages, fallback_outcome=None if log.complete else (
+            "aborted", f"the log was cut short after step {'-' if last is None else last}")),
+    )

@@ -3,21 +3,27 @@
 The ground truth and the applied commands come from the plant's ``step`` records (one per step
 k = 0..N, the last being the state the referee judged at the end; record k carries command k - 1),
 the outcome from ``end``, the configuration from ``world``, the controller's name from ``ready``.
+``summarize`` gives an episode's ``Metrics`` (what ``cosim inspect`` recomputes from a log),
+``episode_summary`` the ``Summary`` of an episode of a run (summary.json).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from bus_schemas import End, Ready, Reset, StepRecord, World
+from bus_schemas import SCHEMA_VERSION, End, Ready, Reset, StepRecord, World
+from orchestrator.summary import ControllerConfig, Metrics, ResolvedConfig, Summary
+
+if TYPE_CHECKING:
+    from orchestrator.config import RunConfig
 
 DANGER_DISTANCE_M = 0.1  # time closer than this to an obstacle is reported
 REJOIN_TOL_M = 0.1  # back on the path after a detour: |cross-track| within this
 
 
-def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None = None) -> dict[str, Any]:
+def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None = None) -> Metrics:
     """The metrics of one episode from its decoded messages.
 
     Only the plant's ordered record counts: its ``step`` records (ground truth at k = 0..N, each
@@ -75,30 +81,52 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     if config is not None:
         path = config["path"]["vertices"]
         ref_length = sum(math.dist(a, b) for a, b in zip(path, path[1:], strict=False))
-    return {
-        "outcome": outcome,
-        "reason": reason,
-        "steps": n_steps,
-        "sim_time_s": sim_time,
-        "time_to_goal_s": sim_time if outcome == "reached" else None,
-        "collisions": collisions,
-        "rejected_messages": rejected,
-        "min_clearance_m": min(clear) if clear else None,
-        "time_in_danger_s": sum(1 for c in clear[:-1] if c < DANGER_DISTANCE_M) * dt if clear else 0.0,
-        "cross_track_rms_m": _rms(d),
-        "cross_track_max_m": max((abs(x) for x in d), default=None),
-        "heading_rms_rad": _rms(h),
-        "path_length_m": length,
-        "path_length_ratio": length / ref_length if ref_length else None,
-        "cross_track_ise_m2s": sum(x * x for x in d[:-1]) * dt if d else None,
-        "detours": len(rejoin),
-        "rejoin_time_s": sum(rejoin) / len(rejoin) if rejoin else None,
-        "behaviour_switches": switches,
-        "behaviour_steps": {b: behaviours.count(b) for b in sorted(set(behaviours))},
-        "control_effort": effort,
-        "controller": ready.controller if ready else None,
-        "controller_params": ready.params if ready else None,
-    }
+    return Metrics(
+        outcome=outcome,
+        reason=reason,
+        steps=n_steps,
+        sim_time_s=sim_time,
+        time_to_goal_s=sim_time if outcome == "reached" else None,
+        collisions=collisions,
+        rejected_messages=rejected,
+        min_clearance_m=min(clear) if clear else None,
+        time_in_danger_s=sum(1 for c in clear[:-1] if c < DANGER_DISTANCE_M) * dt if clear else 0.0,
+        cross_track_rms_m=_rms(d),
+        cross_track_max_m=max((abs(x) for x in d), default=None),
+        heading_rms_rad=_rms(h),
+        path_length_m=length,
+        path_length_ratio=length / ref_length if ref_length else None,
+        cross_track_ise_m2s=sum(x * x for x in d[:-1]) * dt if d else None,
+        detours=len(rejoin),
+        rejoin_time_s=sum(rejoin) / len(rejoin) if rejoin else None,
+        behaviour_switches=switches,
+        behaviour_steps={b: behaviours.count(b) for b in sorted(set(behaviours))},
+        control_effort=effort,
+        controller=ready.controller if ready else None,
+        controller_params=ready.params if ready else None,
+    )
+
+
+def episode_summary(cfg: RunConfig, run_id: str, messages: Iterable[Any], override: tuple[str, str] | None,
+                    versions: dict[str, str]) -> Summary:
+    """The summary of episode ``cfg.episode`` of run ``run_id`` from its decoded messages (those of
+    other runs and episodes are left out); ``override`` is the (outcome, reason) the orchestrator
+    ended it with when the plant did not."""
+    metrics = summarize((m for m in messages if m.run_id == run_id and m.episode == cfg.episode),
+                        fallback_outcome=override)
+    # the record names what really ran: the controller's own ready message; without one (it never
+    # answered), what this run started, and nothing for a controller it only attached to
+    controller = metrics.controller or (None if cfg.attach else cfg.controller)
+    return Summary(
+        run_id=run_id, scenario=cfg.scenario.name, controller=controller, seed=cfg.seed, episode=cfg.episode,
+        schema_version=SCHEMA_VERSION, metrics=metrics, step_timeout_s=cfg.step_timeout_s, versions=versions,
+        config=ResolvedConfig(
+            scenario=cfg.scenario.to_dict(),
+            controller=ControllerConfig(name=controller, options=None if cfg.attach else cfg.controller_options,
+                                        params=metrics.controller_params),
+            seed=cfg.seed, step_timeout_s=cfg.step_timeout_s,
+        ),
+    )
 
 
 def _rejoin_times(abs_d: list[float], behaviour: list[str | None], dt: float) -> list[float]:

@@ -14,16 +14,16 @@ import threading
 from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
-from typing import Any
 
-from bus_schemas import SCHEMA_VERSION, End, Reset
+from bus_schemas import Reset
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
-from orchestrator.follow import INTERRUPTED_REASON, Follower
+from orchestrator.follow import INTERRUPTED_REASON, Follower, Outcome
 from orchestrator.host import Host
 from orchestrator.logview import decode_all
-from orchestrator.metrics import summarize
+from orchestrator.metrics import episode_summary
 from orchestrator.recorder import Recorder
+from orchestrator.summary import Summary
 from plant.scenario import Scenario
 
 
@@ -62,7 +62,7 @@ class Progress:
             self.bar.close()
 
 
-def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True) -> dict[str, Any]:
+def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True) -> Summary:
     """Run one episode through host to its end; writes out_dir/run.mcap and out_dir/summary.json.
 
     A participant that failed, or an aborted episode, marks the host broken: it serves no further one.
@@ -84,29 +84,29 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     finally:
         progress.close()
     log = follower.log
-    summary = _summary(cfg, host.run_id, log.payloads, override)
-    summary["log_complete"] = not log.missing()
-    if log.missing():
-        print(f"cosim: the log of episode {cfg.episode} lacks {', '.join(log.missing()[:5])}"
-              f"{' ...' if len(log.missing()) > 5 else ''}", file=sys.stderr)
+    missing = log.missing()
+    if missing:
+        print(f"cosim: the log of episode {cfg.episode} lacks {', '.join(missing[:5])}"
+              f"{' ...' if len(missing) > 5 else ''}", file=sys.stderr)
     failed = host.failed()
-    if failed or summary["outcome"] == "aborted":
+    summary = replace(_summary(cfg, host.run_id, log.payloads, override), log_complete=not missing,
+                      failed_participants=failed)
+    if failed or summary.outcome == "aborted":
         host.broken = True
-    summary["failed_participants"] = failed
-    recorder.add_metadata("summary", summary)
+    recorder.add_metadata("summary", summary.to_dict())
     recorder.close()
     _write_summary(out_dir, summary)
     return summary
 
 
-def _write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
+def _write_summary(out_dir: Path, summary: Summary) -> None:
     """summary.json, atomically: a reader sees the old file or the new one, never a part."""
     tmp = out_dir / f".summary.json.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    tmp.write_text(json.dumps(summary.to_dict(), indent=2, sort_keys=True) + "\n")
     os.replace(tmp, out_dir / "summary.json")
 
 
-def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]:
+def run(cfg: RunConfig, cancel: threading.Event | None = None) -> Summary:
     """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
 
     Both files are written however the run ends, also when it could not start (then RunError is
@@ -125,47 +125,23 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None) -> dict[str, Any]
         summary, error = _unstarted(cfg, host.run_id, out, f"could not start: {err}"), err
     finally:
         failed = host.close()
-    summary["failed_participants"] = failed  # known for sure only once the processes are stopped
+    summary = replace(summary, failed_participants=failed)  # known for sure only once the processes are stopped
     _write_summary(out, summary)
     if error is not None:
         raise error
     return summary
 
 
-def _unstarted(cfg: RunConfig, run_id: str, out: Path, reason: str) -> dict[str, Any]:
+def _unstarted(cfg: RunConfig, run_id: str, out: Path, reason: str) -> Summary:
     """The summary of an episode that never started, and a valid (empty) run.mcap beside it."""
     summary = _summary(cfg, run_id, [], ("aborted", reason))
     log = out / "run.mcap"
     if not (log.exists() and log.stat().st_size > 0):  # never overwrite what an episode already logged
         recorder = Recorder(log)
-        recorder.add_metadata("summary", summary)
+        recorder.add_metadata("summary", summary.to_dict())
         recorder.close()
     return summary
 
 
-def _summary(cfg: RunConfig, run_id: str, raw: list, override: tuple[str, str] | None) -> dict[str, Any]:
-    messages = [m for m in decode_all(raw) if m.run_id == run_id and m.episode == cfg.episode]
-    metrics = summarize(messages, fallback_outcome=override)
-    if override is not None and not any(isinstance(m, End) for m in messages):
-        metrics["outcome"], metrics["reason"] = override
-    # the record names what really ran: the controller's own ready message; without one (it never
-    # answered), what this run started, and nothing for a controller it only attached to
-    controller = metrics["controller"] or (None if cfg.attach else cfg.controller)
-    return {
-        "run_id": run_id,
-        "scenario": cfg.scenario.name,
-        "controller": controller,
-        "seed": cfg.seed,
-        "episode": cfg.episode,
-        "schema_version": SCHEMA_VERSION,
-        **{k: v for k, v in metrics.items() if k not in ("controller", "controller_params")},
-        "step_timeout_s": cfg.step_timeout_s,
-        "versions": versions(),
-        "config": {
-            "scenario": cfg.scenario.to_dict(),
-            "controller": {"name": controller, "options": None if cfg.attach else cfg.controller_options,
-                           "params": metrics.get("controller_params")},
-            "seed": cfg.seed,
-            "step_timeout_s": cfg.step_timeout_s,
-        },
-    }
+def _summary(cfg: RunConfig, run_id: str, payloads: list[bytes], override: Outcome | None) -> Summary:
+    return episode_summary(cfg, run_id, decode_all(payloads), override, versions())

@@ -58,6 +58,6 @@ def test_batch_reuses_processes_and_matches_single_runs(tmp_path):
     assert cosim("run", "--seed", "2", "--out", str(single), "--quiet").returncode == 0
     alone = json.loads((single / "summary.json").read_text())
     last = json.loads(open(eps[2]["dir"] + "/summary.json").read())
-    recomputed = inspect_log(tmp_path / "batch" / eps[2]["dir"].rsplit("/", 1)[1] / "run.mcap")["summary"]
+    recomputed = inspect_log(tmp_path / "batch" / eps[2]["dir"].rsplit("/", 1)[1] / "run.mcap").summary.to_dict()
     for key in RESULT_KEYS:
         assert last[key] == alone[key] == recomputed[key], key

@@ -27,7 +27,7 @@ def test_a_port_taken_between_choosing_and_listening_is_retried(tmp_path, monkey
     finally:
         failed = host.close()
         taken.close()
-    assert summary["outcome"] == again["outcome"] == "reached"
-    assert (summary["episode"], again["episode"]) == (0, 1)
+    assert summary.outcome == again.outcome == "reached"
+    assert (summary.episode, again.episode) == (0, 1)
     assert "cannot listen" in (tmp_path / "logs" / "plant.log").read_text()
     assert failed == {}

@@ -42,17 +42,17 @@ BEHAVIOURS = ["track", "avoid", "avoid", "track", "track", "track", "track"]
 
 def test_errors_rejoin_and_effort_from_the_plants_record():
     s = summarize(_episode(DS, BEHAVIOURS))
-    assert s["outcome"] == "reached" and s["steps"] == 7 and s["time_to_goal_s"] == pytest.approx(0.7)
-    assert s["cross_track_rms_m"] == pytest.approx(math.sqrt(sum(d * d for d in DS) / len(DS)))
-    assert s["cross_track_max_m"] == pytest.approx(0.4)
-    assert s["detours"] == 1
-    assert s["rejoin_time_s"] == pytest.approx(0.3)  # avoidance ends at k=3, |d| < 0.1 first at k=6
-    assert s["behaviour_switches"] == 2 and s["behaviour_steps"] == {"avoid": 2, "track": 5}
-    assert s["control_effort"] == pytest.approx(7 * (1.0 + 0.25) * 0.1)
-    assert s["min_clearance_m"] == pytest.approx(1.0 - 0.7)
-    assert s["path_length_m"] == pytest.approx(sum(math.hypot(0.1, b - a) for a, b in zip(DS, DS[1:], strict=False)))
-    assert s["path_length_ratio"] == pytest.approx(s["path_length_m"])  # the reference path is 1 m
-    assert s["controller"] == "ctl" and s["controller_params"] == {"gain": 1.0}
+    assert s.outcome == "reached" and s.steps == 7 and s.time_to_goal_s == pytest.approx(0.7)
+    assert s.cross_track_rms_m == pytest.approx(math.sqrt(sum(d * d for d in DS) / len(DS)))
+    assert s.cross_track_max_m == pytest.approx(0.4)
+    assert s.detours == 1
+    assert s.rejoin_time_s == pytest.approx(0.3)  # avoidance ends at k=3, |d| < 0.1 first at k=6
+    assert s.behaviour_switches == 2 and s.behaviour_steps == {"avoid": 2, "track": 5}
+    assert s.control_effort == pytest.approx(7 * (1.0 + 0.25) * 0.1)
+    assert s.min_clearance_m == pytest.approx(1.0 - 0.7)
+    assert s.path_length_m == pytest.approx(sum(math.hypot(0.1, b - a) for a, b in zip(DS, DS[1:], strict=False)))
+    assert s.path_length_ratio == pytest.approx(s.path_length_m)  # the reference path is 1 m
+    assert s.controller == "ctl" and s.controller_params == {"gain": 1.0}
 
 
 def test_the_controllers_messages_do_not_change_the_metrics_in_any_order():
@@ -77,19 +77,19 @@ def test_no_time_to_goal_unless_reached_and_late_messages_of_other_episodes_are_
     msgs = _episode([0.0, 0.1, 0.2], ["track", "track"], outcome="timeout")
     stale = Command("m", 5, 1, 9.0, 9.0, "avoid")
     s = summarize([*msgs, stale])
-    assert s["outcome"] == "timeout" and s["time_to_goal_s"] is None
-    assert s["behaviour_steps"] == {"track": 2}
+    assert s.outcome == "timeout" and s.time_to_goal_s is None
+    assert s.behaviour_steps == {"track": 2}
 
 
 def test_an_end_that_does_not_follow_the_plants_step_records_is_not_taken():
     msgs = _episode(DS, BEHAVIOURS)
     forged = End("m", 0, 3, 0.3, "collision", "forged", 1, 0)
     s = summarize([*msgs[:4], forged, *msgs[4:]])
-    assert s["outcome"] == "reached" and s["steps"] == 7
+    assert s.outcome == "reached" and s.steps == 7
 
 
 def test_an_episode_without_an_end_takes_the_fallback_and_counts_the_steps_recorded():
     msgs = [m for m in _episode(DS, BEHAVIOURS) if not isinstance(m, End)]
     s = summarize(msgs, fallback_outcome=("aborted", "plant left"))
-    assert (s["outcome"], s["reason"], s["steps"]) == ("aborted", "plant left", 7)
-    assert s["sim_time_s"] == pytest.approx(0.7)
+    assert (s.outcome, s.reason, s.steps) == ("aborted", "plant left", 7)
+    assert s.sim_time_s == pytest.approx(0.7)

@@ -55,9 +55,9 @@ def test_full_episode_reaches_the_goal_and_logs_every_step(tmp_path):
     assert cmd_k == list(range(n)), "one command per step 0..N-1, no gap, no duplicate"
     assert all(t.startswith("cosim/e2e/") for t, _ in msgs)
     # every metric is recomputed from the log alone
-    report = inspect_log(out / "run.mcap")
+    recomputed = inspect_log(out / "run.mcap").summary.to_dict()
     for key in RESULT_KEYS:
-        assert report["summary"][key] == summary[key], key
+        assert recomputed[key] == summary[key], key
     shown = cosim("inspect", str(out / "run.mcap"))
     assert shown.returncode == 0
     assert f"steps 0..{n - 1}" in shown.stdout
