@@ -12,9 +12,11 @@ participant failed is replaced before the next episode.
 from __future__ import annotations
 
 import json
+import queue
 import re
 import statistics
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -113,57 +115,43 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False) -> Report:
-    """Run every episode, ``jobs`` at a time; returns (and writes out/batch.json) the table."""
+    """Run every episode, ``jobs`` at a time; returns (and writes out/batch.json) the results and the table."""
     out.mkdir(parents=True, exist_ok=True)
+    todo: queue.SimpleQueue[tuple[int, Episode]] = queue.SimpleQueue()
+    for item in enumerate(episodes):
+        todo.put(item)
     results: dict[int, Result] = {}
     lock = threading.Lock()
     cancel = threading.Event()
-    queue = list(enumerate(episodes))
     bar = None
     if not quiet:
         from tqdm import tqdm
 
         bar = tqdm(total=len(episodes), unit="episode", disable=None)
 
-    def worker() -> None:
-        hosts: dict[str, Host] = {}  # one plant + controller pair per controller, reused across episodes
-        try:
-            while True:
-                with lock:
-                    if not queue or cancel.is_set():
-                        return
-                    index, ep = queue.pop(0)
-                summary = None
-                try:
-                    host = hosts.get(ep.controller)
-                    if host is None or host.broken:
-                        if host is not None:
-                            host.close()
-                        cfg = replace(base, controller=ep.controller, run_id=None, attach=False, quiet=True)
-                        host = Host(cfg, out / "hosts" / f"{ep.controller.replace(':', '.')}-{index}", cancel)
-                        hosts[ep.controller] = host
-                        host.start()
-                    summary = Result(ep, out / ep.label(index), run_episode(host, ep.scenario, ep.seed,
-                                                                            out / ep.label(index)))
-                except Exception as err:  # recorded as an aborted episode, never a lost one
-                    if host is not None:
-                        host.broken = True
-                    reason = str(err) if isinstance(err, RunError) else (
-                        f"orchestrator error: {type(err).__name__}: {err}")
-                    summary = Result(ep, out / ep.label(index), None, reason)
-                except KeyboardInterrupt:
-                    if host is not None:
-                        host.broken = True
-                    summary = Result(ep, out / ep.label(index), None, "interrupted")
-                with lock:
-                    results[index] = summary
-                    if bar is not None:
-                        bar.update(1)
-        finally:
-            for host in hosts.values():
-                host.close()
+    def done(index: int, result: Result) -> None:
+        with lock:
+            results[index] = result
+            if bar is not None:
+                bar.update(1)
 
-    threads = [threading.Thread(target=worker, daemon=True) for _ in range(max(1, jobs))]
+    workers = [_Worker(base, out, cancel) for _ in range(max(1, jobs))]
+    threads = [threading.Thread(target=w.run, args=(todo, done), daemon=True) for w in workers]
+    try:
+        _run_all(threads, cancel)
+    finally:
+        if bar is not None:
+            bar.close()
+    ordered = [results[i] for i in sorted(results)]
+    report = Report(episodes=ordered, table=table(ordered))
+    (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
+    if cancel.is_set():
+        raise KeyboardInterrupt
+    return report
+
+
+def _run_all(threads: list[threading.Thread], cancel: threading.Event) -> None:
+    """Start the threads and wait for them; on Ctrl-C every running episode ends as interrupted."""
     for t in threads:
         t.start()
     try:
@@ -174,15 +162,55 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
         cancel.set()  # every running episode ends as interrupted and stops its processes
         for t in threads:
             t.join()
-    finally:
-        if bar is not None:
-            bar.close()
-    ordered = [results[i] for i in sorted(results)]
-    report = Report(episodes=ordered, table=table(ordered))
-    (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
-    if cancel.is_set():
-        raise KeyboardInterrupt
-    return report
+
+
+class _Worker:
+    """One thread of a batch: runs the episodes it takes, each through a host of its controller."""
+
+    def __init__(self, base: RunConfig, out: Path, cancel: threading.Event) -> None:
+        self.base = base
+        self.out = out
+        self.cancel = cancel
+        self.hosts: dict[str, Host] = {}  # one plant + controller pair per controller, reused across episodes
+
+    def run(self, todo: queue.SimpleQueue, done: Callable[[int, Result], None]) -> None:
+        try:
+            while not self.cancel.is_set():
+                try:
+                    index, ep = todo.get_nowait()
+                except queue.Empty:
+                    return
+                done(index, self.episode(index, ep))
+        finally:
+            for host in self.hosts.values():
+                host.close()
+
+    def episode(self, index: int, ep: Episode) -> Result:
+        """Run one episode; one that cannot run is recorded as aborted, never lost."""
+        out_dir = self.out / ep.label(index)
+        try:
+            return Result(ep, out_dir, run_episode(self._host(ep.controller, index), ep.scenario, ep.seed, out_dir))
+        except Exception as err:
+            reason = str(err) if isinstance(err, RunError) else f"orchestrator error: {type(err).__name__}: {err}"
+        except KeyboardInterrupt:
+            reason = "interrupted"
+        host = self.hosts.get(ep.controller)
+        if host is not None:  # it may have failed to start: replace it before the next episode
+            host.broken = True
+        return Result(ep, out_dir, None, reason)
+
+    def _host(self, controller: str, index: int) -> Host:
+        """The controller's host, started now if there is none or it is broken."""
+        host = self.hosts.get(controller)
+        if host is not None and not host.broken:
+            return host
+        if host is not None:
+            host.close()
+        cfg = replace(self.base, controller=controller, run_id=None, attach=False, quiet=True)
+        host = Host(cfg, self.out / "hosts" / f"{controller.replace(':', '.')}-{index}", self.cancel)
+        self.hosts[controller] = host
+        host.start()
+        return host
 
 
 def table(results: list[Result]) -> list[dict[str, Any]]:
