@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from orchestrator.config import RunConfig
+from orchestrator.config import SEED_MAX, RunConfig
 from orchestrator.errors import RunError
 from orchestrator.host import Host
 from orchestrator.run import run_episode
@@ -92,7 +92,8 @@ class Report:
 
 
 def parse_seeds(text: str) -> list[int]:
-    """'0-9', '1,5,7' or '0-4,10' -> a sorted list of distinct seeds."""
+    """'0-9', '1,5,7' or '0-4,10' -> a sorted list of distinct seeds; ValueError with a message that
+    follows the flag (``--seeds '3-1': ...``) otherwise."""
     seeds: set[int] = set()
     for part in text.split(","):
         part = part.strip()
@@ -103,14 +104,14 @@ def parse_seeds(text: str) -> list[int]:
             a = int(lo)
             b = int(hi) if sep else a
         except ValueError as err:
-            raise ValueError(f"seeds {text!r}: use ranges and lists like 0-9 or 1,5,7") from err
-        if a < 0 or b < a or b > 2**63 - 1:
-            raise ValueError(f"seeds {text!r}: seeds are 0 .. 2**63 - 1 and a range goes up, like 0-9")
+            raise ValueError(f"{text!r}: use ranges and lists like 0-9 or 1,5,7") from err
+        if a < 0 or b < a or b > SEED_MAX:
+            raise ValueError(f"{text!r}: seeds are 0 .. 2**63 - 1 and a range goes up, like 0-9")
         if b - a >= 1_000_000:
-            raise ValueError(f"seeds {text!r}: more than a million seeds in one range")
+            raise ValueError(f"{text!r}: more than a million seeds in one range")
         seeds.update(range(a, b + 1))
     if not seeds:
-        raise ValueError("no seeds given: use e.g. --seeds 0-9")
+        raise ValueError(f"{text!r} holds no seed: use e.g. 0-9")
     return sorted(seeds)
 
 

@@ -11,64 +11,99 @@ import json
 import os
 import signal
 import sys
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bus_schemas.transport import TransportError, add_bus_flags, bus_options, make_config
-from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, CliError, CosimError, LogError
+from bus_schemas.transport import DEFAULT_ENDPOINT
+from orchestrator.args import Parser, endpoint, json_object, positive_int, run_id, seconds, seed, seed_list
+from orchestrator.config import DEFAULTS, STEP_TIMEOUT_MAX_S, RunConfig
+from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, CliError, CosimError, LogError, RunError
 
 if TYPE_CHECKING:
     from orchestrator.summary import Summary
 
+DYNAMICS = ("kinematic", "wheeled")
+RUN_FILES = ("run.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
+
+def build_parser() -> Parser:
+    parser = Parser(prog="cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run one episode end to end and log it")
-    run.add_argument("--scenario", default="fig4_static", help="built-in scenario or a TOML file (default fig4_static)")
-    run.add_argument("--controller", default="fnn_flc", help="alias or 'package.module:Class' (default fnn_flc)")
-    run.add_argument("--controller-options", default="{}", metavar="JSON", help="controller keyword options as JSON")
-    run.add_argument("--seed", type=int, default=0, help="the run seed (default 0)")
-    run.add_argument("--dynamics", choices=("kinematic", "wheeled"), default=None,
+    run.set_defaults(func=_run)
+    run.add_argument("--scenario", default=DEFAULTS.scenario,
+                     help="built-in scenario or a TOML file (default %(default)s)")
+    run.add_argument("--controller", default=DEFAULTS.controller,
+                     help="alias or 'package.module:Class' (default %(default)s)")
+    run.add_argument("--controller-options", type=json_object, default="{}", metavar="JSON",
+                     help="controller keyword options as JSON")
+    run.add_argument("--seed", type=seed, default=DEFAULTS.seed, help="the run seed (default %(default)s)")
+    run.add_argument("--dynamics", choices=DYNAMICS, default=None,
                      help="robot dynamics; wins over the scenario's robot.dynamics")
-    run.add_argument("--out", default=None, metavar="DIR", help="run directory (default runs/<run-id>)")
-    run.add_argument("--step-timeout", type=float, default=2.0, metavar="S",
-                     help="seconds the plant waits for each command before aborting (default 2)")
-    run.add_argument("--run-id", default=None, help="run id (default: a new unique one)")
+    run.add_argument("--out", type=Path, default=None, metavar="DIR", help="run directory (default runs/<run-id>)")
+    run.add_argument("--step-timeout", type=seconds(STEP_TIMEOUT_MAX_S), default=DEFAULTS.step_timeout_s,
+                     metavar="S", help="seconds the plant waits for each command before aborting (default %(default)g)")
+    run.add_argument("--run-id", type=run_id, default=None, help="run id (default: a new unique one)")
     run.add_argument("--attach", action="store_true",
                      help="use a plant and a controller already started by hand with the same --run-id")
-    run.add_argument("--wait", type=float, default=20.0, metavar="S",
-                     help="seconds to wait for the participants to appear (default 20)")
+    run.add_argument("--wait", type=seconds(), default=DEFAULTS.wait_s, metavar="S",
+                     help="seconds to wait for the participants to appear (default %(default)g)")
     run.add_argument("--quiet", action="store_true", help="no live progress line")
     run.add_argument("--plot", action="store_true", help="also draw trajectory.png and errors.png in the run dir")
     run.add_argument("--force", action="store_true", help="replace the run in an --out directory that holds one")
-    add_bus_flags(run)
+    _add_bus_flags(run)
 
     inspect = sub.add_parser("inspect", help="message counts, step range and summary recomputed from a run.mcap")
+    inspect.set_defaults(func=_inspect)
     inspect.add_argument("log", help="path to run.mcap (or its run directory)")
     inspect.add_argument("--json", action="store_true", help="print the recomputed summary as JSON")
 
     batch = sub.add_parser("batch", help="many seeded episodes of several controllers and scenarios, in parallel")
-    batch.add_argument("--scenario", action="append", default=[], help="scenario name or file; repeatable")
-    batch.add_argument("--controller", action="append", default=[], help="controller name; repeatable")
-    batch.add_argument("--seeds", default="0-9", help="seeds, e.g. 0-99 or 1,5,7 (default 0-9)")
-    batch.add_argument("--dynamics", choices=("kinematic", "wheeled"), default=None,
+    batch.set_defaults(func=_batch)
+    batch.add_argument("--scenario", action="append", default=[],
+                       help=f"scenario name or file; repeatable (default {DEFAULTS.scenario})")
+    batch.add_argument("--controller", action="append", default=[],
+                       help=f"controller name; repeatable (default {DEFAULTS.controller})")
+    batch.add_argument("--seeds", type=seed_list, default=DEFAULTS.batch_seeds,
+                       help="seeds, e.g. 0-99 or 1,5,7 (default %(default)s)")
+    batch.add_argument("--dynamics", choices=DYNAMICS, default=None,
                        help="robot dynamics; wins over the scenarios' robot.dynamics")
-    batch.add_argument("--jobs", type=int, default=2, help="episodes at once (default 2)")
-    batch.add_argument("--out", default=None, metavar="DIR", help="batch directory (default runs/batch-<time>)")
-    batch.add_argument("--step-timeout", type=float, default=2.0, metavar="S", help="as for run (default 2)")
+    batch.add_argument("--jobs", type=positive_int, default=DEFAULTS.batch_jobs,
+                       help="episodes at once (default %(default)s)")
+    batch.add_argument("--out", type=Path, default=None, metavar="DIR",
+                       help="batch directory (default runs/batch-<time>)")
+    batch.add_argument("--step-timeout", type=seconds(STEP_TIMEOUT_MAX_S), default=DEFAULTS.step_timeout_s,
+                       metavar="S", help="as for run (default %(default)g)")
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
     batch.add_argument("--force", action="store_true", help="write into an --out directory that is not empty")
 
     plot = sub.add_parser("plot", help="draw trajectory.png and errors.png of a run from its run.mcap")
+    plot.set_defaults(func=_plot)
     plot.add_argument("log", help="path to run.mcap (or its run directory)")
-    plot.add_argument("--out", default=None, metavar="DIR", help="where to write the figures (default: beside the log)")
+    plot.add_argument("--out", type=Path, default=None, metavar="DIR",
+                      help="where to write the figures (default: beside the log)")
 
-    sub.add_parser("scenarios", help="list the built-in scenarios")
-    sub.add_parser("controllers", help="list the registered controllers")
-    sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train)", add_help=False)
+    sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_scenarios)
+    sub.add_parser("controllers", help="list the registered controllers").set_defaults(func=_controllers)
+
+    # every argument, options included, goes to the trainer's own parser (its flags, defaults and help)
+    train = sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train)",
+                           add_help=False, prefix_chars="+")
+    train.set_defaults(func=_train)
+    train.add_argument("args", nargs=argparse.REMAINDER, help="python -m controller.train's arguments")
     return parser
+
+
+def _add_bus_flags(parser: argparse.ArgumentParser) -> None:
+    """The zenoh flags every participant has (bus_schemas.transport.add_bus_flags), endpoints checked."""
+    group = parser.add_argument_group("zenoh")
+    group.add_argument("--listen", action="append", default=[], type=endpoint, metavar="ENDPOINT",
+                       help=f"zenoh endpoint to listen on (plant default {DEFAULT_ENDPOINT}); repeatable")
+    group.add_argument("--connect", action="append", default=[], type=endpoint, metavar="ENDPOINT",
+                       help=f"zenoh endpoint of the plant to connect to (default {DEFAULT_ENDPOINT}); repeatable")
+    group.add_argument("--zenoh-config", metavar="FILE", help="a zenoh JSON5 config file; flags win over it")
 
 
 def _interrupt(_signum, _frame) -> None:
@@ -76,29 +111,12 @@ def _interrupt(_signum, _frame) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["train"]:  # its own options, parsed by the training command
-        from controller.train import main as train_main
-
-        return train_main(argv[1:])
-    parser = _parser()
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     # Ctrl-C and a polite kill both end the run cleanly: children stopped, log and summary written
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     try:
-        if args.command == "run":
-            return _run(args)
-        if args.command == "inspect":
-            return _inspect(args)
-        if args.command == "batch":
-            return _batch(args)
-        if args.command == "plot":
-            return _plot(args)
-        if args.command == "scenarios":
-            return _scenarios()
-        if args.command == "controllers":
-            return _controllers()
+        return args.func(args)
     except CosimError as err:
         print(f"cosim {args.command}: {err}", file=sys.stderr)
         return err.exit_code
@@ -108,8 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader of our output went away (cosim inspect ... | head)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_FAILED
-    parser.error(f"unknown command {args.command}")
-    return EXIT_USAGE
+
+
+# --- checks that need more than one flag, a file or the controller itself ---------------------------
 
 
 def _check_controller(name: str, options: dict) -> None:
@@ -119,7 +138,7 @@ def _check_controller(name: str, options: dict) -> None:
 
     try:
         params = make(name, options).params()
-        encode(Ready("check", 0, 0, name, params))
+        encode(Ready(run_id="check", episode=0, k=0, controller=name, params=params))
     except ControllerError as err:
         raise CliError(str(err)) from err
     except SchemaError as err:
@@ -128,17 +147,16 @@ def _check_controller(name: str, options: dict) -> None:
         raise CliError(f"bad options for controller {name!r}: {err}") from err
 
 
-def _check_common(args: argparse.Namespace) -> None:
-    """The numeric flags run and batch share, within what the protocol carries."""
-    import math
+def _load_scenario(name: str, dynamics: str | None):
+    from plant.scenario import ScenarioError, load
 
-    if not (math.isfinite(args.step_timeout) and 0 < args.step_timeout <= 3600):
-        raise CliError("--step-timeout must be a number of seconds in (0, 3600]")
-    if hasattr(args, "seed") and not 0 <= args.seed <= 2**63 - 1:
-        raise CliError("--seed must be in 0 .. 2**63 - 1")
-    wait = getattr(args, "wait", 1.0)
-    if not (math.isfinite(wait) and wait > 0):
-        raise CliError("--wait must be a positive number of seconds")
+    try:
+        scenario = load(name)
+        if dynamics is not None:
+            scenario = scenario.with_overrides(robot={"dynamics": dynamics})
+    except ScenarioError as err:
+        raise CliError(str(err)) from err
+    return scenario
 
 
 def _out_dir(path: Path) -> Path:
@@ -150,9 +168,6 @@ def _out_dir(path: Path) -> Path:
     except OSError as err:
         raise CliError(f"cannot create the output directory {path}: {err.strerror}") from err
     return path
-
-
-RUN_FILES = ("run.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
 
 
 def _fresh_dir(path: Path, force: bool, what: str) -> Path:
@@ -173,78 +188,56 @@ def _fresh_dir(path: Path, force: bool, what: str) -> Path:
     return _out_dir(path)
 
 
-def _load_scenario(name: str, dynamics: str | None):
-    from plant.scenario import load
-
-    scenario = load(name)
-    if dynamics is not None:
-        scenario = scenario.with_overrides(robot={"dynamics": dynamics})
-    return scenario
-
-
-def _json_object(text: str, flag: str) -> dict:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise CliError(f"{flag} is not valid JSON: {err}") from err
-    if not isinstance(value, dict):
-        raise CliError(f"{flag} must be a JSON object, e.g. '{{\"lookahead_m\": 0.8}}'")
-    return value
+# --- the commands --------------------------------------------------------------------------------------
 
 
 def _run(args: argparse.Namespace) -> int:
-    from bus_schemas import validate_run_id
-    from orchestrator.config import RunConfig
-    from orchestrator.errors import RunError
+    from bus_schemas.transport import TransportError, bus_options, make_config
     from orchestrator.host import new_run_id
     from orchestrator.run import INTERRUPTED_REASON, run
-    from plant.scenario import ScenarioError
 
-    try:
-        scenario = _load_scenario(args.scenario, args.dynamics)
-    except ScenarioError as err:
-        raise CliError(str(err)) from err
-    options = _json_object(args.controller_options, "--controller-options")
-    if not args.attach:
-        _check_controller(args.controller, options)  # fail here, not in a child process
-    _check_common(args)
     if args.attach and not args.run_id:
         raise CliError("--attach needs --run-id, the id the plant and the controller were started with")
     if not args.attach and (args.listen or args.connect):
         raise CliError("--listen and --connect are for --attach (cosim run picks a loopback port for what it starts)")
-    run_id = args.run_id or new_run_id()
+    scenario = _load_scenario(args.scenario, args.dynamics)
+    if not args.attach:
+        _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
+    bus = bus_options(args)
     try:
-        validate_run_id(run_id)
-    except ValueError as err:
-        raise CliError(str(err)) from err
-    try:
-        make_config("orchestrator", bus_options(args))  # a bad --zenoh-config fails here, once
+        make_config("orchestrator", bus)  # a bad --zenoh-config fails here, once
     except TransportError as err:
         raise CliError(str(err)) from err
-    out = _fresh_dir(Path(args.out) if args.out else Path("runs") / run_id, args.force, "run")
+    run_id = args.run_id or new_run_id()
+    out = _fresh_dir(args.out or DEFAULTS.runs_dir / run_id, args.force, "run")
     cfg = RunConfig(
-        scenario=scenario, controller=args.controller, controller_options=options, seed=args.seed,
-        out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach,
-        bus=bus_options(args), wait_s=args.wait, quiet=args.quiet,
+        scenario=scenario, controller=args.controller, controller_options=args.controller_options, seed=args.seed,
+        out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach, bus=bus,
+        wait_s=args.wait, quiet=args.quiet,
     )
     try:
         summary = run(cfg)
-    except (RunError, TransportError) as err:
-        print(f"cosim run: {err}", file=sys.stderr)
-        return EXIT_FAILED
+    except TransportError as err:
+        raise RunError(str(err)) from err
     print(_one_line(summary, out))
     if args.plot:
-        from orchestrator.plot import plot_run
-        try:
-            for path in plot_run(out / "run.mcap", out):
-                print(f"figure: {path}")
-        except LogError as err:
-            print(f"cosim run: no figures: {err}", file=sys.stderr)
+        _figures(out)
     for role, failure in (summary.failed_participants or {}).items():
         print(f"cosim run: the {role} exited with code {failure.exit_code}: {failure.log_tail}", file=sys.stderr)
     if summary.outcome == "aborted":
         return EXIT_INTERRUPTED if summary.reason == INTERRUPTED_REASON else EXIT_FAILED
     return EXIT_OK
+
+
+def _figures(out: Path) -> None:
+    """cosim run --plot: the figures of the run just logged; a log that cannot be drawn is only reported."""
+    from orchestrator.plot import plot_run
+
+    try:
+        for path in plot_run(out / "run.mcap", out):
+            print(f"figure: {path}")
+    except LogError as err:
+        print(f"cosim run: no figures: {err}", file=sys.stderr)
 
 
 def _fmt(value, spec: str) -> str:
@@ -262,26 +255,14 @@ def _one_line(s: Summary, out: Path) -> str:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    import time
+    from orchestrator.batch import Episode, format_table, run_batch
 
-    from orchestrator.batch import Episode, format_table, parse_seeds, run_batch
-    from orchestrator.config import RunConfig
-    from plant.scenario import ScenarioError
-
-    try:
-        scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or ["fig4_static"])]
-        seeds = parse_seeds(args.seeds)
-    except (ScenarioError, ValueError) as err:
-        raise CliError(str(err)) from err
-    controllers = args.controller or ["fnn_flc"]
+    scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or [DEFAULTS.scenario])]
+    controllers = args.controller or [DEFAULTS.controller]
     for name in controllers:
         _check_controller(name, {})
-    if args.jobs < 1:
-        raise CliError("--jobs must be >= 1")
-    _check_common(args)
-    out = _fresh_dir(Path(args.out) if args.out else Path("runs") / f"batch-{time.strftime('%Y%m%d-%H%M%S')}",
-                     args.force, "batch")
-    episodes = [Episode(sc, c, seed) for sc in scenarios for c in controllers for seed in seeds]
+    out = _fresh_dir(args.out or DEFAULTS.runs_dir / f"batch-{time.strftime('%Y%m%d-%H%M%S')}", args.force, "batch")
+    episodes = [Episode(sc, c, n) for sc in scenarios for c in controllers for n in args.seeds]
     base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
     report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)
     print(format_table(report.table))
@@ -298,8 +279,8 @@ def _plot(args: argparse.Namespace) -> int:
     from orchestrator.plot import plot_run
 
     path = _log_path(args.log)
-    out = _out_dir(Path(args.out)) if args.out else path.parent
-    for p in plot_run(path, out):
+    out = _out_dir(args.out) if args.out else path.parent
+    for p in plot_run(path, out):  # a log that cannot be read is a LogError: exit 2
         print(p)
     return EXIT_OK
 
@@ -332,7 +313,7 @@ def _inspect(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _controllers() -> int:
+def _controllers(_args: argparse.Namespace) -> int:
     from controller.base import REGISTRY, make
 
     for name, target in sorted(REGISTRY.items()):
@@ -341,9 +322,15 @@ def _controllers() -> int:
     return EXIT_OK
 
 
-def _scenarios() -> int:
+def _scenarios(_args: argparse.Namespace) -> int:
     from plant.scenario import builtin_names, describe
 
     for name in builtin_names():
         print(f"{name:16s} {describe(name)}")
     return EXIT_OK
+
+
+def _train(args: argparse.Namespace) -> int:
+    from controller.train import main as train_main
+
+    return train_main(args.args)

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bus_schemas import Reset
 from bus_schemas.transport import BusOptions
-from plant.scenario import Scenario
+
+if TYPE_CHECKING:
+    from plant.scenario import Scenario
 
 
 def _protocol_limit(message: type, name: str, bound: str) -> Any:

@@ -1,0 +1,110 @@
+"""The ``cosim`` command line's parser and argument types.
+
+Every value is checked by its type while the command line is parsed. A bad one ends ``cosim`` with
+one line on stderr, ``cosim <command>: <flag> <what is wrong>``, and exit code 2, never with
+argparse's usage dump. A type's message is written to follow its flag: ``--jobs must be >= 1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+from collections.abc import Callable
+from typing import Any, NoReturn
+
+from orchestrator.config import SEED_MAX
+from orchestrator.errors import EXIT_USAGE
+
+_ARGUMENT = re.compile(r"argument (?P<flag>\S+): (?P<why>.*)", re.DOTALL)  # how argparse names a bad value
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        named = _ARGUMENT.fullmatch(message)
+        if named:
+            message = f"{named['flag']} {named['why']}"
+        self.exit(EXIT_USAGE, f"{self.prog}: {' '.join(message.split())}\n")
+
+
+def _whole_number(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+
+
+def seed(text: str) -> int:
+    """A run seed, as the bus carries it."""
+    value = _whole_number(text)
+    if not 0 <= value <= SEED_MAX:
+        raise argparse.ArgumentTypeError("must be in 0 .. 2**63 - 1")
+    return value
+
+
+def positive_int(text: str) -> int:
+    value = _whole_number(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError("must be >= 1")
+    return value
+
+
+def seconds(upper: float | None = None) -> Callable[[str], float]:
+    """A duration in seconds: finite, > 0 and, if ``upper`` is given, at most that."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0 and (upper is None or value <= upper)):
+            raise argparse.ArgumentTypeError("must be a positive number of seconds" if upper is None
+                                             else f"must be a number of seconds in (0, {upper:g}]")
+        return value
+
+    return parse
+
+
+def run_id(text: str) -> str:
+    """A run id: it becomes a key chunk (``cosim/<run-id>/...``)."""
+    from bus_schemas import validate_run_id
+
+    try:
+        return validate_run_id(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def json_object(text: str) -> dict[str, Any]:
+    """Keyword options, as a JSON object."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(f"is not valid JSON: {err}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError("must be a JSON object, e.g. '{\"lookahead_m\": 0.8}'")
+    return value
+
+
+_ENDPOINT = re.compile(r"[^/\s]+/\S+")
+
+
+def endpoint(text: str) -> str:
+    """A zenoh endpoint, ``<protocol>/<address>``."""
+    if not _ENDPOINT.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"must be a zenoh endpoint <protocol>/<address> like tcp/127.0.0.1:7447, "
+                                         f"got {text!r}")
+    return text
+
+
+def seed_list(text: str) -> list[int]:
+    """Seeds as ranges and lists: '0-9', '1,5,7' or '0-4,10'."""
+    from orchestrator.batch import parse_seeds
+
+    try:
+        return parse_seeds(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
