@@ -28,6 +28,7 @@ from plant.scenario import Scenario
 
 
 def versions() -> dict[str, str]:
+    """The installed versions of the product and what it runs on, for the summary."""
     out = {}
     for name, dist in [("cosim", "cosim-pathtrack"), ("zenoh", "eclipse-zenoh"), ("pybullet", "pybullet"),
                        ("msgpack", "msgpack"), ("mcap", "mcap"), ("numpy", "numpy")]:
