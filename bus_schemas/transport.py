@@ -53,15 +53,26 @@ def add_participant_flags(parser: argparse.ArgumentParser) -> None:
                         help="exit when this process is gone (cosim run sets it)")
 
 
+_ENDPOINT = re.compile(r"[^/\s]+/\S+")
+
+
+def endpoint(text: str) -> str:
+    """An argparse type: a zenoh endpoint, ``<protocol>/<address>``."""
+    if not _ENDPOINT.fullmatch(text):
+        raise argparse.ArgumentTypeError(
+            f"must be a zenoh endpoint <protocol>/<address> like {DEFAULT_ENDPOINT}, got {text!r}")
+    return text
+
+
 def add_bus_flags(parser: argparse.ArgumentParser) -> None:
-    """The flags every command shares: --listen, --connect, --zenoh-config."""
+    """The flags every command shares: --listen, --connect, --no-listen, --zenoh-config."""
     group = parser.add_argument_group("zenoh")
     group.add_argument(
-        "--listen", action="append", default=[], metavar="ENDPOINT",
+        "--listen", action="append", default=[], type=endpoint, metavar="ENDPOINT",
         help=f"zenoh endpoint to listen on (plant default {DEFAULT_ENDPOINT}); repeatable",
     )
     group.add_argument(
-        "--connect", action="append", default=[], metavar="ENDPOINT",
+        "--connect", action="append", default=[], type=endpoint, metavar="ENDPOINT",
         help=f"zenoh endpoint of the plant to connect to (default {DEFAULT_ENDPOINT}); repeatable",
     )
     group.add_argument("--no-listen", action="store_true", help="listen on no endpoint (wins over the config file)")

@@ -95,6 +95,8 @@ def make(name: str, options: Mapping[str, Any] | None = None) -> Controller:
         controller = cls(**dict(options or {}))
     except TypeError as err:
         raise ControllerError(f"bad options for controller {name!r}: {err}") from err
+    except ControllerError:
+        raise  # already says what is wrong (a bad parameter file, say)
     except Exception as err:  # the user's constructor failed: one line, not its traceback
         raise ControllerError(f"controller {name!r} failed to start: {type(err).__name__}: {err}") from err
     if not isinstance(controller, Controller):

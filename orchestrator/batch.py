@@ -12,15 +12,21 @@ participant failed is replaced before the next episode.
 from __future__ import annotations
 
 import json
+import queue
 import re
 import statistics
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from bus_schemas.scenario import Scenario
-from orchestrator.run import Host, RunConfig, RunError
+from orchestrator.config import SEED_MAX, RunConfig
+from orchestrator.errors import RunError
+from orchestrator.host import Host
+from orchestrator.run import run_episode
+from orchestrator.summary import Summary
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 
@@ -37,8 +43,57 @@ class Episode:
         return f"{index:04d}_{name}"
 
 
+@dataclass(frozen=True)
+class Result:
+    """What became of one episode of a batch: its summary, or why it has none."""
+
+    episode: Episode
+    dir: Path
+    summary: Summary | None
+    reason: str = ""  # why there is no summary (the episode could not run)
+
+    @property
+    def outcome(self) -> str:
+        return self.summary.outcome if self.summary is not None else "aborted"
+
+    @property
+    def group(self) -> tuple[str, str]:
+        """(scenario, controller) as the summary names them."""
+        if self.summary is not None:
+            return self.summary.scenario, self.summary.controller
+        return self.episode.scenario.name, self.episode.controller
+
+    @property
+    def seed(self) -> int:
+        return self.episode.seed
+
+    def metric(self, name: str) -> Any:
+        """One of the summary's metrics; None without a summary."""
+        return getattr(self.summary.metrics, name) if self.summary is not None else None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The episode's entry in batch.json: its summary.json and its directory."""
+        if self.summary is not None:
+            return {**self.summary.to_dict(), "dir": str(self.dir)}
+        ep = self.episode
+        return {"outcome": "aborted", "reason": self.reason, "scenario": ep.scenario.name,
+                "controller": ep.controller, "seed": ep.seed, "dir": str(self.dir)}
+
+
+@dataclass(frozen=True)
+class Report:
+    """A batch's results, in episode order, and the table that compares them (batch.json)."""
+
+    episodes: list[Result]
+    table: list[dict[str, Any]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"episodes": [r.to_dict() for r in self.episodes], "table": self.table}
+
+
 def parse_seeds(text: str) -> list[int]:
-    """'0-9', '1,5,7' or '0-4,10' -> a sorted list of distinct seeds."""
+    """'0-9', '1,5,7' or '0-4,10' -> a sorted list of distinct seeds; ValueError with a message that
+    follows the flag (``--seeds '3-1': ...``) otherwise."""
     seeds: set[int] = set()
     for part in text.split(","):
         part = part.strip()
@@ -49,70 +104,55 @@ def parse_seeds(text: str) -> list[int]:
             a = int(lo)
             b = int(hi) if sep else a
         except ValueError as err:
-            raise ValueError(f"seeds {text!r}: use ranges and lists like 0-9 or 1,5,7") from err
-        if a < 0 or b < a or b > 2**63 - 1:
-            raise ValueError(f"seeds {text!r}: seeds are 0 .. 2**63 - 1 and a range goes up, like 0-9")
+            raise ValueError(f"{text!r}: use ranges and lists like 0-9 or 1,5,7") from err
+        if a < 0 or b < a or b > SEED_MAX:
+            raise ValueError(f"{text!r}: seeds are 0 .. 2**63 - 1 and a range goes up, like 0-9")
         if b - a >= 1_000_000:
-            raise ValueError(f"seeds {text!r}: more than a million seeds in one range")
+            raise ValueError(f"{text!r}: more than a million seeds in one range")
         seeds.update(range(a, b + 1))
     if not seeds:
-        raise ValueError("no seeds given: use e.g. --seeds 0-9")
+        raise ValueError(f"{text!r} holds no seed: use e.g. 0-9")
     return sorted(seeds)
 
 
-def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False) -> dict[str, Any]:
-    """Run every episode, ``jobs`` at a time; returns (and writes out/batch.json) the table."""
+def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False) -> Report:
+    """Run every episode, ``jobs`` at a time; returns (and writes out/batch.json) the results and the table."""
     out.mkdir(parents=True, exist_ok=True)
-    results: dict[int, dict[str, Any]] = {}
+    todo: queue.SimpleQueue[tuple[int, Episode]] = queue.SimpleQueue()
+    for item in enumerate(episodes):
+        todo.put(item)
+    results: dict[int, Result] = {}
     lock = threading.Lock()
     cancel = threading.Event()
-    queue = list(enumerate(episodes))
     bar = None
     if not quiet:
         from tqdm import tqdm
 
         bar = tqdm(total=len(episodes), unit="episode", disable=None)
 
-    def worker() -> None:
-        hosts: dict[str, Host] = {}  # one plant + controller pair per controller, reused across episodes
-        try:
-            while True:
-                with lock:
-                    if not queue or cancel.is_set():
-                        return
-                    index, ep = queue.pop(0)
-                summary = None
-                try:
-                    host = hosts.get(ep.controller)
-                    if host is None or host.broken:
-                        if host is not None:
-                            host.close()
-                        cfg = replace(base, controller=ep.controller, run_id=None, attach=False, quiet=True)
-                        host = Host(cfg, out / "hosts" / f"{ep.controller.replace(':', '.')}-{index}", cancel)
-                        hosts[ep.controller] = host
-                        host.start()
-                    summary = host.episode(ep.scenario, ep.seed, out / ep.label(index))
-                except Exception as err:  # recorded as an aborted episode, never a lost one
-                    if host is not None:
-                        host.broken = True
-                    reason = str(err) if isinstance(err, RunError) else (
-                        f"orchestrator error: {type(err).__name__}: {err}")
-                    summary = {"outcome": "aborted", "reason": reason,
-                               "scenario": ep.scenario.name, "controller": ep.controller, "seed": ep.seed}
-                except KeyboardInterrupt:
-                    if host is not None:
-                        host.broken = True
-                    summary = {"outcome": "aborted", "reason": "interrupted", "scenario": ep.scenario.name,
-                               "controller": ep.controller, "seed": ep.seed}
-                with lock:
-                    results[index] = {**summary, "dir": str(out / ep.label(index))}
-                    if bar is not None:
-                        bar.update(1)
-        finally:
-            for host in hosts.values():
-                host.close()
+    def done(index: int, result: Result) -> None:
+        with lock:
+            results[index] = result
+            if bar is not None:
+                bar.update(1)
 
-    threads = [threading.Thread(target=worker, daemon=True) for _ in range(max(1, jobs))]
+    workers = [_Worker(base, out, cancel) for _ in range(max(1, jobs))]
+    threads = [threading.Thread(target=w.run, args=(todo, done), daemon=True) for w in workers]
+    try:
+        _run_all(threads, cancel)
+    finally:
+        if bar is not None:
+            bar.close()
+    ordered = [results[i] for i in sorted(results)]
+    report = Report(episodes=ordered, table=table(ordered))
+    (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
+    if cancel.is_set():
+        raise KeyboardInterrupt
+    return report
+
+
+def _run_all(threads: list[threading.Thread], cancel: threading.Event) -> None:
+    """Start the threads and wait for them; on Ctrl-C every running episode ends as interrupted."""
     for t in threads:
         t.start()
     try:
@@ -123,47 +163,87 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
         cancel.set()  # every running episode ends as interrupted and stops its processes
         for t in threads:
             t.join()
-    finally:
-        if bar is not None:
-            bar.close()
-    rows = table([results[i] for i in sorted(results)])
-    report = {"episodes": [results[i] for i in sorted(results)], "table": rows}
-    (out / "batch.json").write_text(json.dumps(report, indent=2, sort_keys=True, default=str) + "\n")
-    if cancel.is_set():
-        raise KeyboardInterrupt
-    return report
 
 
-def table(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+class _Worker:
+    """One thread of a batch: runs the episodes it takes, each through a host of its controller."""
+
+    def __init__(self, base: RunConfig, out: Path, cancel: threading.Event) -> None:
+        self.base = base
+        self.out = out
+        self.cancel = cancel
+        self.hosts: dict[str, Host] = {}  # one plant + controller pair per controller, reused across episodes
+
+    def run(self, todo: queue.SimpleQueue, done: Callable[[int, Result], None]) -> None:
+        try:
+            while not self.cancel.is_set():
+                try:
+                    index, ep = todo.get_nowait()
+                except queue.Empty:
+                    return
+                done(index, self.episode(index, ep))
+        finally:
+            for host in self.hosts.values():
+                host.close()
+
+    def episode(self, index: int, ep: Episode) -> Result:
+        """Run one episode; one that cannot run is recorded as aborted, never lost."""
+        out_dir = self.out / ep.label(index)
+        try:
+            return Result(ep, out_dir, run_episode(self._host(ep.controller, index), ep.scenario, ep.seed, out_dir))
+        except Exception as err:
+            reason = str(err) if isinstance(err, RunError) else f"orchestrator error: {type(err).__name__}: {err}"
+        except KeyboardInterrupt:
+            reason = "interrupted"
+        host = self.hosts.get(ep.controller)
+        if host is not None:  # it may have failed to start: replace it before the next episode
+            host.broken = True
+        return Result(ep, out_dir, None, reason)
+
+    def _host(self, controller: str, index: int) -> Host:
+        """The controller's host, started now if there is none or it is broken."""
+        host = self.hosts.get(controller)
+        if host is not None and not host.broken:
+            return host
+        if host is not None:
+            host.close()
+        cfg = replace(self.base, controller=controller, run_id=None, attach=False, quiet=True)
+        host = Host(cfg, self.out / "hosts" / f"{controller.replace(':', '.')}-{index}", self.cancel)
+        self.hosts[controller] = host
+        host.start()
+        return host
+
+
+def table(results: list[Result]) -> list[dict[str, Any]]:
     """One row per (scenario, controller): rates over seeds, means over the reached episodes."""
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, str], list[Result]] = {}
     for r in results:
-        groups.setdefault((r["scenario"], r["controller"]), []).append(r)
+        groups.setdefault(r.group, []).append(r)
     rows = []
     for (scenario, controller), rs in groups.items():
         n = len(rs)
-        reached = [r for r in rs if r["outcome"] == "reached"]
-
-        def mean(key: str, among: list[dict[str, Any]] = rs) -> float | None:
-            values = [r[key] for r in among if r.get(key) is not None]
-            return statistics.fmean(values) if values else None
-
+        reached = [r for r in rs if r.outcome == "reached"]
+        clearances = [c for c in (r.metric("min_clearance_m") for r in rs) if c is not None]
         rows.append({
             "scenario": scenario, "controller": controller, "episodes": n,
             "success": len(reached) / n,
-            "collision": sum(r["outcome"] == "collision" for r in rs) / n,
-            "timeout": sum(r["outcome"] == "timeout" for r in rs) / n,
-            "aborted": sum(r["outcome"] == "aborted" for r in rs) / n,
-            "cross_track_rms_m": mean("cross_track_rms_m"),
-            "cross_track_max_m": mean("cross_track_max_m"),
-            "heading_rms_rad": mean("heading_rms_rad"),
-            "min_clearance_m": min((r["min_clearance_m"] for r in rs if r.get("min_clearance_m") is not None),
-                                   default=None),
-            "time_to_goal_s": mean("time_to_goal_s", reached),
-            "rejoin_time_s": mean("rejoin_time_s"),
-            "failed_seeds": sorted(r["seed"] for r in rs if r["outcome"] != "reached"),
+            "collision": sum(r.outcome == "collision" for r in rs) / n,
+            "timeout": sum(r.outcome == "timeout" for r in rs) / n,
+            "aborted": sum(r.outcome == "aborted" for r in rs) / n,
+            "cross_track_rms_m": _mean(rs, "cross_track_rms_m"),
+            "cross_track_max_m": _mean(rs, "cross_track_max_m"),
+            "heading_rms_rad": _mean(rs, "heading_rms_rad"),
+            "min_clearance_m": min(clearances, default=None),
+            "time_to_goal_s": _mean(reached, "time_to_goal_s"),
+            "rejoin_time_s": _mean(rs, "rejoin_time_s"),
+            "failed_seeds": sorted(r.seed for r in rs if r.outcome != "reached"),
         })
     return rows
+
+
+def _mean(results: list[Result], name: str) -> float | None:
+    values = [v for v in (r.metric(name) for r in results) if v is not None]
+    return statistics.fmean(values) if values else None
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
