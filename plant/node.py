@@ -144,8 +144,9 @@ class PlantNode:
                     return None
                 s = world.state
                 self._publish("obs", Observation(
-                    self.keys.run_id, reset.episode, k, t, s.x, s.y, wrap_angle(s.theta), s.v, s.w,
-                    tuple(world.ranges().tolist()), tuple(world.angles.tolist()),
+                    run_id=self.keys.run_id, episode=reset.episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
+                    theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, ranges_m=tuple(world.ranges().tolist()),
+                    ray_angles_rad=tuple(world.angles.tolist()),
                 ))
                 applied = self._wait_command(reset, k)
                 world.apply(applied.v_mps, applied.w_radps)
@@ -158,17 +159,19 @@ class PlantNode:
     def _start(self, reset: Reset, sc: Scenario) -> None:
         w, r = self.world, sc.robot
         self._publish("world", WorldMsg(
-            self.keys.run_id, reset.episode, 0, tuple(sc.arena.bounds),
-            tuple(o.as_map() for o in w.obstacles),
-            (w.truth.x, w.truth.y, w.truth.theta), sc.to_dict(),
+            run_id=self.keys.run_id, episode=reset.episode, k=0, arena=tuple(sc.arena.bounds),
+            obstacles=tuple(o.as_map() for o in w.obstacles), start=(w.truth.x, w.truth.y, w.truth.theta),
+            config=sc.to_dict(),
         ))
         if not self.present["controller"]:
             raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")
         self._publish("task", Task(
-            self.keys.run_id, reset.episode, 0, sc.sim.control_dt_s,
-            tuple((float(x), float(y)) for x, y in w.path), sc.path.spacing_m, sc.sim.goal_radius_m,
-            sc.sim.time_limit_s, r.radius_m, r.max_v_mps, r.max_w_radps, r.max_acc_v_mps2,
-            r.max_acc_w_radps2, tuple(w.angles.tolist()), sc.sensor.max_range_m,
+            run_id=self.keys.run_id, episode=reset.episode, k=0, dt_s=sc.sim.control_dt_s,
+            path=tuple((float(x), float(y)) for x, y in w.path), path_spacing_m=sc.path.spacing_m,
+            goal_radius_m=sc.sim.goal_radius_m, time_limit_s=sc.sim.time_limit_s, robot_radius_m=r.radius_m,
+            max_v_mps=r.max_v_mps, max_w_radps=r.max_w_radps, max_acc_v_mps2=r.max_acc_v_mps2,
+            max_acc_w_radps2=r.max_acc_w_radps2, ray_angles_rad=tuple(w.angles.tolist()),
+            max_range_m=sc.sensor.max_range_m,
         ))
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
         self._wait_for(reset, 0, Ready, "ready message", max(reset.step_timeout_s, READY_TIMEOUT_MIN_S))
@@ -198,7 +201,10 @@ class PlantNode:
 
     def _end(self, reset: Reset, k: int, t: float, outcome: str, reason: str) -> None:
         collisions = self.world.collisions
-        self._publish("end", End(self.keys.run_id, reset.episode, k, t, outcome, reason, collisions, self.rejected))
+        self._publish("end", End(
+            run_id=self.keys.run_id, episode=reset.episode, k=k, sim_time_s=t, outcome=outcome, reason=reason,
+            collisions=collisions, rejected_messages=self.rejected,
+        ))
         print(f"plant: episode {reset.episode} ended at step {k}: {outcome} ({reason})", file=self.log)
 
     def _wait_command(self, reset: Reset, k: int) -> Command:
