@@ -7,7 +7,7 @@ substep; then ``robot.dynamics`` decides what moves the body (plant/robot.py): `
 integrates eq. (1) exactly, ``wheeled`` drives the URDF's wheel motors and lets pybullet step.
 The controller cannot tell the modes apart except by how well the body follows the command.
 
-One control period (:meth:`World.apply`): the moving obstacles advance (plant/obstacles.py, paper
+One control period (:meth:`World.apply`): the moving obstacles advance (plant/movers.py, paper
 section VI), then the robot runs all physics substeps. Range readings come from one rayTestBatch
 (seeded Gaussian noise and dropout), odometry from the true state (optionally seeded white noise).
 The referee's measurements (tracking, clearance, goal distance) use the true state.
@@ -20,43 +20,22 @@ the same scenario and seed give bit-identical results.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from plant.bullet import connect_direct
-from plant.obstacles import Mover, MoverField, Shapes
+from plant.movers import MOTIONS, Mover, MoverField
+from plant.obstacles import SHAPES, Cylinder, Obstacle, Shapes, create_body
 from plant.path import resample, tracking_error
 from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
-from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError, cross_path_start
+from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError
 
 __all__ = ["World", "Obstacle", "RobotState", "ray_angles", "unicycle_step", "CLEARANCE_CAP_M"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
 _PLACEMENT_TRIES = 2000
-
-
-@dataclass(frozen=True)
-class Obstacle:
-    id: int  # pybullet body id
-    shape: str
-    x: float  # at the start of the episode [m]
-    y: float
-    yaw: float  # [rad]; the start heading of a moving obstacle
-    size: tuple[float, ...]  # cylinder: (radius,), box: (size_x, size_y) [m]
-    moving: bool = False
-
-    def as_map(self) -> dict:
-        return {
-            "id": self.id, "shape": self.shape, "x": self.x, "y": self.y, "yaw": self.yaw,
-            "size": list(self.size), "moving": self.moving,
-        }
-
-    @property
-    def bounding_radius(self) -> float:
-        return self.size[0] if self.shape == "cylinder" else math.hypot(*self.size) / 2.0
 
 
 def ray_angles(rays: int, fov_deg: float) -> np.ndarray:
@@ -148,9 +127,9 @@ class World:
         self.field = MoverField(movers, self.shapes, scenario.arena.bounds)
         self.mover_ids = []
         for m in movers:
-            body = self._body("cylinder", m.x, m.y, (m.radius_m,), 0.0)
+            body = create_body(p, c, Cylinder.name, m.x, m.y, 0.0, (m.radius_m,), OBSTACLE_HEIGHT_M)
             self.mover_ids.append(body)
-            self.obstacles.append(Obstacle(body, "cylinder", m.x, m.y, m.heading, (m.radius_m,), True))
+            self.obstacles.append(Obstacle(body, Cylinder.name, m.x, m.y, m.heading, (m.radius_m,), True))
         r = scenario.robot
         x, y, th = r.start[0], r.start[1], math.radians(r.start_heading_deg)
         if r.dynamics == "kinematic":
@@ -184,23 +163,10 @@ class World:
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[*half, hz], physicsClientId=c)
             self.wall_ids.append(p.createMultiBody(0, shape, basePosition=[*pos, hz], physicsClientId=c))
 
-    def _body(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float) -> int:
-        p, c, height = self._p, self.client, OBSTACLE_HEIGHT_M
-        if shape == "cylinder":
-            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=size[0], height=height, physicsClientId=c)
-        else:
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[size[0] / 2, size[1] / 2, height / 2],
-                                         physicsClientId=c)
-        orn = p.getQuaternionFromEuler([0, 0, yaw])
-        return p.createMultiBody(0, col, basePosition=[x, y, height / 2], baseOrientation=orn, physicsClientId=c)
-
     def _add_static(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float) -> None:
-        body = self._body(shape, x, y, size, yaw)
+        body = create_body(self._p, self.client, shape, x, y, yaw, size, OBSTACLE_HEIGHT_M)
         self.obstacles.append(Obstacle(body, shape, x, y, yaw, tuple(size)))
-        if shape == "cylinder":
-            self.shapes = self.shapes.add_circle(x, y, size[0])
-        else:
-            self.shapes = self.shapes.add_box(x, y, yaw, size[0], size[1])
+        self.shapes = self.shapes.add(shape, x, y, yaw, size)
 
     def _place_random_static(self, movers: list[Mover]) -> None:
         spec, sc = self.scenario.random_static, self.scenario
@@ -212,11 +178,10 @@ class World:
         margin = sc.robot.radius_m + 0.05
         for n in range(spec.count):
             for _ in range(_PLACEMENT_TRIES):
-                shape = "cylinder" if self.rng_place.random() < 0.5 else "box"
-                s = self.rng_place.uniform(spec.min_size_m, spec.max_size_m)
-                size = (s,) if shape == "cylinder" else (2 * s, 2 * self.rng_place.uniform(spec.min_size_m, s))
-                yaw = self.rng_place.uniform(-math.pi, math.pi) if shape == "box" else 0.0
-                br = s if shape == "cylinder" else math.hypot(*size) / 2
+                kinds = list(SHAPES.values())
+                kind = kinds[int(self.rng_place.random() * len(kinds))]
+                size, yaw = kind.draw(self.rng_place, spec.min_size_m, spec.max_size_m)
+                br = kind.bounding_radius(size)
                 x = self.rng_place.uniform(xmin + br, xmax - br)
                 y = self.rng_place.uniform(ymin + br, ymax - br)
                 q = np.array([x, y])
@@ -229,7 +194,7 @@ class World:
                     continue
                 if any(math.hypot(m.x - x, m.y - y) < br + m.radius_m + spec.min_gap_m for m in movers):
                     continue
-                self._add_static(shape, x, y, size, yaw)
+                self._add_static(kind.name, x, y, size, yaw)
                 break
             else:
                 raise ScenarioError(
@@ -238,23 +203,7 @@ class World:
                 )
 
     def _explicit_movers(self) -> list[Mover]:
-        sc, out = self.scenario, []
-        for spec in sc.moving:
-            turn = math.radians(spec.turn_rate_max_degps) if spec.mode == "wander" else 0.0
-            if spec.mode == "waypoints":
-                pts, times = np.array(spec.waypoints, dtype=float), np.array(spec.times_s, dtype=float)
-                m = Mover("waypoints", spec.radius_m, 0.0, 0.0, float(pts[0, 0]), float(pts[0, 1]), 0.0, pts, times)
-                if len(pts) > 1:
-                    d = pts[1] - pts[0]
-                    m.heading = math.atan2(d[1], d[0])
-                out.append(m)
-                continue
-            if spec.mode == "cross_path":
-                x, y, heading = cross_path_start(sc, spec)
-            else:
-                x, y, heading = spec.x, spec.y, math.radians(spec.heading_deg)
-            out.append(Mover(spec.mode, spec.radius_m, spec.speed_mps, turn, x, y, heading))
-        return out
+        return [MOTIONS[spec.mode].start(spec, self.scenario) for spec in self.scenario.moving]
 
     def _random_movers(self, placed: list[Mover]) -> list[Mover]:
         spec, sc, rng = self.scenario.random_moving, self.scenario, self.rng_place_moving
@@ -278,8 +227,8 @@ class World:
                     continue
                 if any(math.hypot(m.x - x, m.y - y) < r + m.radius_m + spec.min_gap_m for m in placed + out):
                     continue
-                turn = math.radians(spec.turn_rate_max_degps) if spec.mode == "wander" else 0.0
-                out.append(Mover(spec.mode, r, speed, turn, x, y, heading))
+                motion = MOTIONS[spec.mode]
+                out.append(Mover(motion, r, speed, motion.turn_bound_radps(spec.turn_rate_max_degps), x, y, heading))
                 break
             else:
                 raise ScenarioError(
@@ -408,7 +357,7 @@ class World:
         s, r = self._truth, self.scenario.robot.radius_m
         xmin, ymin, xmax, ymax = self.scenario.arena.bounds
         best = min(CLEARANCE_CAP_M, s.x - xmin - r, xmax - s.x - r, s.y - ymin - r, ymax - s.y - r)
-        if len(self.shapes.circles) or len(self.shapes.boxes):
+        if len(self.shapes):
             best = min(best, float(self.shapes.gaps(np.array([[s.x, s.y]]), np.array([r]))[0]))
         if self.field.movers:
             pos = self.field.positions()

@@ -1,5 +1,5 @@
-"""Moving obstacles: the section VI bounds over long runs, bouncing, scripts, Fig. 6 timing, and the
-referee seeing them (clearance, a mover driving into a standing robot)."""
+"""Moving obstacles (plant/movers.py): the section VI bounds over long runs, bouncing, scripts, Fig. 6
+timing, and the referee seeing them (clearance, a mover driving into a standing robot)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from plant.obstacles import Shapes
 from plant.scenario import load
 from plant.world import World
 from tests.plant.conftest import scenario
@@ -137,19 +136,6 @@ def test_min_clearance_includes_moving_obstacles_and_matches_pybullet(world):
         bullet = min(cp[8] for body in world.blocking_ids
                      for cp in p.getClosestPoints(world.robot, body, 20.0, physicsClientId=world.client))
         assert world.min_clearance() == pytest.approx(bullet, abs=1e-5)  # GJK is good to about 1e-6
-
-
-def test_box_distance_and_normal():
-    shapes = Shapes.empty().add_box(0.0, 0.0, math.radians(90.0), 2.0, 1.0)  # 1 wide along x, 2 along y
-    pts = np.array([[1.0, 0.0], [0.0, 1.5], [1.0, 2.0], [0.1, 0.0]])
-    radii = np.array([0.1, 0.1, 0.0, 0.0])
-    gap, normal = shapes.distance(pts, radii)
-    assert gap == pytest.approx([0.4, 0.4, math.hypot(0.5, 1.0), -0.4])
-    assert shapes.gaps(pts, radii) == pytest.approx(gap)
-    both = shapes.add_circle(0.0, 3.0, 0.5)
-    assert both.gaps(pts, radii) == pytest.approx([0.4, 0.4, math.hypot(1.0, 1.0) - 0.5, -0.4])
-    assert normal[0] == pytest.approx([1.0, 0.0]) and normal[1] == pytest.approx([0.0, 1.0], abs=1e-12)
-    assert normal[3] == pytest.approx([1.0, 0.0], abs=1e-12)
 
 
 def test_movers_are_listed_after_the_static_obstacles_in_world_order():

@@ -1,0 +1,229 @@
+"""Moving obstacles: one class per motion mode, and the field that steps them all once per control period.
+
+They follow the paper's section VI: their speed never exceeds a set fraction of the robot's maximum
+speed and their heading changes at a bounded rate (checked on load, see plant/scenario.py). They are
+cylinders moved kinematically in 2D by this module; the world teleports their pybullet bodies.
+Modes (``MovingObstacle.mode``; a new one is a subclass of :class:`Motion` added to ``MOTIONS``):
+
+- ``straight``: constant speed and heading.
+- ``wander``: constant speed, turn rate a bounded random walk, |turn rate| <= turn_rate_max.
+- ``cross_path``: ``straight`` from a start computed so that it crosses the path in front of the
+  robot (paper Fig. 6, :func:`plant.scenario.cross_path_start`).
+- ``waypoints``: scripted, piecewise linear in time between ``waypoints`` at ``times_s``, holding
+  the first point before the first time and the last point after the last time. Scripted movers
+  follow their script through everything (they do not bounce).
+
+The modes that bounce: a move that would touch an arena wall, a static obstacle, another mover or
+the robot is not taken and the heading is mirrored about the contact normal (speed kept). A bounce
+is the one heading change exempt from the turn-rate bound; it is flagged in ``Mover.bounced``.
+Touching the robot is reported, and the referee counts it as a collision.
+
+All randomness comes from the numpy Generator passed in (derived from the episode seed).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from plant.obstacles import Shapes
+from plant.scenario import MovingObstacle, Scenario, cross_path_start
+
+__all__ = ["MOTIONS", "CrossPath", "Motion", "Mover", "MoverField", "Straight", "Waypoints", "Wander"]
+
+SUBMOVE_M = 0.025  # longest straight move between two contact checks
+
+
+@dataclass
+class Mover:
+    """One moving cylinder: its fixed parameters and its state."""
+
+    motion: type[Motion]
+    radius_m: float
+    speed_mps: float
+    turn_rate_max_radps: float
+    x: float
+    y: float
+    heading: float  # [rad], direction of motion
+    waypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    times_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    turn_rate: float = 0.0  # [rad/s], current (wander)
+    bounced: bool = False  # a bounce changed the heading during the last step
+
+
+class Motion:
+    """How one mode moves; the defaults are a constant heading at a constant speed that bounces."""
+
+    name: ClassVar[str]
+    bounces: ClassVar[bool] = True  # False: scripted (:meth:`position_at`), followed through everything
+    kicks: ClassVar[int] = 0  # standard normal draws per control period
+
+    @classmethod
+    def start(cls, spec: MovingObstacle, sc: Scenario) -> Mover:
+        """The mover of an explicit ``[[moving]]`` entry, at its start."""
+        return Mover(cls, spec.radius_m, spec.speed_mps, cls.turn_bound_radps(spec.turn_rate_max_degps),
+                     spec.x, spec.y, math.radians(spec.heading_deg))
+
+    @staticmethod
+    def turn_bound_radps(turn_rate_max_degps: float) -> float:
+        """The bound on the mode's own turn rate [rad/s]."""
+        return 0.0
+
+    @staticmethod
+    def steer(m: Mover, dt_s: float, kicks: Iterator[float]) -> None:
+        """Change the heading before the period's move, taking ``kicks`` of the period's normal draws."""
+
+    @staticmethod
+    def position_at(m: Mover, t_s: float) -> tuple[float, float]:
+        """Where a scripted mover is at time t_s."""
+        raise NotImplementedError
+
+
+class Straight(Motion):
+    name = "straight"
+
+
+class Wander(Motion):
+    name = "wander"
+    kicks = 1
+
+    @staticmethod
+    def turn_bound_radps(turn_rate_max_degps: float) -> float:
+        return math.radians(turn_rate_max_degps)
+
+    @staticmethod
+    def steer(m: Mover, dt_s: float, kicks: Iterator[float]) -> None:
+        """A bounded random walk of the turn rate, then the heading."""
+        top = m.turn_rate_max_radps
+        m.turn_rate = min(max(m.turn_rate + 0.5 * top * next(kicks), -top), top)
+        m.heading = math.remainder(m.heading + m.turn_rate * dt_s, math.tau)
+
+
+class CrossPath(Motion):
+    name = "cross_path"
+
+    @classmethod
+    def start(cls, spec: MovingObstacle, sc: Scenario) -> Mover:
+        x, y, heading = cross_path_start(sc, spec)
+        return Mover(cls, spec.radius_m, spec.speed_mps, 0.0, x, y, heading)
+
+
+class Waypoints(Motion):
+    name = "waypoints"
+    bounces = False
+
+    @classmethod
+    def start(cls, spec: MovingObstacle, sc: Scenario) -> Mover:
+        pts, times = np.array(spec.waypoints, dtype=float), np.array(spec.times_s, dtype=float)
+        m = Mover(cls, spec.radius_m, 0.0, 0.0, float(pts[0, 0]), float(pts[0, 1]), 0.0, pts, times)
+        if len(pts) > 1:
+            d = pts[1] - pts[0]
+            m.heading = math.atan2(d[1], d[0])
+        return m
+
+    @staticmethod
+    def position_at(m: Mover, t_s: float) -> tuple[float, float]:
+        return float(np.interp(t_s, m.times_s, m.waypoints[:, 0])), float(np.interp(t_s, m.times_s, m.waypoints[:, 1]))
+
+
+MOTIONS: dict[str, type[Motion]] = {cls.name: cls for cls in (Straight, Wander, CrossPath, Waypoints)}
+
+
+def _mirror(heading: float, normal: np.ndarray) -> tuple[float, bool]:
+    """Heading mirrored about a contact normal if it points into the contact; (heading, changed)."""
+    d = np.array([math.cos(heading), math.sin(heading)])
+    into = float(d @ normal)
+    if into >= 0.0:
+        return heading, False
+    d = d - 2.0 * into * normal
+    return math.atan2(d[1], d[0]), True
+
+
+class MoverField:
+    """All moving obstacles of an episode, stepped once per control period."""
+
+    def __init__(self, movers: list[Mover], statics: Shapes, bounds: tuple[float, ...]) -> None:
+        self.movers = movers
+        self.statics = statics
+        self.bounds = bounds
+        self.radii = np.array([m.radius_m for m in movers], dtype=float)
+        self.bouncing = np.array([m.motion.bounces for m in movers], dtype=bool)
+        self.speeds = np.array([m.speed_mps if m.motion.bounces else 0.0 for m in movers], dtype=float)
+        self.scripted = [j for j, m in enumerate(movers) if not m.motion.bounces]
+        self.kicks = sum(m.motion.kicks for m in movers)
+        self._walls = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+    def positions(self) -> np.ndarray:
+        return np.array([[m.x, m.y] for m in self.movers], dtype=float).reshape(-1, 2)
+
+    def advance(self, t_s: float, dt_s: float, rng: np.random.Generator, robot_xy: tuple[float, float],
+                robot_radius_m: float) -> bool:
+        """Move every mover from time t_s to t_s + dt_s; True if one of them touched the robot."""
+        if not self.movers:
+            return False
+        kicks = iter(rng.standard_normal(self.kicks).tolist()) if self.kicks else iter(())
+        for m in self.movers:
+            m.bounced = False
+            m.motion.steer(m, dt_s, kicks)
+        n_sub = max(1, math.ceil(float(self.speeds.max()) * dt_s / SUBMOVE_M))
+        robot = np.array(robot_xy, dtype=float)
+        pos = self.positions()
+        heading = np.array([m.heading for m in self.movers])
+        step = self.speeds * (dt_s / n_sub)
+        touched = False
+        for i in range(1, n_sub + 1):
+            cand = pos + step[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+            for j in self.scripted:
+                cand[j] = self.movers[j].motion.position_at(self.movers[j], t_s + dt_s * i / n_sub)
+            touched |= self._resolve(pos, cand, heading, robot, robot_radius_m)
+            for j in self.scripted:
+                if (cand[j] != pos[j]).any():
+                    heading[j] = math.atan2(cand[j, 1] - pos[j, 1], cand[j, 0] - pos[j, 0])
+            pos = cand
+        for j, m in enumerate(self.movers):
+            m.x, m.y, m.heading = float(pos[j, 0]), float(pos[j, 1]), float(heading[j])
+        return touched
+
+    def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
+                 robot_r: float) -> bool:
+        """Undo and mirror the candidate moves that make contact (in place); True if one touched the robot."""
+        r = self.radii
+        xmin, ymin, xmax, ymax = self.bounds
+        walls = np.stack([cand[:, 0] - xmin, xmax - cand[:, 0], cand[:, 1] - ymin, ymax - cand[:, 1]], axis=1)
+        walls -= r[:, None]
+        to_robot = cand - robot
+        centre = np.hypot(to_robot[:, 0], to_robot[:, 1])
+        robot_gap = centre - r - robot_r
+        static_gap = self.statics.gaps(cand, r)
+        touched = bool((robot_gap < 0.0).any())
+        hit = self.bouncing & ((static_gap < 0.0) | (walls.min(axis=1) < 0.0) | (robot_gap < 0.0))
+        for j in np.flatnonzero(hit):
+            options = [(float(walls[j].min()), self._walls[int(np.argmin(walls[j]))])]
+            if robot_gap[j] < 0.0:
+                options.append((float(robot_gap[j]), to_robot[j] / max(centre[j], 1e-12)))
+            if static_gap[j] < 0.0:
+                options.append(self.statics.nearest(float(cand[j, 0]), float(cand[j, 1]), float(r[j])))
+            self._bounce(j, min(options, key=lambda o: o[0])[1], pos, cand, heading)
+        if len(self.movers) > 1:  # mover against mover, until no pair overlaps (an undone move can uncover one)
+            for _ in range(len(self.movers) + 1):
+                diff = cand[:, None, :] - cand[None, :, :]
+                dist = np.hypot(diff[..., 0], diff[..., 1])
+                overlap = dist - r[:, None] - r[None, :] < 0.0
+                np.fill_diagonal(overlap, False)
+                moved = (cand != pos).any(axis=1) & self.bouncing
+                pairs = np.argwhere(overlap & moved[:, None])
+                if not len(pairs):
+                    break
+                for j, other in pairs:
+                    if (cand[j] != pos[j]).any():
+                        self._bounce(j, diff[j, other] / max(dist[j, other], 1e-12), pos, cand, heading)
+        return touched
+
+    def _bounce(self, j: int, normal: np.ndarray, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray) -> None:
+        cand[j] = pos[j]
+        heading[j], changed = _mirror(float(heading[j]), normal)
+        self.movers[j].bounced |= changed
