@@ -7,6 +7,8 @@ substep; then ``robot.dynamics`` decides what moves the body (plant/robot.py): `
 integrates eq. (1) exactly, ``wheeled`` drives the URDF's wheel motors and lets pybullet step.
 The controller cannot tell the modes apart except by how well the body follows the command.
 
+Placement of the obstacles from the scenario and the seed: plant/layout.py.
+
 One control period (:meth:`World.apply`): the moving obstacles advance (plant/movers.py, paper
 section VI), then the robot runs all physics substeps. Range readings come from one rayTestBatch
 (seeded Gaussian noise and dropout), odometry from the true state (optionally seeded white noise).
@@ -25,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from plant.bullet import connect_direct
-from plant.movers import MOTIONS, Mover, MoverField
-from plant.obstacles import SHAPES, Cylinder, Obstacle, Shapes, create_body
+from plant.layout import Layout, plan_layout
+from plant.movers import MoverField
+from plant.obstacles import Cylinder, Obstacle, Shapes, create_body
 from plant.path import resample, tracking_error
 from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
 from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError
@@ -35,7 +38,6 @@ __all__ = ["World", "Obstacle", "RobotState", "ray_angles", "unicycle_step", "CL
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
-_PLACEMENT_TRIES = 2000
 
 
 def ray_angles(rays: int, fov_deg: float) -> np.ndarray:
@@ -102,11 +104,11 @@ class World:
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
         self.scenario = scenario
         seeds = np.random.SeedSequence(seed).spawn(5)
-        self.rng_place = np.random.default_rng(seeds[0])  # random static obstacles
+        rng_place = np.random.default_rng(seeds[0])  # random static obstacles
         self.rng_noise = np.random.default_rng(seeds[1])  # range noise and dropout
         self.rng_motion = np.random.default_rng(seeds[2])  # wandering obstacles
         self.rng_odom = np.random.default_rng(seeds[3])  # odometry noise
-        self.rng_place_moving = np.random.default_rng(seeds[4])  # random moving obstacles
+        rng_place_moving = np.random.default_rng(seeds[4])  # random moving obstacles
         self.path = resample(scenario.path.vertices, scenario.path.spacing_m)
         self._setup_sensor()
         self.dt = scenario.sim.control_dt_s
@@ -117,19 +119,10 @@ class World:
         self.collided_last = False
         self._v_ref = self._w_ref = 0.0
         self._build_arena()
-        self.obstacles = []
-        self.shapes = Shapes.empty()
-        for spec in scenario.static:
-            self._add_static(spec.shape, spec.x, spec.y, spec.size, math.radians(spec.yaw_deg))
-        movers = self._explicit_movers()
-        self._place_random_static(movers)
-        movers += self._random_movers(movers)
-        self.field = MoverField(movers, self.shapes, scenario.arena.bounds)
-        self.mover_ids = []
-        for m in movers:
-            body = create_body(p, c, Cylinder.name, m.x, m.y, 0.0, (m.radius_m,), OBSTACLE_HEIGHT_M)
-            self.mover_ids.append(body)
-            self.obstacles.append(Obstacle(body, Cylinder.name, m.x, m.y, m.heading, (m.radius_m,), True))
+        layout = plan_layout(scenario, self.path, rng_place, rng_place_moving)
+        self.shapes = layout.shapes
+        self.obstacles, self.mover_ids = self._build_obstacles(layout)
+        self.field = MoverField(layout.movers, self.shapes, scenario.arena.bounds)
         r = scenario.robot
         x, y, th = r.start[0], r.start[1], math.radians(r.start_heading_deg)
         if r.dynamics == "kinematic":
@@ -163,84 +156,19 @@ class World:
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[*half, hz], physicsClientId=c)
             self.wall_ids.append(p.createMultiBody(0, shape, basePosition=[*pos, hz], physicsClientId=c))
 
-    def _add_static(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float) -> None:
-        body = create_body(self._p, self.client, shape, x, y, yaw, size, OBSTACLE_HEIGHT_M)
-        self.obstacles.append(Obstacle(body, shape, x, y, yaw, tuple(size)))
-        self.shapes = self.shapes.add(shape, x, y, yaw, size)
-
-    def _place_random_static(self, movers: list[Mover]) -> None:
-        spec, sc = self.scenario.random_static, self.scenario
-        if spec.count == 0:
-            return
-        xmin, ymin, xmax, ymax = sc.arena.bounds
-        clear_pts = self._path_prefix(spec.path_clear_m)
-        keep = [np.array(sc.robot.start), self.path[-1]]
-        margin = sc.robot.radius_m + 0.05
-        for n in range(spec.count):
-            for _ in range(_PLACEMENT_TRIES):
-                kinds = list(SHAPES.values())
-                kind = kinds[int(self.rng_place.random() * len(kinds))]
-                size, yaw = kind.draw(self.rng_place, spec.min_size_m, spec.max_size_m)
-                br = kind.bounding_radius(size)
-                x = self.rng_place.uniform(xmin + br, xmax - br)
-                y = self.rng_place.uniform(ymin + br, ymax - br)
-                q = np.array([x, y])
-                if any(np.linalg.norm(q - k) < br + spec.keep_clear_m for k in keep):
-                    continue
-                if len(clear_pts) and np.min(np.linalg.norm(clear_pts - q, axis=1)) < br + margin:
-                    continue
-                if any(math.hypot(o.x - x, o.y - y) < br + o.bounding_radius + spec.min_gap_m
-                       for o in self.obstacles):
-                    continue
-                if any(math.hypot(m.x - x, m.y - y) < br + m.radius_m + spec.min_gap_m for m in movers):
-                    continue
-                self._add_static(kind.name, x, y, size, yaw)
-                break
-            else:
-                raise ScenarioError(
-                    f"scenario {sc.name}: cannot place random obstacle {n + 1} of {spec.count} in the arena "
-                    f"after {_PLACEMENT_TRIES} tries; lower random_static.count or the sizes, or enlarge arena.bounds"
-                )
-
-    def _explicit_movers(self) -> list[Mover]:
-        return [MOTIONS[spec.mode].start(spec, self.scenario) for spec in self.scenario.moving]
-
-    def _random_movers(self, placed: list[Mover]) -> list[Mover]:
-        spec, sc, rng = self.scenario.random_moving, self.scenario, self.rng_place_moving
-        xmin, ymin, xmax, ymax = sc.arena.bounds
-        clear_pts = self._path_prefix(spec.path_clear_m)
-        keep = [np.array(sc.robot.start), self.path[-1]]
-        margin = sc.robot.radius_m + 0.05
-        out: list[Mover] = []
-        for n in range(spec.count):
-            for _ in range(_PLACEMENT_TRIES):
-                r = rng.uniform(spec.min_radius_m, spec.max_radius_m)
-                x, y = rng.uniform(xmin + r, xmax - r), rng.uniform(ymin + r, ymax - r)
-                speed = rng.uniform(spec.min_speed_mps, spec.max_speed_mps)
-                heading = rng.uniform(-math.pi, math.pi)
-                q = np.array([x, y])
-                if any(np.linalg.norm(q - k) < r + spec.keep_clear_m for k in keep):
-                    continue
-                if len(clear_pts) and np.min(np.linalg.norm(clear_pts - q, axis=1)) < r + margin:
-                    continue
-                if self.shapes.gaps(q[None, :], np.array([r]))[0] < spec.min_gap_m:
-                    continue
-                if any(math.hypot(m.x - x, m.y - y) < r + m.radius_m + spec.min_gap_m for m in placed + out):
-                    continue
-                motion = MOTIONS[spec.mode]
-                out.append(Mover(motion, r, speed, motion.turn_bound_radps(spec.turn_rate_max_degps), x, y, heading))
-                break
-            else:
-                raise ScenarioError(
-                    f"scenario {sc.name}: cannot place random moving obstacle {n + 1} of {spec.count} after "
-                    f"{_PLACEMENT_TRIES} tries; lower random_moving.count or the radii, or enlarge arena.bounds"
-                )
-        return out
-
-    def _path_prefix(self, metres: float) -> np.ndarray:
-        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
-        along = np.concatenate([[0.0], np.cumsum(seg)])
-        return self.path[along <= metres]
+    def _build_obstacles(self, layout: Layout) -> tuple[list[Obstacle], list[int]]:
+        """One body per static, then one per mover; the obstacles as built and the movers' bodies."""
+        p, c, height = self._p, self.client, OBSTACLE_HEIGHT_M
+        obstacles = []
+        for o in layout.statics:
+            body = create_body(p, c, o.shape, o.x, o.y, o.yaw, o.size, height)
+            obstacles.append(Obstacle(body, o.shape, o.x, o.y, o.yaw, o.size))
+        mover_ids = []
+        for m in layout.movers:
+            body = create_body(p, c, Cylinder.name, m.x, m.y, 0.0, (m.radius_m,), height)
+            mover_ids.append(body)
+            obstacles.append(Obstacle(body, Cylinder.name, m.x, m.y, m.heading, (m.radius_m,), True))
+        return obstacles, mover_ids
 
     def _setup_sensor(self) -> None:
         sen, r = self.scenario.sensor, self.scenario.robot

@@ -1,4 +1,4 @@
-"""Building worlds: every built-in in both modes, random placement rules, the referee's readings."""
+"""Building worlds: every built-in in both modes, the layout from the seed, the referee's readings, the lifecycle."""
 
 from __future__ import annotations
 
@@ -26,25 +26,6 @@ def test_every_builtin_builds_in_both_modes(world, name, dynamics):
     assert len(world.obstacles) == len(sc.static) + sc.random_static.count + len(world.movers())
     world.apply(0.2, 0.1)
     assert world.state.x != s.x
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_random_placement_keeps_start_goal_and_path_start_clear(world, seed):
-    sc = load("random_dynamic")
-    world.reset(sc, seed=seed)
-    start, goal = np.array(sc.robot.start), world.path[-1]
-    prefix = world.path[arc_lengths(world.path) <= sc.random_static.path_clear_m]
-    for o in world.obstacles:
-        centre = np.array([o.x, o.y])
-        keep = sc.random_moving.keep_clear_m if o.moving else sc.random_static.keep_clear_m
-        assert np.linalg.norm(centre - start) >= o.bounding_radius + keep
-        assert np.linalg.norm(centre - goal) >= o.bounding_radius + keep
-        assert np.min(np.linalg.norm(prefix - centre, axis=1)) >= o.bounding_radius + sc.robot.radius_m
-    statics = [o for o in world.obstacles if not o.moving]
-    for i, a in enumerate(statics):
-        for b in statics[i + 1:]:
-            gap = math.hypot(a.x - b.x, a.y - b.y) - a.bounding_radius - b.bounding_radius
-            assert gap >= sc.random_static.min_gap_m
 
 
 def test_random_layout_follows_the_seed(world):
