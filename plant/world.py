@@ -10,8 +10,7 @@ The controller cannot tell the modes apart except by how well the body follows t
 Placement of the obstacles from the scenario and the seed: plant/layout.py.
 
 One control period (:meth:`World.apply`): the moving obstacles advance (plant/movers.py, paper
-section VI), then the robot runs all physics substeps. Range readings come from one rayTestBatch
-(seeded Gaussian noise and dropout), odometry from the true state (optionally seeded white noise).
+section VI), then the robot runs all physics substeps. Range readings and odometry: plant/sensor.py.
 The referee's measurements (tracking, clearance, goal distance) use the true state.
 
 Simulated time is t = k * control_dt_s; nothing here reads the wall clock. Every random draw comes
@@ -33,21 +32,12 @@ from plant.obstacles import Cylinder, Obstacle, Shapes, create_body
 from plant.path import resample, tracking_error
 from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
 from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError
+from plant.sensor import Odometry, RangeSensor
 
-__all__ = ["World", "Obstacle", "RobotState", "ray_angles", "unicycle_step", "CLEARANCE_CAP_M"]
+__all__ = ["World", "Obstacle", "RobotState", "unicycle_step", "CLEARANCE_CAP_M"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
-
-
-def ray_angles(rays: int, fov_deg: float) -> np.ndarray:
-    """Ray directions in the sensor frame [rad], centred on its heading (0 = straight ahead)."""
-    fov = math.radians(fov_deg)
-    if rays == 1:
-        return np.zeros(1)
-    if fov_deg >= 360.0:
-        return -math.pi + fov * np.arange(rays) / rays  # includes straight ahead for an even count
-    return np.linspace(-fov / 2.0, fov / 2.0, rays)
 
 
 class World:
@@ -105,12 +95,14 @@ class World:
         self.scenario = scenario
         seeds = np.random.SeedSequence(seed).spawn(5)
         rng_place = np.random.default_rng(seeds[0])  # random static obstacles
-        self.rng_noise = np.random.default_rng(seeds[1])  # range noise and dropout
+        rng_noise = np.random.default_rng(seeds[1])  # range noise and dropout
         self.rng_motion = np.random.default_rng(seeds[2])  # wandering obstacles
-        self.rng_odom = np.random.default_rng(seeds[3])  # odometry noise
+        rng_odom = np.random.default_rng(seeds[3])  # odometry noise
         rng_place_moving = np.random.default_rng(seeds[4])  # random moving obstacles
         self.path = resample(scenario.path.vertices, scenario.path.spacing_m)
-        self._setup_sensor()
+        self.sensor = RangeSensor(p, c, scenario.sensor, scenario.robot.radius_m, rng_noise)
+        self.angles = self.sensor.angles
+        self.odometry = Odometry(scenario.robot, rng_odom)
         self.dt = scenario.sim.control_dt_s
         self.substeps = scenario.substeps
         self.h = self.dt / self.substeps
@@ -134,7 +126,7 @@ class World:
         self.robot = self.body.id
         self.blocking_ids = [*self.wall_ids, *(o.id for o in self.obstacles)]
         self._truth = self.body.truth()
-        self._odom = self._odometry()
+        self._odom = self.odometry.read(self._truth)
 
     def _urdf_path(self) -> Path:
         return Path(self._urdf_dir.name)
@@ -169,16 +161,6 @@ class World:
             mover_ids.append(body)
             obstacles.append(Obstacle(body, Cylinder.name, m.x, m.y, m.heading, (m.radius_m,), True))
         return obstacles, mover_ids
-
-    def _setup_sensor(self) -> None:
-        sen, r = self.scenario.sensor, self.scenario.robot
-        self.angles = math.radians(sen.mount_yaw_deg) + ray_angles(sen.rays, sen.fov_deg)
-        self._mount = np.array([sen.mount_x_m, sen.mount_y_m])
-        # each ray starts where it leaves the body: |mount + t * dir| = radius
-        d = np.stack([np.cos(self.angles), np.sin(self.angles)], axis=1)
-        md = d @ self._mount
-        r0 = r.radius_m + 1e-3
-        self._ray_start = -md + np.sqrt(md * md - self._mount @ self._mount + r0 * r0)
 
     # -- stepping ----------------------------------------------------------------------------
 
@@ -217,7 +199,7 @@ class World:
             self.collisions += 1
         self.collided_last = hit
         self._truth = self.body.truth()
-        self._odom = self._odometry()
+        self._odom = self.odometry.read(self._truth)
 
     def _substeps(self, v_cmd: float, w_cmd: float, dv: float, dw: float, kinematic: bool) -> bool:
         hit, h = False, self.h
@@ -238,14 +220,6 @@ class World:
         o = self._odom
         self._odom = RobotState(o.x, o.y, o.theta, 0.0, 0.0)
 
-    def _odometry(self) -> RobotState:
-        s, r = self._truth, self.scenario.robot
-        if r.odometry_noise_std_m == 0.0 and r.odometry_noise_std_rad == 0.0:
-            return s
-        nx, ny = self.rng_odom.normal(0.0, r.odometry_noise_std_m, 2) if r.odometry_noise_std_m else (0.0, 0.0)
-        nt = self.rng_odom.normal(0.0, r.odometry_noise_std_rad) if r.odometry_noise_std_rad else 0.0
-        return RobotState(s.x + float(nx), s.y + float(ny), s.theta + float(nt), s.v, s.w)
-
     # -- sensing and judging -----------------------------------------------------------------
 
     @property
@@ -259,25 +233,8 @@ class World:
         return self._truth
 
     def ranges(self) -> np.ndarray:
-        """Range from the sensor origin along each ray [m]; max_range_m where nothing is hit."""
-        sen, s = self.scenario.sensor, self._truth
-        c0, s0 = math.cos(s.theta), math.sin(s.theta)
-        ox = s.x + c0 * self._mount[0] - s0 * self._mount[1]
-        oy = s.y + s0 * self._mount[0] + c0 * self._mount[1]
-        dirs = s.theta + self.angles
-        c, si = np.cos(dirs), np.sin(dirs)
-        z = np.full_like(c, sen.height_m)
-        t0 = self._ray_start
-        starts = np.stack([ox + t0 * c, oy + t0 * si, z], axis=1)
-        ends = np.stack([ox + sen.max_range_m * c, oy + sen.max_range_m * si, z], axis=1)
-        hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self.client)
-        frac = np.array([hit[2] if hit[0] >= 0 else 1.0 for hit in hits])
-        out = t0 + frac * (sen.max_range_m - t0)
-        if sen.noise_std_m > 0:
-            out = out + self.rng_noise.normal(0.0, sen.noise_std_m, out.shape)
-        if sen.dropout > 0:
-            out = np.where(self.rng_noise.random(out.shape) < sen.dropout, sen.max_range_m, out)
-        return np.clip(out, 0.0, sen.max_range_m)
+        """Range from the sensor origin along each ray [m]; max_range_m where nothing is hit (plant/sensor.py)."""
+        return self.sensor.read(self._truth)
 
     def min_clearance(self) -> float:
         """Gap between the robot's body (a disc of robot.radius_m) and the nearest wall, static or

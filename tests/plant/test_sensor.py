@@ -1,4 +1,5 @@
-"""Range sensor: rayTestBatch distances, field of view, mount pose, seeded noise and dropout."""
+"""Range sensor and odometry (plant/sensor.py): rayTestBatch distances, field of view, mount pose, seeded
+noise and dropout."""
 
 from __future__ import annotations
 
@@ -7,6 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from plant.robot import RobotState
+from plant.scenario import RobotSpec
+from plant.sensor import Odometry, ray_angles
 from tests.plant.conftest import scenario
 
 BOX = [0.4, 0.4]
@@ -87,3 +91,17 @@ def test_dropout_reads_max_range_with_the_set_probability_and_follows_the_seed(w
     b = _readings(world, 3, dropout=0.25)
     assert np.array_equal(a, b)
     assert np.mean(a == 3.0) == pytest.approx(0.25, abs=0.04)
+
+
+def test_ray_angles_without_a_world():
+    assert ray_angles(1, 90.0) == pytest.approx([0.0])
+    assert ray_angles(3, 90.0) == pytest.approx([-math.pi / 4, 0.0, math.pi / 4])
+    assert ray_angles(8, 360.0)[4] == 0.0  # straight ahead is a ray of an even 360 deg count
+
+
+def test_odometry_without_noise_is_the_truth_and_with_noise_follows_its_stream():
+    s = RobotState(1.0, 2.0, 0.5, 0.3, -0.1)
+    assert Odometry(RobotSpec(), np.random.default_rng(0)).read(s) is s
+    noisy = RobotSpec(odometry_noise_std_m=0.05)
+    a, b = (Odometry(noisy, np.random.default_rng(4)).read(s) for _ in range(2))
+    assert a == b and a != s and (a.theta, a.v, a.w) == (s.theta, s.v, s.w)
