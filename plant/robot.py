@@ -1,4 +1,5 @@
-"""The robot's body in pybullet, in the two dynamics modes of ``robot.dynamics``.
+"""The robot's body in pybullet, in the two dynamics modes of ``robot.dynamics``, and the one rate
+limiter that feeds both.
 
 Sources: the paper's section II (a wheeled robot of two driving wheels and one caster, whose
 kinematics are eq. (1)); the differential-drive relation as in Siegwart and Nourbakhsh,
@@ -15,8 +16,11 @@ VELOCITY_CONTROL motors and for the base frame being the centre of mass.
   VELOCITY_CONTROL motors under a torque limit; pybullet steps the dynamics (stepSimulation per
   substep) and getContactPoints reports what the body touches.
 
-Both report the true planar state (x, y, theta, v, w) of the frame on the axle midpoint (theta is
-unwrapped: continuous over turns), CCW positive.
+Both receive the command through :class:`RateLimiter`: clipped to ``max_v_mps`` / ``max_w_radps``
+once per control period, then slewed at ``max_acc_v_mps2`` / ``max_acc_w_radps2`` every physics
+substep; ``period`` runs the substeps of one control period. Both report the true planar state
+(x, y, theta, v, w) of the frame on the axle midpoint (theta is unwrapped: continuous over turns),
+CCW positive.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from importlib import resources
 from pathlib import Path
 
 from plant.bullet import quiet_c_output
-from plant.scenario import WHEEL_WIDTH_M, RobotSpec
+from plant.scenario import WHEEL_WIDTH_M, RobotSpec, ScenarioError
 
 KINEMATIC_HEIGHT_M = 0.2
 BODY_CLEARANCE_M = 0.02  # gap under the wheeled robot's body
@@ -56,6 +60,29 @@ def unicycle_step(x: float, y: float, theta: float, v: float, w: float, h: float
         return x + v * h * math.cos(theta), y + v * h * math.sin(theta), theta
     th = theta + w * h
     return x + v / w * (math.sin(th) - math.sin(theta)), y - v / w * (math.cos(th) - math.cos(theta)), th
+
+
+class RateLimiter:
+    """The command as the body receives it, shared by both dynamics modes."""
+
+    def __init__(self, spec: RobotSpec, substep_s: float) -> None:
+        self.max_v_mps, self.max_w_radps = spec.max_v_mps, spec.max_w_radps
+        self.dv_mps = spec.max_acc_v_mps2 * substep_s  # largest change per substep
+        self.dw_radps = spec.max_acc_w_radps2 * substep_s
+        self.v_mps = self.w_radps = 0.0  # the command of the last substep
+
+    def clip(self, v_cmd: float, w_cmd: float) -> tuple[float, float]:
+        """The command within the speed limits."""
+        return (min(max(v_cmd, -self.max_v_mps), self.max_v_mps), min(max(w_cmd, -self.max_w_radps), self.max_w_radps))
+
+    def step(self, v_cmd: float, w_cmd: float) -> tuple[float, float]:
+        """The command of the next substep, one acceleration-limited step towards (v_cmd, w_cmd)."""
+        self.v_mps += min(max(v_cmd - self.v_mps, -self.dv_mps), self.dv_mps)
+        self.w_radps += min(max(w_cmd - self.w_radps, -self.dw_radps), self.dw_radps)
+        return self.v_mps, self.w_radps
+
+    def stop(self) -> None:
+        self.v_mps = self.w_radps = 0.0
 
 
 # ---- URDF ---------------------------------------------------------------------------------------
@@ -113,6 +140,9 @@ def diffbot_urdf(spec: RobotSpec) -> str:
 class KinematicRobot:
     """Eq. (1) moving a mass-0 cylinder; see the module docstring."""
 
+    DYNAMICS = "kinematic"
+    skips_contacts_when_clear = True  # :meth:`period` can skip pybullet when nothing is within reach
+
     def __init__(self, p, client: int, spec: RobotSpec, x: float, y: float, theta: float) -> None:
         self._p, self._c, self.spec = p, client, spec
         shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius_m, height=KINEMATIC_HEIGHT_M,
@@ -159,6 +189,24 @@ class KinematicRobot:
         self._depth = depth
         return depth > PENETRATION_TOL_M
 
+    def period(self, limiter: RateLimiter, v_cmd: float, w_cmd: float, substeps: int, h: float,
+               clear: bool) -> bool:
+        """One control period of ``substeps`` substeps of h seconds; True if a substep touched something.
+
+        ``clear``: nothing is within reach this period (the caller checked the clearance), so no
+        substep asks pybullet. Same arithmetic, same result."""
+        if clear:
+            for _ in range(substeps):
+                self.drive_clear(*limiter.step(v_cmd, w_cmd), h)
+            self.settle()
+            return False
+        hit = False
+        for _ in range(substeps):
+            if self.substep(*limiter.step(v_cmd, w_cmd), h):
+                hit = True
+                limiter.v_mps = self.v  # a blocked kinematic body stops
+        return hit
+
     def drive_clear(self, v: float, w: float, h: float) -> None:
         """A substep known to stay clear of everything (the caller checked the clearance):
         the same integration as :meth:`substep`, without placing the body or asking pybullet."""
@@ -184,6 +232,9 @@ class KinematicRobot:
 class WheeledRobot:
     """The URDF robot driven by its wheel motors; see the module docstring."""
 
+    DYNAMICS = "wheeled"
+    skips_contacts_when_clear = False
+
     def __init__(self, p, client: int, spec: RobotSpec, x: float, y: float, theta: float,
                  urdf_dir: Path, physics_hz: float, ground: int) -> None:
         self._p, self._c, self.spec, self.ground = p, client, spec, ground
@@ -203,7 +254,9 @@ class WheeledRobot:
                          physicsClientId=client)
         self.ignore: tuple[int, ...] = (self.id, ground)
         self._com_local = p.getDynamicsInfo(self.id, -1, physicsClientId=client)[3]
-        self._theta = theta
+        self._theta = theta  # unwrapped heading [rad]
+        self._state = RobotState(x, y, theta)  # read from pybullet below, and after every substep
+        self._stale = True
         for _ in range(round(SETTLE_S * physics_hz)):
             self._motors(0.0, 0.0)
             p.stepSimulation(physicsClientId=client)
@@ -243,6 +296,16 @@ class WheeledRobot:
         self._stale = True
         return self.touching()
 
+    def period(self, limiter: RateLimiter, v_cmd: float, w_cmd: float, substeps: int, h: float,
+               clear: bool) -> bool:
+        """One control period of ``substeps`` substeps; True if the body touched something in one."""
+        del clear  # pybullet steps the dynamics either way
+        hit = False
+        for _ in range(substeps):
+            if self.substep(*limiter.step(v_cmd, w_cmd), h):
+                hit = True
+        return hit
+
     def touching(self) -> bool:
         for cp in self._p.getContactPoints(bodyA=self.id, physicsClientId=self._c):
             if cp[2] not in self.ignore and cp[8] < CONTACT_TOL_M:
@@ -264,6 +327,19 @@ class WheeledRobot:
             self._p.resetJointState(self.id, j, self._p.getJointState(self.id, j, physicsClientId=self._c)[0], 0.0,
                                     physicsClientId=self._c)
         self._read()
+
+
+Robot = KinematicRobot | WheeledRobot
+
+
+def build_robot(p, client: int, spec: RobotSpec, urdf_dir: Path, physics_hz: float, ground: int) -> Robot:
+    """The body of ``spec.dynamics`` at the start pose."""
+    x, y, theta = spec.start[0], spec.start[1], math.radians(spec.start_heading_deg)
+    if spec.dynamics == KinematicRobot.DYNAMICS:
+        return KinematicRobot(p, client, spec, x, y, theta)
+    if spec.dynamics == WheeledRobot.DYNAMICS:
+        return WheeledRobot(p, client, spec, x, y, theta, urdf_dir, physics_hz, ground)
+    raise ScenarioError(f"robot.dynamics {spec.dynamics!r} is not available in this build")
 
 
 def make_urdf_dir() -> tempfile.TemporaryDirectory:

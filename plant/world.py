@@ -3,9 +3,10 @@ moving obstacles and the robot, the range sensor, odometry, and the referee's me
 
 Robot (the paper's eq. (1), section II): x' = v cos(theta), y' = v sin(theta), theta' = w, w CCW
 positive. The commanded (v, w) is clipped to the robot's limits and rate-limited per physics
-substep; then ``robot.dynamics`` decides what moves the body (plant/robot.py): ``kinematic``
-integrates eq. (1) exactly, ``wheeled`` drives the URDF's wheel motors and lets pybullet step.
-The controller cannot tell the modes apart except by how well the body follows the command.
+substep (one RateLimiter for both modes); then ``robot.dynamics`` decides what moves the body
+(plant/robot.py): ``kinematic`` integrates eq. (1) exactly, ``wheeled`` drives the URDF's wheel
+motors and lets pybullet step. The controller cannot tell the modes apart except by how well the
+body follows the command.
 
 Placement of the obstacles from the scenario and the seed: plant/layout.py.
 
@@ -30,8 +31,8 @@ from plant.layout import Layout, plan_layout
 from plant.movers import MoverField
 from plant.obstacles import Cylinder, Obstacle, Shapes, create_body
 from plant.path import resample, tracking_error
-from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
-from plant.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError
+from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir, unicycle_step
+from plant.scenario import OBSTACLE_HEIGHT_M, Scenario
 from plant.sensor import Odometry, RangeSensor
 
 __all__ = ["World", "Obstacle", "RobotState", "unicycle_step", "CLEARANCE_CAP_M"]
@@ -109,20 +110,13 @@ class World:
         self.k = 0
         self.collisions = 0
         self.collided_last = False
-        self._v_ref = self._w_ref = 0.0
+        self.limiter = RateLimiter(scenario.robot, self.h)
         self._build_arena()
         layout = plan_layout(scenario, self.path, rng_place, rng_place_moving)
         self.shapes = layout.shapes
         self.obstacles, self.mover_ids = self._build_obstacles(layout)
         self.field = MoverField(layout.movers, self.shapes, scenario.arena.bounds)
-        r = scenario.robot
-        x, y, th = r.start[0], r.start[1], math.radians(r.start_heading_deg)
-        if r.dynamics == "kinematic":
-            self.body: KinematicRobot | WheeledRobot = KinematicRobot(p, c, r, x, y, th)
-        elif r.dynamics == "wheeled":
-            self.body = WheeledRobot(p, c, r, x, y, th, self._urdf_path(), scenario.sim.physics_hz, self.ground)
-        else:
-            raise ScenarioError(f"robot.dynamics {r.dynamics!r} is not available in this build")
+        self.body: Robot = build_robot(p, c, scenario.robot, self._urdf_path(), scenario.sim.physics_hz, self.ground)
         self.robot = self.body.id
         self.blocking_ids = [*self.wall_ids, *(o.id for o in self.obstacles)]
         self._truth = self.body.truth()
@@ -170,9 +164,8 @@ class World:
             raise RuntimeError("World.apply before reset()")
         if not (math.isfinite(v_cmd) and math.isfinite(w_cmd)):
             raise ValueError(f"command must be finite, got v = {v_cmd}, w = {w_cmd}")
-        r, h = self.scenario.robot, self.h
-        v_cmd = min(max(v_cmd, -r.max_v_mps), r.max_v_mps)
-        w_cmd = min(max(w_cmd, -r.max_w_radps), r.max_w_radps)
+        r = self.scenario.robot
+        v_cmd, w_cmd = self.limiter.clip(v_cmd, w_cmd)
         hit = False
         if self.field.movers:
             s = self._truth
@@ -182,18 +175,10 @@ class World:
                     body, [m.x, m.y, OBSTACLE_HEIGHT_M / 2], [0, 0, 0, 1], physicsClientId=self.client
                 )
             self.body.refresh()
-        dv, dw = r.max_acc_v_mps2 * h, r.max_acc_w_radps2 * h
-        kinematic = isinstance(self.body, KinematicRobot)
-        if kinematic and not hit and self.min_clearance() > r.max_v_mps * self.dt + CLEAR_MARGIN_M:
-            # Nothing is within reach this period (the movers have already moved): no substep can
-            # touch anything, so skip asking pybullet at every substep. Same arithmetic, same result.
-            for _ in range(self.substeps):
-                self._v_ref += min(max(v_cmd - self._v_ref, -dv), dv)
-                self._w_ref += min(max(w_cmd - self._w_ref, -dw), dw)
-                self.body.drive_clear(self._v_ref, self._w_ref, h)
-            self.body.settle()
-        else:
-            hit = self._substeps(v_cmd, w_cmd, dv, dw, kinematic) or hit
+        # Nothing within reach this period (the movers have already moved): no substep can touch anything.
+        clear = (not hit and self.body.skips_contacts_when_clear
+                 and self.min_clearance() > r.max_v_mps * self.dt + CLEAR_MARGIN_M)
+        hit = self.body.period(self.limiter, v_cmd, w_cmd, self.substeps, self.h, clear) or hit
         self.k += 1
         if hit:
             self.collisions += 1
@@ -201,21 +186,10 @@ class World:
         self._truth = self.body.truth()
         self._odom = self.odometry.read(self._truth)
 
-    def _substeps(self, v_cmd: float, w_cmd: float, dv: float, dw: float, kinematic: bool) -> bool:
-        hit, h = False, self.h
-        for _ in range(self.substeps):
-            self._v_ref += min(max(v_cmd - self._v_ref, -dv), dv)
-            self._w_ref += min(max(w_cmd - self._w_ref, -dw), dw)
-            if self.body.substep(self._v_ref, self._w_ref, h):
-                hit = True
-                if kinematic:
-                    self._v_ref = self.body.v  # a blocked kinematic body stops
-        return hit
-
     def stop(self) -> None:
         """Stop the robot where it is (v = w = 0)."""
         self.body.halt()
-        self._v_ref = self._w_ref = 0.0
+        self.limiter.stop()
         self._truth = self.body.truth()
         o = self._odom
         self._odom = RobotState(o.x, o.y, o.theta, 0.0, 0.0)
