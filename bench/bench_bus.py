@@ -101,12 +101,12 @@ def plant_cost(scenario_name: str, n: int) -> list[float]:
     world = World()
     world.reset(scenario, 0)
     times = []
-    for _ in range(n):
+    for k in range(n):
         t0 = time.perf_counter()
         world.tracking()
         world.min_clearance()
         world.ranges()
-        world.apply(0.0, 0.3)  # turn in place: never reaches anything
+        world.apply(0.0, 0.3, k * scenario.sim.control_dt_s)  # turn in place: never reaches anything
         times.append(time.perf_counter() - t0)
     world.close()
     return times

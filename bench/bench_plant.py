@@ -47,7 +47,7 @@ def measure(sc: Scenario, steps: int, seed: int) -> dict[str, list[float]]:
             t2 = time.perf_counter()
             world.ranges()
             t3 = time.perf_counter()
-            world.apply(0.3 + 0.1 * math.sin(k / 13.0), 0.8 * math.sin(k / 29.0))
+            world.apply(0.3 + 0.1 * math.sin(k / 13.0), 0.8 * math.sin(k / 29.0), k * sc.sim.control_dt_s)
             t4 = time.perf_counter()
             if k >= 20:  # warm-up
                 parts["step"].append(t4 - t0)

@@ -1,8 +1,11 @@
-"""The plant process: owns simulated time and runs the lock-step protocol on the bus.
+"""The plant process: owns simulated time (t = k * dt, the one clock) and runs the lock-step protocol
+on the bus.
 
-For every control step k it publishes the ground truth (``step``) and the observation (``obs``),
-then waits for the command for k. It never advances without it: a missing, late or departed
-controller ends the episode as ``aborted`` with the robot stopped, never a frozen plant.
+For every control step k it publishes the ground truth (``step``), asks the referee
+(plant/referee.py) for the outcome, publishes the observation (``obs``), then waits for the command
+for k. It never advances without it: a missing, late or departed controller ends the episode as
+``aborted`` with the robot stopped, never a frozen plant. The episode's collisions are counted
+from its step records, here and nowhere else.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import argparse
 import sys
 import threading
 import time
+from dataclasses import dataclass
 
 from bus_schemas import (
     READY_TIMEOUT_MIN_S,
@@ -31,12 +35,23 @@ from bus_schemas import World as WorldMsg
 from bus_schemas.inbox import Event, Inbox
 from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
 from plant.path import wrap_angle
+from plant.referee import judge
 from plant.scenario import Scenario, ScenarioError
 from plant.world import World
 
 
 class Abort(Exception):
     """The episode cannot go on; the message is the reason recorded in ``end``."""
+
+
+@dataclass
+class _Episode:
+    """What the node keeps of the episode it runs."""
+
+    reset: Reset
+    collisions: int = 0  # steps whose record reports a collision: the one count, sent in ``end``
+    rejected: int = 0  # messages rejected while it ran (and between the episodes before it)
+    superseding: Reset | None = None  # a newer reset that ended it
 
 
 class PlantNode:
@@ -121,9 +136,9 @@ class PlantNode:
 
     def run_episode(self, reset: Reset) -> Reset | None:
         """Run one episode to its end; returns a newer reset that superseded it, if any."""
-        self.rejected, self.rejected_idle = self.rejected_idle, 0  # what was rejected between episodes counts here
-        self.superseding: Reset | None = None
-        k, dt = 0, 0.0
+        ep = _Episode(reset, rejected=self.rejected_idle)  # what was rejected between episodes counts here
+        self.rejected_idle = 0
+        k, dt, built = 0, 0.0, False
         applied: Command | None = None  # the command applied over the period before step k
         try:
             try:
@@ -131,16 +146,16 @@ class PlantNode:
                 self.world.reset(scenario, reset.seed)
             except ScenarioError as err:
                 raise Abort(f"plant rejected the scenario: {err}") from err
-            world, dt = self.world, scenario.sim.control_dt_s
+            world, dt, built = self.world, scenario.sim.control_dt_s, True
             try:
-                self._start(reset, scenario)
+                self._start(ep, scenario)
             except SchemaError as err:  # a world the protocol cannot describe: end the episode, keep serving
                 raise Abort(f"plant cannot describe this world on the bus: {err}") from err
             while True:
                 t = k * dt  # simulated time is k * dt, never accumulated
-                outcome, reason = self._judge(reset, scenario, k, t, applied)
+                outcome, reason = self._step(ep, scenario, k, t, applied)
                 if outcome is not None:
-                    self._end(reset, k, t, outcome, reason)
+                    self._end(ep, k, t, outcome, reason)
                     return None
                 s = world.state
                 self._publish("obs", Observation(
@@ -148,25 +163,26 @@ class PlantNode:
                     theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, ranges_m=tuple(world.ranges().tolist()),
                     ray_angles_rad=tuple(world.angles.tolist()),
                 ))
-                applied = self._wait_command(reset, k)
-                world.apply(applied.v_mps, applied.w_radps)
+                applied = self._wait_for(ep, k, Command, f"valid command for step {k}")
+                world.apply(applied.v_mps, applied.w_radps, t)
                 k += 1
         except Abort as err:
-            self.world.stop()
-            self._end(reset, k, k * dt, "aborted", str(err))
-            return self.superseding
+            if built:
+                self.world.stop()
+            self._end(ep, k, k * dt, "aborted", str(err))
+            return ep.superseding
 
-    def _start(self, reset: Reset, sc: Scenario) -> None:
-        w, r = self.world, sc.robot
+    def _start(self, ep: _Episode, sc: Scenario) -> None:
+        w, r, episode = self.world, sc.robot, ep.reset.episode
         self._publish("world", WorldMsg(
-            run_id=self.keys.run_id, episode=reset.episode, k=0, arena=tuple(sc.arena.bounds),
+            run_id=self.keys.run_id, episode=episode, k=0, arena=tuple(sc.arena.bounds),
             obstacles=tuple(o.as_map() for o in w.obstacles), start=(w.truth.x, w.truth.y, w.truth.theta),
             config=sc.to_dict(),
         ))
         if not self.present["controller"]:
             raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")
         self._publish("task", Task(
-            run_id=self.keys.run_id, episode=reset.episode, k=0, dt_s=sc.sim.control_dt_s,
+            run_id=self.keys.run_id, episode=episode, k=0, dt_s=sc.sim.control_dt_s,
             path=tuple((float(x), float(y)) for x, y in w.path), path_spacing_m=sc.path.spacing_m,
             goal_radius_m=sc.sim.goal_radius_m, time_limit_s=sc.sim.time_limit_s, robot_radius_m=r.radius_m,
             max_v_mps=r.max_v_mps, max_w_radps=r.max_w_radps, max_acc_v_mps2=r.max_acc_v_mps2,
@@ -174,44 +190,34 @@ class PlantNode:
             max_range_m=sc.sensor.max_range_m,
         ))
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
-        self._wait_for(reset, 0, Ready, "ready message", max(reset.step_timeout_s, READY_TIMEOUT_MIN_S))
+        self._wait_for(ep, 0, Ready, "ready message", max(ep.reset.step_timeout_s, READY_TIMEOUT_MIN_S))
 
-    def _judge(self, reset: Reset, sc: Scenario, k: int, t: float,
-               applied: Command | None) -> tuple[str | None, str]:
+    def _step(self, ep: _Episode, sc: Scenario, k: int, t: float,
+              applied: Command | None) -> tuple[str | None, str]:
+        """Publish the ground truth of step k, count its collision, and let the referee judge it."""
         w, s = self.world, self.world.truth  # ground truth for the referee and the log
         d, heading, seg = w.tracking()
-        clearance = w.min_clearance()
-        collided = w.collided_last if k > 0 else clearance < 0.0
+        collided = w.collided_last
         self._publish("step", StepRecord(
-            run_id=self.keys.run_id, episode=reset.episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
+            run_id=self.keys.run_id, episode=ep.reset.episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
             theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, cross_track_m=d, heading_err_rad=heading,
-            segment=seg, min_clearance_m=clearance, collision=collided, movers=tuple(w.movers()),
+            segment=seg, min_clearance_m=w.min_clearance(), collision=collided, movers=tuple(w.movers()),
             cmd_v_mps=applied.v_mps if applied else None, cmd_w_radps=applied.w_radps if applied else None,
             cmd_behaviour=applied.behaviour if applied else None,
         ))
-        if collided and k == 0:
-            w.collisions += 1
-        if collided and sc.sim.end_on_collision:
-            return "collision", f"robot touched an obstacle before step {k} (t = {t:.2f} s)"
-        if w.goal_distance() <= sc.sim.goal_radius_m:
-            return "reached", f"within {sc.sim.goal_radius_m} m of the last path point at step {k}"
-        if t >= sc.sim.time_limit_s - 1e-9:
-            return "timeout", f"time limit of {sc.sim.time_limit_s} s reached at step {k}"
-        return None, ""
+        ep.collisions += collided
+        return judge(k, t, collided, w.goal_distance(), sc.sim)
 
-    def _end(self, reset: Reset, k: int, t: float, outcome: str, reason: str) -> None:
-        collisions = self.world.collisions
+    def _end(self, ep: _Episode, k: int, t: float, outcome: str, reason: str) -> None:
         self._publish("end", End(
-            run_id=self.keys.run_id, episode=reset.episode, k=k, sim_time_s=t, outcome=outcome, reason=reason,
-            collisions=collisions, rejected_messages=self.rejected,
+            run_id=self.keys.run_id, episode=ep.reset.episode, k=k, sim_time_s=t, outcome=outcome, reason=reason,
+            collisions=ep.collisions, rejected_messages=ep.rejected,
         ))
-        print(f"plant: episode {reset.episode} ended at step {k}: {outcome} ({reason})", file=self.log)
+        print(f"plant: episode {ep.reset.episode} ended at step {k}: {outcome} ({reason})", file=self.log)
 
-    def _wait_command(self, reset: Reset, k: int) -> Command:
-        return self._wait_for(reset, k, Command, f"valid command for step {k}")
-
-    def _wait_for(self, reset: Reset, k: int, cls: type, what: str, timeout: float | None = None):
+    def _wait_for(self, ep: _Episode, k: int, cls: type, what: str, timeout: float | None = None):
         """Block until the message of kind ``cls`` for (episode, k) arrives; Abort otherwise."""
+        reset = ep.reset
         timeout = reset.step_timeout_s if timeout is None else timeout
         deadline = time.monotonic() + timeout
         while True:
@@ -230,21 +236,21 @@ class PlantNode:
             if event.kind == "reset":
                 newer = self._own_reset(event)
                 if newer is None:
-                    self.rejected += 1
+                    ep.rejected += 1
                     continue
-                self.superseding = newer
+                ep.superseding = newer
                 raise Abort(f"superseded by a reset for episode {newer.episode} at step {k}")
             if event.kind != cls.TYPE:
-                self.rejected += 1  # a ready during the steps, or a command before ready
+                ep.rejected += 1  # a ready during the steps, or a command before ready
                 continue
             try:
                 msg = decode(event.payload, expect=cls)
             except SchemaError as err:
-                self.rejected += 1
+                ep.rejected += 1
                 print(f"plant: rejected a {event.kind} message at step {k}: {err}", file=self.log)
                 continue
             if msg.run_id != self.keys.run_id or msg.episode != reset.episode or msg.k != k:
-                self.rejected += 1
+                ep.rejected += 1
                 print(
                     f"plant: rejected a {event.kind} for run {msg.run_id} episode {msg.episode} step {msg.k}"
                     f" while waiting for episode {reset.episode} step {k}", file=self.log,

@@ -1,27 +1,24 @@
-"""The simulated world of one episode: a pybullet DIRECT client with the walled arena, static and
-moving obstacles and the robot, the range sensor, odometry, and the referee's measurements.
+"""The simulated world of one episode: one pybullet DIRECT client holding the walled arena, the
+obstacles and the robot, put together from the rooms that do the work.
 
-Robot (the paper's eq. (1), section II): x' = v cos(theta), y' = v sin(theta), theta' = w, w CCW
-positive. The commanded (v, w) is clipped to the robot's limits and rate-limited per physics
-substep (one RateLimiter for both modes); then ``robot.dynamics`` decides what moves the body
-(plant/robot.py): ``kinematic`` integrates eq. (1) exactly, ``wheeled`` drives the URDF's wheel
-motors and lets pybullet step. The controller cannot tell the modes apart except by how well the
-body follows the command.
+- plant/layout.py: where the obstacles stand at t = 0, from the scenario and the seed;
+- plant/obstacles.py, plant/movers.py: the static shapes, and the moving obstacles (paper section VI);
+- plant/robot.py: the body in ``kinematic`` or ``wheeled`` dynamics (eq. (1), section II) behind one
+  rate limiter;
+- plant/sensor.py: the range sensor and odometry;
+- plant/referee.py: the clearance the referee measures (and its outcome rules, applied by the node).
 
-Placement of the obstacles from the scenario and the seed: plant/layout.py.
-
-One control period (:meth:`World.apply`): the moving obstacles advance (plant/movers.py, paper
-section VI), then the robot runs all physics substeps. Range readings and odometry: plant/sensor.py.
-The referee's measurements (tracking, clearance, goal distance) use the true state.
-
-Simulated time is t = k * control_dt_s; nothing here reads the wall clock. Every random draw comes
-from numpy Generators spawned from the one episode seed (numpy SeedSequence), one per purpose, so
-the same scenario and seed give bit-identical results.
+One control period (:meth:`World.apply`): the moving obstacles advance, then the robot runs all
+physics substeps. The node owns the clock: it passes t = k * control_dt_s of the period's start;
+nothing here counts steps or reads the wall clock. Every random draw comes from numpy Generators
+spawned from the one episode seed (numpy SeedSequence), one per purpose, so the same scenario and
+seed give bit-identical results.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,16 +26,45 @@ import numpy as np
 from plant.bullet import connect_direct
 from plant.layout import Layout, plan_layout
 from plant.movers import MoverField
-from plant.obstacles import Cylinder, Obstacle, Shapes, create_body
+from plant.obstacles import Cylinder, Obstacle, create_body
 from plant.path import resample, tracking_error
-from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir, unicycle_step
-from plant.scenario import OBSTACLE_HEIGHT_M, Scenario
+from plant.referee import goal_distance_m, min_clearance_m
+from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir
+from plant.scenario import OBSTACLE_HEIGHT_M, ArenaSpec, Scenario
 from plant.sensor import Odometry, RangeSensor
 
-__all__ = ["World", "Obstacle", "RobotState", "unicycle_step", "CLEARANCE_CAP_M"]
+__all__ = ["Arena", "World"]
 
-CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
+WALL_THICKNESS_M = 0.1
+
+
+@dataclass(frozen=True)
+class Arena:
+    """The pybullet bodies of the floor and the four walls around ``arena.bounds``."""
+
+    ground: int
+    walls: tuple[int, ...]
+
+
+@dataclass
+class _Episode:
+    """Everything :meth:`World.reset` builds; the last three fields change every control period."""
+
+    scenario: Scenario
+    path: np.ndarray  # resampled reference path (N, 2) [m]
+    arena: Arena
+    obstacles: list[Obstacle]  # statics, then movers, as built
+    field: MoverField
+    mover_ids: list[int]  # body of each mover of ``field``
+    body: Robot
+    limiter: RateLimiter
+    sensor: RangeSensor
+    odometry: Odometry
+    rng_motion: np.random.Generator  # wandering movers
+    truth: RobotState
+    odom: RobotState
+    collided_last: bool
 
 
 class World:
@@ -47,20 +73,13 @@ class World:
     def __init__(self) -> None:
         self._p, self.client = connect_direct()
         self._urdf_dir = make_urdf_dir()
-        self.scenario: Scenario | None = None
-        self._truth = self._odom = RobotState(0.0, 0.0, 0.0)
-        self.collisions = 0
-        self.collided_last = False
-        self.obstacles: list[Obstacle] = []
-        self.path = np.zeros((0, 2))
-        self.angles = np.zeros(0)
-        self.k = 0
-        self.shapes = Shapes.empty()
-        self.field = MoverField([], self.shapes, (0.0, 0.0, 1.0, 1.0))
+        self._ep: _Episode | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
 
     def close(self) -> None:
+        """Disconnect the client and remove the URDF folder; safe twice."""
+        self._ep = None
         if self.client is not None:
             self._p.disconnect(physicsClientId=self.client)
             self.client = None
@@ -81,66 +100,48 @@ class World:
         obstacles); the world then needs another reset before it can be used."""
         if self.client is None:
             raise RuntimeError("World.reset after close()")
-        try:
-            self._build(scenario, seed)
-        except BaseException:
-            self.scenario = None
-            raise
+        self._ep = None
+        self._ep = self._build(scenario, seed)
 
-    def _build(self, scenario: Scenario, seed: int) -> None:
+    def _build(self, sc: Scenario, seed: int) -> _Episode:
         p, c = self._p, self.client
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setTimeStep(1.0 / scenario.sim.physics_hz, physicsClientId=c)
+        p.setTimeStep(1.0 / sc.sim.physics_hz, physicsClientId=c)
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
-        self.scenario = scenario
-        seeds = np.random.SeedSequence(seed).spawn(5)
-        rng_place = np.random.default_rng(seeds[0])  # random static obstacles
-        rng_noise = np.random.default_rng(seeds[1])  # range noise and dropout
-        self.rng_motion = np.random.default_rng(seeds[2])  # wandering obstacles
-        rng_odom = np.random.default_rng(seeds[3])  # odometry noise
-        rng_place_moving = np.random.default_rng(seeds[4])  # random moving obstacles
-        self.path = resample(scenario.path.vertices, scenario.path.spacing_m)
-        self.sensor = RangeSensor(p, c, scenario.sensor, scenario.robot.radius_m, rng_noise)
-        self.angles = self.sensor.angles
-        self.odometry = Odometry(scenario.robot, rng_odom)
-        self.dt = scenario.sim.control_dt_s
-        self.substeps = scenario.substeps
-        self.h = self.dt / self.substeps
-        self.k = 0
-        self.collisions = 0
-        self.collided_last = False
-        self.limiter = RateLimiter(scenario.robot, self.h)
-        self._build_arena()
-        layout = plan_layout(scenario, self.path, rng_place, rng_place_moving)
-        self.shapes = layout.shapes
-        self.obstacles, self.mover_ids = self._build_obstacles(layout)
-        self.field = MoverField(layout.movers, self.shapes, scenario.arena.bounds)
-        self.body: Robot = build_robot(p, c, scenario.robot, self._urdf_path(), scenario.sim.physics_hz, self.ground)
-        self.robot = self.body.id
-        self.blocking_ids = [*self.wall_ids, *(o.id for o in self.obstacles)]
-        self._truth = self.body.truth()
-        self._odom = self.odometry.read(self._truth)
+        rng_place, rng_noise, rng_motion, rng_odom, rng_place_moving = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)
+        )
+        path = resample(sc.path.vertices, sc.path.spacing_m)
+        sensor = RangeSensor(p, c, sc.sensor, sc.robot.radius_m, rng_noise)
+        arena = self._build_arena(sc.arena)
+        layout = plan_layout(sc, path, rng_place, rng_place_moving)
+        obstacles, mover_ids = self._build_obstacles(layout)
+        field = MoverField(layout.movers, layout.shapes, sc.arena.bounds)
+        body = build_robot(p, c, sc.robot, Path(self._urdf_dir.name), sc.sim.physics_hz, arena.ground)
+        odometry = Odometry(sc.robot, rng_odom)
+        truth = body.truth()
+        return _Episode(
+            scenario=sc, path=path, arena=arena, obstacles=obstacles, field=field, mover_ids=mover_ids, body=body,
+            limiter=RateLimiter(sc.robot, sc.sim.control_dt_s / sc.substeps), sensor=sensor, odometry=odometry,
+            rng_motion=rng_motion, truth=truth, odom=odometry.read(truth),
+            collided_last=_clearance(sc, field, truth) < 0.0,  # at k = 0: it starts overlapping something
+        )
 
-    def _urdf_path(self) -> Path:
-        return Path(self._urdf_dir.name)
-
-    # -- building ----------------------------------------------------------------------------
-
-    def _build_arena(self) -> None:
+    def _build_arena(self, spec: ArenaSpec) -> Arena:
         p, c = self._p, self.client
-        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
-        self.ground = p.createMultiBody(0, plane, physicsClientId=c)
-        xmin, ymin, xmax, ymax = self.scenario.arena.bounds
-        hz, t = self.scenario.arena.wall_height_m / 2.0, 0.05
+        ground = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+        xmin, ymin, xmax, ymax = spec.bounds
+        hz, t = spec.wall_height_m / 2.0, WALL_THICKNESS_M / 2.0
         cx, cy, hx, hy = (xmin + xmax) / 2, (ymin + ymax) / 2, (xmax - xmin) / 2, (ymax - ymin) / 2
-        self.wall_ids = []
+        walls = []
         for pos, half in [
             ((cx, ymin - t), (hx + 2 * t, t)), ((cx, ymax + t), (hx + 2 * t, t)),
             ((xmin - t, cy), (t, hy)), ((xmax + t, cy), (t, hy)),
         ]:
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[*half, hz], physicsClientId=c)
-            self.wall_ids.append(p.createMultiBody(0, shape, basePosition=[*pos, hz], physicsClientId=c))
+            walls.append(p.createMultiBody(0, shape, basePosition=[*pos, hz], physicsClientId=c))
+        return Arena(ground, tuple(walls))
 
     def _build_obstacles(self, layout: Layout) -> tuple[list[Obstacle], list[int]]:
         """One body per static, then one per mover; the obstacles as built and the movers' bodies."""
@@ -156,81 +157,126 @@ class World:
             obstacles.append(Obstacle(body, Cylinder.name, m.x, m.y, m.heading, (m.radius_m,), True))
         return obstacles, mover_ids
 
+    def _episode(self, what: str) -> _Episode:
+        if self._ep is None:
+            raise RuntimeError(f"World.{what} before reset()")
+        return self._ep
+
     # -- stepping ----------------------------------------------------------------------------
 
-    def apply(self, v_cmd: float, w_cmd: float) -> None:
-        """Drive with the command for one control period: the movers advance, then all physics substeps."""
-        if self.scenario is None:
-            raise RuntimeError("World.apply before reset()")
+    def apply(self, v_cmd: float, w_cmd: float, t_s: float) -> None:
+        """Drive with the command over the control period that starts at t_s = k * control_dt_s: the
+        movers advance, then all physics substeps."""
+        ep = self._episode("apply")
         if not (math.isfinite(v_cmd) and math.isfinite(w_cmd)):
             raise ValueError(f"command must be finite, got v = {v_cmd}, w = {w_cmd}")
-        r = self.scenario.robot
-        v_cmd, w_cmd = self.limiter.clip(v_cmd, w_cmd)
+        sc, r = ep.scenario, ep.scenario.robot
+        dt = sc.sim.control_dt_s
+        v_cmd, w_cmd = ep.limiter.clip(v_cmd, w_cmd)
         hit = False
-        if self.field.movers:
-            s = self._truth
-            hit = self.field.advance(self.k * self.dt, self.dt, self.rng_motion, (s.x, s.y), r.radius_m)
-            for body, m in zip(self.mover_ids, self.field.movers, strict=True):
+        if ep.field.movers:
+            s = ep.truth
+            hit = ep.field.advance(t_s, dt, ep.rng_motion, (s.x, s.y), r.radius_m)
+            for body, m in zip(ep.mover_ids, ep.field.movers, strict=True):
                 self._p.resetBasePositionAndOrientation(
                     body, [m.x, m.y, OBSTACLE_HEIGHT_M / 2], [0, 0, 0, 1], physicsClientId=self.client
                 )
-            self.body.refresh()
+            ep.body.refresh()
         # Nothing within reach this period (the movers have already moved): no substep can touch anything.
-        clear = (not hit and self.body.skips_contacts_when_clear
-                 and self.min_clearance() > r.max_v_mps * self.dt + CLEAR_MARGIN_M)
-        hit = self.body.period(self.limiter, v_cmd, w_cmd, self.substeps, self.h, clear) or hit
-        self.k += 1
-        if hit:
-            self.collisions += 1
-        self.collided_last = hit
-        self._truth = self.body.truth()
-        self._odom = self.odometry.read(self._truth)
+        clear = (not hit and ep.body.skips_contacts_when_clear
+                 and self.min_clearance() > r.max_v_mps * dt + CLEAR_MARGIN_M)
+        hit = ep.body.period(ep.limiter, v_cmd, w_cmd, sc.substeps, dt / sc.substeps, clear) or hit
+        ep.collided_last = hit
+        ep.truth = ep.body.truth()
+        ep.odom = ep.odometry.read(ep.truth)
 
     def stop(self) -> None:
         """Stop the robot where it is (v = w = 0)."""
-        self.body.halt()
-        self.limiter.stop()
-        self._truth = self.body.truth()
-        o = self._odom
-        self._odom = RobotState(o.x, o.y, o.theta, 0.0, 0.0)
+        ep = self._episode("stop")
+        ep.body.halt()
+        ep.limiter.stop()
+        ep.truth = ep.body.truth()
+        o = ep.odom
+        ep.odom = RobotState(o.x, o.y, o.theta, 0.0, 0.0)
+
+    # -- what the episode is made of ---------------------------------------------------------
+
+    @property
+    def scenario(self) -> Scenario:
+        return self._episode("scenario").scenario
+
+    @property
+    def path(self) -> np.ndarray:
+        """The resampled reference path (N, 2) [m]."""
+        return self._episode("path").path
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Ray directions in the robot frame [rad] (plant/sensor.py)."""
+        return self._episode("angles").sensor.angles
+
+    @property
+    def arena(self) -> Arena:
+        return self._episode("arena").arena
+
+    @property
+    def obstacles(self) -> list[Obstacle]:
+        """Every obstacle as built at t = 0: the statics, then the movers."""
+        return self._episode("obstacles").obstacles
+
+    @property
+    def field(self) -> MoverField:
+        """The moving obstacles (plant/movers.py), in the order of the moving entries of ``obstacles``."""
+        return self._episode("field").field
+
+    @property
+    def body(self) -> Robot:
+        """The robot's body (plant/robot.py)."""
+        return self._episode("body").body
 
     # -- sensing and judging -----------------------------------------------------------------
 
     @property
     def state(self) -> RobotState:
         """Odometry: what the robot believes (the true state plus robot.odometry_noise_*)."""
-        return self._odom
+        return self._episode("state").odom
 
     @property
     def truth(self) -> RobotState:
         """The true state of the body, which the referee judges."""
-        return self._truth
+        return self._episode("truth").truth
+
+    @property
+    def collided_last(self) -> bool:
+        """The robot touched something during the last period (after reset: it overlaps something)."""
+        return self._episode("collided_last").collided_last
 
     def ranges(self) -> np.ndarray:
-        """Range from the sensor origin along each ray [m]; max_range_m where nothing is hit (plant/sensor.py)."""
-        return self.sensor.read(self._truth)
+        """Range from the sensor origin along each ray [m]; max_range_m where nothing is hit."""
+        ep = self._episode("ranges")
+        return ep.sensor.read(ep.truth)
 
     def min_clearance(self) -> float:
-        """Gap between the robot's body (a disc of robot.radius_m) and the nearest wall, static or
-        moving obstacle [m], negative when overlapping, capped at CLEARANCE_CAP_M. Exact plane geometry."""
-        s, r = self._truth, self.scenario.robot.radius_m
-        xmin, ymin, xmax, ymax = self.scenario.arena.bounds
-        best = min(CLEARANCE_CAP_M, s.x - xmin - r, xmax - s.x - r, s.y - ymin - r, ymax - s.y - r)
-        if len(self.shapes):
-            best = min(best, float(self.shapes.gaps(np.array([[s.x, s.y]]), np.array([r]))[0]))
-        if self.field.movers:
-            pos = self.field.positions()
-            best = min(best, float((np.hypot(pos[:, 0] - s.x, pos[:, 1] - s.y) - self.field.radii).min()) - r)
-        return float(best)
+        """Gap between the robot's body and the nearest wall, static or moving obstacle [m] (plant/referee.py)."""
+        ep = self._episode("min_clearance")
+        return _clearance(ep.scenario, ep.field, ep.truth)
 
     def tracking(self) -> tuple[float, float, int]:
         """(cross-track [m], heading error [rad], segment) of the true pose (plant/path.py)."""
-        s = self._truth
-        return tracking_error(self.path, s.x, s.y, s.theta)
+        ep = self._episode("tracking")
+        s = ep.truth
+        return tracking_error(ep.path, s.x, s.y, s.theta)
 
     def goal_distance(self) -> float:
-        return math.hypot(self._truth.x - self.path[-1, 0], self._truth.y - self.path[-1, 1])
+        """Distance [m] of the true position from the last path point."""
+        ep = self._episode("goal_distance")
+        return goal_distance_m(ep.truth.x, ep.truth.y, ep.path)
 
     def movers(self) -> list[tuple[float, float]]:
         """(x, y) of each moving obstacle, in the order of the moving entries of ``obstacles``."""
-        return [(m.x, m.y) for m in self.field.movers]
+        return [(m.x, m.y) for m in self._episode("movers").field.movers]
+
+
+def _clearance(sc: Scenario, field: MoverField, s: RobotState) -> float:
+    return min_clearance_m(s.x, s.y, sc.robot.radius_m, sc.arena.bounds, field.statics, field.positions(),
+                           field.radii)

@@ -1,4 +1,4 @@
-"""Fixtures of the plant tests: a World that is always closed, and small scenarios."""
+"""Fixtures of the plant tests: a World that is always closed, small scenarios, and driving by steps."""
 
 from __future__ import annotations
 
@@ -13,6 +13,16 @@ def world():
     w = World()
     yield w
     w.close()
+
+
+def drive(world: World, v: float, w: float, steps: int, k0: int = 0) -> list[bool]:
+    """Apply (v, w) over the periods of steps k0 .. k0 + steps - 1 (t = k * dt); the collision flag after each."""
+    dt = world.scenario.sim.control_dt_s
+    out = []
+    for k in range(k0, k0 + steps):
+        world.apply(v, w, k * dt)
+        out.append(world.collided_last)
+    return out
 
 
 def scenario(**sections) -> Scenario:

@@ -36,7 +36,7 @@ def stream(world: World, sc: Scenario, seed: int, steps: int = STEPS) -> bytes:
             tuple(world.ranges().tolist()), tuple(world.angles.tolist()),
         )))
         out.append(repr((world.movers(), world.min_clearance(), world.collided_last)).encode())
-        world.apply(*command(k))
+        world.apply(*command(k), t_s=k * sc.sim.control_dt_s)
     return b"".join(out)
 
 
@@ -98,8 +98,8 @@ def test_odometry_noise_is_on_the_reported_state_only():
     with World() as w:
         w.reset(sc, seed=4)
         dx, dth = [], []
-        for _ in range(300):
-            w.apply(0.3, 0.0)
+        for k in range(300):
+            w.apply(0.3, 0.0, k * sc.sim.control_dt_s)
             dx.append(w.state.x - w.truth.x)
             dth.append(w.state.theta - w.truth.theta)
             assert w.tracking()[0] == pytest.approx(w.truth.y)  # the referee judges the truth

@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from plant.bullet import import_pybullet
 from plant.scenario import load
 from plant.world import World
-from tests.plant.conftest import scenario
+from tests.plant.conftest import drive, scenario
 
 STEPS = 2000
 
@@ -38,7 +39,7 @@ def test_movers_keep_their_speed_and_turn_rate_bounds_and_stay_in_the_arena(worl
     headings = np.array([m.heading for m in field.movers])
     bounces = turns = 0
     for k in range(STEPS):
-        world.apply(0.3 * math.sin(k / 50.0), 0.8 * math.cos(k / 30.0))  # the robot moves about too
+        world.apply(0.3 * math.sin(k / 50.0), 0.8 * math.cos(k / 30.0), k * dt)  # the robot moves about too
         pos = field.positions()
         step = np.hypot(*(pos - prev).T)
         assert (step <= speeds * dt + 1e-12).all()
@@ -75,8 +76,8 @@ def test_a_mover_bounces_off_a_wall_by_mirroring_its_heading(world):
                            "radius_m": 0.3}], arena={"bounds": [-2.0, -5.0, 12.0, 5.0]})
     world.reset(sc, seed=0)
     m = world.field.movers[0]
-    for _ in range(80):
-        world.apply(0.0, 0.0)
+    for k in range(80):
+        drive(world, 0.0, 0.0, 1, k0=k)
         if m.bounced:
             break
     assert m.bounced and m.heading == pytest.approx(math.radians(-45.0))
@@ -88,7 +89,7 @@ def test_scripted_mover_follows_its_waypoints_in_time(world):
     world.reset(scenario(moving=[{"mode": "waypoints", "waypoints": pts, "times_s": times}]), seed=0)
     want = lambda t: (np.interp(t, times, [p[0] for p in pts]), np.interp(t, times, [p[1] for p in pts]))  # noqa: E731
     for k in range(1, 200):
-        world.apply(0.0, 0.0)
+        drive(world, 0.0, 0.0, 1, k0=k - 1)
         assert world.movers()[0] == pytest.approx(want(k * 0.1), abs=1e-12)
 
 
@@ -98,15 +99,12 @@ def test_fig6_mover_blocks_a_robot_driving_the_path_blind(world):
     assert world.movers()[0] == pytest.approx((5.0, -2.5))
     hits = []
     for k in range(1, 160):
-        world.apply(0.5, 0.0)  # full speed along the path, ignoring the ranges
-        if world.collided_last:
+        if drive(world, 0.5, 0.0, 1, k0=k - 1)[0]:  # full speed along the path, ignoring the ranges
             hits.append(k)
     assert hits, "the crossing obstacle missed a robot driving the path at full speed"
     assert 85 <= hits[0] <= 105  # about t = 10 s, at x = 5 m
     world.reset(sc, seed=0)
-    for _ in range(160):
-        world.apply(0.0, 0.0)  # a robot that waits is never touched
-        assert not world.collided_last
+    assert not any(drive(world, 0.0, 0.0, 160))  # a robot that waits is never touched
 
 
 @pytest.mark.parametrize("dynamics", ["kinematic", "wheeled"])
@@ -116,8 +114,7 @@ def test_a_mover_driving_into_a_standing_robot_is_a_collision(world, dynamics):
     world.reset(sc, seed=0)
     first = None
     for k in range(1, 80):
-        world.apply(0.0, 0.0)
-        if world.collided_last and first is None:
+        if drive(world, 0.0, 0.0, 1, k0=k - 1)[0] and first is None:
             first = k
     # 2.0 m start, 0.5 m of radii: it reaches the robot after (2.0 - 0.5) / 0.3 = 5 s, then bounces
     assert first is not None and 48 <= first <= 51
@@ -130,11 +127,12 @@ def test_min_clearance_includes_moving_obstacles_and_matches_pybullet(world):
     world.reset(sc, seed=0)
     expected = math.hypot(1.5, 0.7) - 0.25 - 0.2
     assert world.min_clearance() == pytest.approx(expected, abs=1e-9)
-    p = world._p
-    for _ in range(30):  # drive along, past the mover towards the box: compare with pybullet's distances
-        world.apply(0.5, 0.3)
-        bullet = min(cp[8] for body in world.blocking_ids
-                     for cp in p.getClosestPoints(world.robot, body, 20.0, physicsClientId=world.client))
+    p, robot = import_pybullet(), world.body.id
+    blocking = [*world.arena.walls, *(o.id for o in world.obstacles)]
+    for k in range(30):  # drive along, past the mover towards the box: compare with pybullet's distances
+        drive(world, 0.5, 0.3, 1, k0=k)
+        bullet = min(cp[8] for body in blocking
+                     for cp in p.getClosestPoints(robot, body, 20.0, physicsClientId=world.client))
         assert world.min_clearance() == pytest.approx(bullet, abs=1e-5)  # GJK is good to about 1e-6
 
 

@@ -197,7 +197,7 @@ def test_scenarios_md_example_loads_and_builds(tmp_path):
     assert sc.robot.dynamics == "wheeled" and len(sc.moving) == 1 and sc.random_moving.count == 2
     with World() as w:
         w.reset(sc, seed=0)
-        w.apply(0.3, 0.0)
+        w.apply(0.3, 0.0, 0.0)
         assert len(w.movers()) == 3
 
 

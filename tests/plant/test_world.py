@@ -10,7 +10,7 @@ import pytest
 from plant.path import arc_lengths, point_at, project, resample
 from plant.scenario import ScenarioError, builtin_names, load
 from plant.world import World
-from tests.plant.conftest import scenario
+from tests.plant.conftest import drive, scenario
 
 
 @pytest.mark.parametrize("dynamics", ["kinematic", "wheeled"])
@@ -24,7 +24,7 @@ def test_every_builtin_builds_in_both_modes(world, name, dynamics):
     assert len(world.ranges()) == sc.sensor.rays
     assert len(world.movers()) == len(sc.moving) + sc.random_moving.count
     assert len(world.obstacles) == len(sc.static) + sc.random_static.count + len(world.movers())
-    world.apply(0.2, 0.1)
+    drive(world, 0.2, 0.1, 1)
     assert world.state.x != s.x
 
 
@@ -46,9 +46,9 @@ def test_impossible_placement_is_a_scenario_error(world, section, words):
     with pytest.raises(ScenarioError, match=words):
         world.reset(sc, seed=0)
     with pytest.raises(RuntimeError, match="before reset"):
-        world.apply(0.1, 0.0)
+        world.apply(0.1, 0.0, 0.0)
     world.reset(load("straight"), seed=0)  # the client is still usable
-    world.apply(0.1, 0.0)
+    drive(world, 0.1, 0.0, 1)
 
 
 def test_tracking_and_goal_distance(world):
@@ -62,8 +62,7 @@ def test_tracking_and_goal_distance(world):
 def test_stop_zeroes_the_speeds(world):
     for dynamics in ("kinematic", "wheeled"):
         world.reset(scenario(robot={"dynamics": dynamics}), seed=0)
-        for _ in range(10):
-            world.apply(0.5, 0.5)
+        drive(world, 0.5, 0.5, 10)
         world.stop()
         assert (world.state.v, world.state.w) == (0.0, 0.0)
         assert abs(world.truth.v) < 1e-9 and abs(world.truth.w) < 1e-9
@@ -72,10 +71,13 @@ def test_stop_zeroes_the_speeds(world):
 def test_lifecycle_errors():
     w = World()
     with pytest.raises(RuntimeError, match="before reset"):
-        w.apply(0.1, 0.0)
+        w.apply(0.1, 0.0, 0.0)
+    for read in (lambda: w.state, lambda: w.ranges(), lambda: w.obstacles, w.stop):
+        with pytest.raises(RuntimeError, match="before reset"):
+            read()
     w.reset(load("straight"), seed=0)
     with pytest.raises(ValueError, match="finite"):
-        w.apply(float("nan"), 0.0)
+        w.apply(float("nan"), 0.0, 0.0)
     w.close()
     w.close()  # safe twice
     with pytest.raises(RuntimeError, match="after close"):

@@ -1,0 +1,57 @@
+"""The referee: the outcome rules of an episode, and the clearance it measures. Pure: no I/O, no pybullet.
+
+At every step k (t = k * dt, from the node's clock) the referee judges the true state:
+
+1. ``collision`` if the robot touched anything during the period before step k (at k = 0: it
+   overlaps something at the start) and ``sim.end_on_collision`` is set;
+2. else ``reached`` if the robot's centre is within ``sim.goal_radius_m`` of the last path point;
+3. else ``timeout`` once t reaches ``sim.time_limit_s``;
+4. else the episode goes on.
+
+``aborted`` (a participant missing or late) is the node's, not the referee's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from plant.obstacles import Shapes
+from plant.scenario import SimSpec
+
+__all__ = ["CLEARANCE_CAP_M", "goal_distance_m", "judge", "min_clearance_m"]
+
+CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
+TIME_TOL_S = 1e-9  # t = k * dt reaches the time limit within rounding
+
+
+def judge(k: int, t_s: float, collided: bool, goal_distance_m: float, sim: SimSpec) -> tuple[str | None, str]:
+    """(outcome, reason) at step k, or (None, "") while the episode goes on."""
+    if collided and sim.end_on_collision:
+        return "collision", f"robot touched an obstacle before step {k} (t = {t_s:.2f} s)"
+    if goal_distance_m <= sim.goal_radius_m:
+        return "reached", f"within {sim.goal_radius_m} m of the last path point at step {k}"
+    if t_s >= sim.time_limit_s - TIME_TOL_S:
+        return "timeout", f"time limit of {sim.time_limit_s} s reached at step {k}"
+    return None, ""
+
+
+def min_clearance_m(x: float, y: float, radius_m: float, bounds: tuple[float, ...], statics: Shapes,
+                    mover_xy: np.ndarray, mover_radii_m: np.ndarray) -> float:
+    """Gap [m] between a disc of ``radius_m`` at (x, y) and the nearest arena wall, static shape or moving
+    cylinder (centres ``mover_xy`` (M, 2)), negative when overlapping, capped at CLEARANCE_CAP_M.
+    Exact plane geometry."""
+    xmin, ymin, xmax, ymax = bounds
+    best = min(CLEARANCE_CAP_M, x - xmin - radius_m, xmax - x - radius_m, y - ymin - radius_m, ymax - y - radius_m)
+    if len(statics):
+        best = min(best, float(statics.gaps(np.array([[x, y]]), np.array([radius_m]))[0]))
+    if len(mover_xy):
+        gaps = np.hypot(mover_xy[:, 0] - x, mover_xy[:, 1] - y) - mover_radii_m
+        best = min(best, float(gaps.min()) - radius_m)
+    return float(best)
+
+
+def goal_distance_m(x: float, y: float, path: np.ndarray) -> float:
+    """Distance [m] from (x, y) to the last point of the path."""
+    return math.hypot(x - path[-1, 0], y - path[-1, 1])
