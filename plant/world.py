@@ -1,20 +1,18 @@
-"""The simulated world of one episode: a pybullet DIRECT client with the walled arena, static and
-moving obstacles and the robot, the range sensor, odometry, and the referee's measurements.
+"""The simulated world of one episode: one pybullet DIRECT client holding the walled arena, the
+obstacles and the robot, put together from the rooms that do the work.
 
-Robot (the paper's eq. (1), section II): x' = v cos(theta), y' = v sin(theta), theta' = w, w CCW
-positive. The commanded (v, w) is clipped to the robot's limits and rate-limited per physics
-substep; then ``robot.dynamics`` decides what moves the body (plant/robot.py): ``kinematic``
-integrates eq. (1) exactly, ``wheeled`` drives the URDF's wheel motors and lets pybullet step.
-The controller cannot tell the modes apart except by how well the body follows the command.
+- plant/layout.py: where the obstacles stand at t = 0, from the scenario and the seed;
+- plant/obstacles.py, plant/movers.py: the static shapes, and the moving obstacles (paper section VI);
+- plant/robot.py: the body in ``kinematic`` or ``wheeled`` dynamics (eq. (1), section II) behind one
+  rate limiter;
+- plant/sensor.py: the range sensor and odometry;
+- plant/referee.py: the clearance the referee measures (and its outcome rules, applied by the node).
 
-One control period (:meth:`World.apply`): the moving obstacles advance (plant/obstacles.py, paper
-section VI), then the robot runs all physics substeps. Range readings come from one rayTestBatch
-(seeded Gaussian noise and dropout), odometry from the true state (optionally seeded white noise).
-The referee's measurements (tracking, clearance, goal distance) use the true state.
-
-Simulated time is t = k * control_dt_s; nothing here reads the wall clock. Every random draw comes
-from numpy Generators spawned from the one episode seed (numpy SeedSequence), one per purpose, so
-the same scenario and seed give bit-identical results.
+One control period (:meth:`World.apply`): the moving obstacles advance, then the robot runs all
+physics substeps. The node owns the clock: it passes t = k * control_dt_s of the period's start;
+nothing here counts steps or reads the wall clock. Every random draw comes from numpy Generators
+spawned from the one episode seed (numpy SeedSequence), one per purpose, so the same scenario and
+seed give bit-identical results.
 """
 
 from __future__ import annotations
@@ -26,48 +24,47 @@ from pathlib import Path
 import numpy as np
 
 from bus_schemas.geometry import resample, tracking_error
-from bus_schemas.scenario import OBSTACLE_HEIGHT_M, Scenario, ScenarioError
-from bus_schemas.scenario_rules import cross_path_start
+from bus_schemas.scenario import OBSTACLE_HEIGHT_M, ArenaSpec, Scenario
 from plant.bullet import connect_direct
-from plant.obstacles import Mover, MoverField, Shapes
-from plant.robot import KinematicRobot, RobotState, WheeledRobot, make_urdf_dir, unicycle_step
+from plant.layout import Layout, plan_layout
+from plant.movers import MoverField
+from plant.obstacles import Cylinder, Obstacle, create_body
+from plant.referee import goal_distance_m, min_clearance_m
+from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir
+from plant.sensor import Odometry, RangeSensor
 
-__all__ = ["World", "Obstacle", "RobotState", "ray_angles", "unicycle_step", "CLEARANCE_CAP_M"]
+__all__ = ["Arena", "World"]
 
-CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
-_PLACEMENT_TRIES = 2000
+WALL_THICKNESS_M = 0.1
 
 
 @dataclass(frozen=True)
-class Obstacle:
-    id: int  # pybullet body id
-    shape: str
-    x: float  # at the start of the episode [m]
-    y: float
-    yaw: float  # [rad]; the start heading of a moving obstacle
-    size: tuple[float, ...]  # cylinder: (radius,), box: (size_x, size_y) [m]
-    moving: bool = False
+class Arena:
+    """The pybullet bodies of the floor and the four walls around ``arena.bounds``."""
 
-    def as_map(self) -> dict:
-        return {
-            "id": self.id, "shape": self.shape, "x": self.x, "y": self.y, "yaw": self.yaw,
-            "size": list(self.size), "moving": self.moving,
-        }
-
-    @property
-    def bounding_radius(self) -> float:
-        return self.size[0] if self.shape == "cylinder" else math.hypot(*self.size) / 2.0
+    ground: int
+    walls: tuple[int, ...]
 
 
-def ray_angles(rays: int, fov_deg: float) -> np.ndarray:
-    """Ray directions in the sensor frame [rad], centred on its heading (0 = straight ahead)."""
-    fov = math.radians(fov_deg)
-    if rays == 1:
-        return np.zeros(1)
-    if fov_deg >= 360.0:
-        return -math.pi + fov * np.arange(rays) / rays  # includes straight ahead for an even count
-    return np.linspace(-fov / 2.0, fov / 2.0, rays)
+@dataclass
+class _Episode:
+    """Everything :meth:`World.reset` builds; the last three fields change every control period."""
+
+    scenario: Scenario
+    path: np.ndarray  # resampled reference path (N, 2) [m]
+    arena: Arena
+    obstacles: list[Obstacle]  # statics, then movers, as built
+    field: MoverField
+    mover_ids: list[int]  # body of each mover of ``field``
+    body: Robot
+    limiter: RateLimiter
+    sensor: RangeSensor
+    odometry: Odometry
+    rng_motion: np.random.Generator  # wandering movers
+    truth: RobotState
+    odom: RobotState
+    collided_last: bool
 
 
 class World:
@@ -76,20 +73,13 @@ class World:
     def __init__(self) -> None:
         self._p, self.client = connect_direct()
         self._urdf_dir = make_urdf_dir()
-        self.scenario: Scenario | None = None
-        self._truth = self._odom = RobotState(0.0, 0.0, 0.0)
-        self.collisions = 0
-        self.collided_last = False
-        self.obstacles: list[Obstacle] = []
-        self.path = np.zeros((0, 2))
-        self.angles = np.zeros(0)
-        self.k = 0
-        self.shapes = Shapes.empty()
-        self.field = MoverField([], self.shapes, (0.0, 0.0, 1.0, 1.0))
+        self._ep: _Episode | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
 
     def close(self) -> None:
+        """Disconnect the client and remove the URDF folder; safe twice."""
+        self._ep = None
         if self.client is not None:
             self._p.disconnect(physicsClientId=self.client)
             self.client = None
@@ -110,320 +100,183 @@ class World:
         obstacles); the world then needs another reset before it can be used."""
         if self.client is None:
             raise RuntimeError("World.reset after close()")
-        try:
-            self._build(scenario, seed)
-        except BaseException:
-            self.scenario = None
-            raise
+        self._ep = None
+        self._ep = self._build(scenario, seed)
 
-    def _build(self, scenario: Scenario, seed: int) -> None:
+    def _build(self, sc: Scenario, seed: int) -> _Episode:
         p, c = self._p, self.client
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
-        p.setTimeStep(1.0 / scenario.sim.physics_hz, physicsClientId=c)
+        p.setTimeStep(1.0 / sc.sim.physics_hz, physicsClientId=c)
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
-        self.scenario = scenario
-        seeds = np.random.SeedSequence(seed).spawn(5)
-        self.rng_place = np.random.default_rng(seeds[0])  # random static obstacles
-        self.rng_noise = np.random.default_rng(seeds[1])  # range noise and dropout
-        self.rng_motion = np.random.default_rng(seeds[2])  # wandering obstacles
-        self.rng_odom = np.random.default_rng(seeds[3])  # odometry noise
-        self.rng_place_moving = np.random.default_rng(seeds[4])  # random moving obstacles
-        self.path = resample(scenario.path.vertices, scenario.path.spacing_m)
-        self._setup_sensor()
-        self.dt = scenario.sim.control_dt_s
-        self.substeps = scenario.substeps
-        self.h = self.dt / self.substeps
-        self.k = 0
-        self.collisions = 0
-        self.collided_last = False
-        self._v_ref = self._w_ref = 0.0
-        self._build_arena()
-        self.obstacles = []
-        self.shapes = Shapes.empty()
-        for spec in scenario.static:
-            self._add_static(spec.shape, spec.x, spec.y, spec.size, math.radians(spec.yaw_deg))
-        movers = self._explicit_movers()
-        self._place_random_static(movers)
-        movers += self._random_movers(movers)
-        self.field = MoverField(movers, self.shapes, scenario.arena.bounds)
-        self.mover_ids = []
-        for m in movers:
-            body = self._body("cylinder", m.x, m.y, (m.radius_m,), 0.0)
-            self.mover_ids.append(body)
-            self.obstacles.append(Obstacle(body, "cylinder", m.x, m.y, m.heading, (m.radius_m,), True))
-        r = scenario.robot
-        x, y, th = r.start[0], r.start[1], math.radians(r.start_heading_deg)
-        if r.dynamics == "kinematic":
-            self.body: KinematicRobot | WheeledRobot = KinematicRobot(p, c, r, x, y, th)
-        elif r.dynamics == "wheeled":
-            self.body = WheeledRobot(p, c, r, x, y, th, self._urdf_path(), scenario.sim.physics_hz, self.ground)
-        else:
-            raise ScenarioError(f"robot.dynamics {r.dynamics!r} is not available in this build")
-        self.robot = self.body.id
-        self.blocking_ids = [*self.wall_ids, *(o.id for o in self.obstacles)]
-        self._truth = self.body.truth()
-        self._odom = self._odometry()
+        rng_place, rng_noise, rng_motion, rng_odom, rng_place_moving = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)
+        )
+        path = resample(sc.path.vertices, sc.path.spacing_m)
+        sensor = RangeSensor(p, c, sc.sensor, sc.robot.radius_m, rng_noise)
+        arena = self._build_arena(sc.arena)
+        layout = plan_layout(sc, path, rng_place, rng_place_moving)
+        obstacles, mover_ids = self._build_obstacles(layout)
+        field = MoverField(layout.movers, layout.shapes, sc.arena.bounds)
+        body = build_robot(p, c, sc.robot, Path(self._urdf_dir.name), sc.sim.physics_hz, arena.ground)
+        odometry = Odometry(sc.robot, rng_odom)
+        truth = body.truth()
+        return _Episode(
+            scenario=sc, path=path, arena=arena, obstacles=obstacles, field=field, mover_ids=mover_ids, body=body,
+            limiter=RateLimiter(sc.robot, sc.sim.control_dt_s / sc.substeps), sensor=sensor, odometry=odometry,
+            rng_motion=rng_motion, truth=truth, odom=odometry.read(truth),
+            collided_last=_clearance(sc, field, truth) < 0.0,  # at k = 0: it starts overlapping something
+        )
 
-    def _urdf_path(self) -> Path:
-        return Path(self._urdf_dir.name)
-
-    # -- building ----------------------------------------------------------------------------
-
-    def _build_arena(self) -> None:
+    def _build_arena(self, spec: ArenaSpec) -> Arena:
         p, c = self._p, self.client
-        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
-        self.ground = p.createMultiBody(0, plane, physicsClientId=c)
-        xmin, ymin, xmax, ymax = self.scenario.arena.bounds
-        hz, t = self.scenario.arena.wall_height_m / 2.0, 0.05
+        ground = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+        xmin, ymin, xmax, ymax = spec.bounds
+        hz, t = spec.wall_height_m / 2.0, WALL_THICKNESS_M / 2.0
         cx, cy, hx, hy = (xmin + xmax) / 2, (ymin + ymax) / 2, (xmax - xmin) / 2, (ymax - ymin) / 2
-        self.wall_ids = []
+        walls = []
         for pos, half in [
             ((cx, ymin - t), (hx + 2 * t, t)), ((cx, ymax + t), (hx + 2 * t, t)),
             ((xmin - t, cy), (t, hy)), ((xmax + t, cy), (t, hy)),
         ]:
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[*half, hz], physicsClientId=c)
-            self.wall_ids.append(p.createMultiBody(0, shape, basePosition=[*pos, hz], physicsClientId=c))
+            walls.append(p.createMultiBody(0, shape, basePosition=[*pos, hz], physicsClientId=c))
+        return Arena(ground, tuple(walls))
 
-    def _body(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float) -> int:
+    def _build_obstacles(self, layout: Layout) -> tuple[list[Obstacle], list[int]]:
+        """One body per static, then one per mover; the obstacles as built and the movers' bodies."""
         p, c, height = self._p, self.client, OBSTACLE_HEIGHT_M
-        if shape == "cylinder":
-            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=size[0], height=height, physicsClientId=c)
-        else:
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[size[0] / 2, size[1] / 2, height / 2],
-                                         physicsClientId=c)
-        orn = p.getQuaternionFromEuler([0, 0, yaw])
-        return p.createMultiBody(0, col, basePosition=[x, y, height / 2], baseOrientation=orn, physicsClientId=c)
+        obstacles = []
+        for o in layout.statics:
+            body = create_body(p, c, o.shape, o.x, o.y, o.yaw, o.size, height)
+            obstacles.append(Obstacle(body, o.shape, o.x, o.y, o.yaw, o.size))
+        mover_ids = []
+        for m in layout.movers:
+            body = create_body(p, c, Cylinder.name, m.x, m.y, 0.0, (m.radius_m,), height)
+            mover_ids.append(body)
+            obstacles.append(Obstacle(body, Cylinder.name, m.x, m.y, m.heading, (m.radius_m,), True))
+        return obstacles, mover_ids
 
-    def _add_static(self, shape: str, x: float, y: float, size: tuple[float, ...], yaw: float) -> None:
-        body = self._body(shape, x, y, size, yaw)
-        self.obstacles.append(Obstacle(body, shape, x, y, yaw, tuple(size)))
-        if shape == "cylinder":
-            self.shapes = self.shapes.add_circle(x, y, size[0])
-        else:
-            self.shapes = self.shapes.add_box(x, y, yaw, size[0], size[1])
-
-    def _place_random_static(self, movers: list[Mover]) -> None:
-        spec, sc = self.scenario.random_static, self.scenario
-        if spec.count == 0:
-            return
-        xmin, ymin, xmax, ymax = sc.arena.bounds
-        clear_pts = self._path_prefix(spec.path_clear_m)
-        keep = [np.array(sc.robot.start), self.path[-1]]
-        margin = sc.robot.radius_m + 0.05
-        for n in range(spec.count):
-            for _ in range(_PLACEMENT_TRIES):
-                shape = "cylinder" if self.rng_place.random() < 0.5 else "box"
-                s = self.rng_place.uniform(spec.min_size_m, spec.max_size_m)
-                size = (s,) if shape == "cylinder" else (2 * s, 2 * self.rng_place.uniform(spec.min_size_m, s))
-                yaw = self.rng_place.uniform(-math.pi, math.pi) if shape == "box" else 0.0
-                br = s if shape == "cylinder" else math.hypot(*size) / 2
-                x = self.rng_place.uniform(xmin + br, xmax - br)
-                y = self.rng_place.uniform(ymin + br, ymax - br)
-                q = np.array([x, y])
-                if any(np.linalg.norm(q - k) < br + spec.keep_clear_m for k in keep):
-                    continue
-                if len(clear_pts) and np.min(np.linalg.norm(clear_pts - q, axis=1)) < br + margin:
-                    continue
-                if any(math.hypot(o.x - x, o.y - y) < br + o.bounding_radius + spec.min_gap_m
-                       for o in self.obstacles):
-                    continue
-                if any(math.hypot(m.x - x, m.y - y) < br + m.radius_m + spec.min_gap_m for m in movers):
-                    continue
-                self._add_static(shape, x, y, size, yaw)
-                break
-            else:
-                raise ScenarioError(
-                    f"scenario {sc.name}: cannot place random obstacle {n + 1} of {spec.count} in the arena "
-                    f"after {_PLACEMENT_TRIES} tries; lower random_static.count or the sizes, or enlarge arena.bounds"
-                )
-
-    def _explicit_movers(self) -> list[Mover]:
-        sc, out = self.scenario, []
-        for spec in sc.moving:
-            turn = math.radians(spec.turn_rate_max_degps) if spec.mode == "wander" else 0.0
-            if spec.mode == "waypoints":
-                pts, times = np.array(spec.waypoints, dtype=float), np.array(spec.times_s, dtype=float)
-                m = Mover("waypoints", spec.radius_m, 0.0, 0.0, float(pts[0, 0]), float(pts[0, 1]), 0.0, pts, times)
-                if len(pts) > 1:
-                    d = pts[1] - pts[0]
-                    m.heading = math.atan2(d[1], d[0])
-                out.append(m)
-                continue
-            if spec.mode == "cross_path":
-                x, y, heading = cross_path_start(sc, spec)
-            else:
-                x, y, heading = spec.x, spec.y, math.radians(spec.heading_deg)
-            out.append(Mover(spec.mode, spec.radius_m, spec.speed_mps, turn, x, y, heading))
-        return out
-
-    def _random_movers(self, placed: list[Mover]) -> list[Mover]:
-        spec, sc, rng = self.scenario.random_moving, self.scenario, self.rng_place_moving
-        xmin, ymin, xmax, ymax = sc.arena.bounds
-        clear_pts = self._path_prefix(spec.path_clear_m)
-        keep = [np.array(sc.robot.start), self.path[-1]]
-        margin = sc.robot.radius_m + 0.05
-        out: list[Mover] = []
-        for n in range(spec.count):
-            for _ in range(_PLACEMENT_TRIES):
-                r = rng.uniform(spec.min_radius_m, spec.max_radius_m)
-                x, y = rng.uniform(xmin + r, xmax - r), rng.uniform(ymin + r, ymax - r)
-                speed = rng.uniform(spec.min_speed_mps, spec.max_speed_mps)
-                heading = rng.uniform(-math.pi, math.pi)
-                q = np.array([x, y])
-                if any(np.linalg.norm(q - k) < r + spec.keep_clear_m for k in keep):
-                    continue
-                if len(clear_pts) and np.min(np.linalg.norm(clear_pts - q, axis=1)) < r + margin:
-                    continue
-                if self.shapes.gaps(q[None, :], np.array([r]))[0] < spec.min_gap_m:
-                    continue
-                if any(math.hypot(m.x - x, m.y - y) < r + m.radius_m + spec.min_gap_m for m in placed + out):
-                    continue
-                turn = math.radians(spec.turn_rate_max_degps) if spec.mode == "wander" else 0.0
-                out.append(Mover(spec.mode, r, speed, turn, x, y, heading))
-                break
-            else:
-                raise ScenarioError(
-                    f"scenario {sc.name}: cannot place random moving obstacle {n + 1} of {spec.count} after "
-                    f"{_PLACEMENT_TRIES} tries; lower random_moving.count or the radii, or enlarge arena.bounds"
-                )
-        return out
-
-    def _path_prefix(self, metres: float) -> np.ndarray:
-        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
-        along = np.concatenate([[0.0], np.cumsum(seg)])
-        return self.path[along <= metres]
-
-    def _setup_sensor(self) -> None:
-        sen, r = self.scenario.sensor, self.scenario.robot
-        self.angles = math.radians(sen.mount_yaw_deg) + ray_angles(sen.rays, sen.fov_deg)
-        self._mount = np.array([sen.mount_x_m, sen.mount_y_m])
-        # each ray starts where it leaves the body: |mount + t * dir| = radius
-        d = np.stack([np.cos(self.angles), np.sin(self.angles)], axis=1)
-        md = d @ self._mount
-        r0 = r.radius_m + 1e-3
-        self._ray_start = -md + np.sqrt(md * md - self._mount @ self._mount + r0 * r0)
+    def _episode(self, what: str) -> _Episode:
+        if self._ep is None:
+            raise RuntimeError(f"World.{what} before reset()")
+        return self._ep
 
     # -- stepping ----------------------------------------------------------------------------
 
-    def apply(self, v_cmd: float, w_cmd: float) -> None:
-        """Drive with the command for one control period: the movers advance, then all physics substeps."""
-        if self.scenario is None:
-            raise RuntimeError("World.apply before reset()")
+    def apply(self, v_cmd: float, w_cmd: float, t_s: float) -> None:
+        """Drive with the command over the control period that starts at t_s = k * control_dt_s: the
+        movers advance, then all physics substeps."""
+        ep = self._episode("apply")
         if not (math.isfinite(v_cmd) and math.isfinite(w_cmd)):
             raise ValueError(f"command must be finite, got v = {v_cmd}, w = {w_cmd}")
-        r, h = self.scenario.robot, self.h
-        v_cmd = min(max(v_cmd, -r.max_v_mps), r.max_v_mps)
-        w_cmd = min(max(w_cmd, -r.max_w_radps), r.max_w_radps)
+        sc, r = ep.scenario, ep.scenario.robot
+        dt = sc.sim.control_dt_s
+        v_cmd, w_cmd = ep.limiter.clip(v_cmd, w_cmd)
         hit = False
-        if self.field.movers:
-            s = self._truth
-            hit = self.field.advance(self.k * self.dt, self.dt, self.rng_motion, (s.x, s.y), r.radius_m)
-            for body, m in zip(self.mover_ids, self.field.movers, strict=True):
+        if ep.field.movers:
+            s = ep.truth
+            hit = ep.field.advance(t_s, dt, ep.rng_motion, (s.x, s.y), r.radius_m)
+            for body, m in zip(ep.mover_ids, ep.field.movers, strict=True):
                 self._p.resetBasePositionAndOrientation(
                     body, [m.x, m.y, OBSTACLE_HEIGHT_M / 2], [0, 0, 0, 1], physicsClientId=self.client
                 )
-            self.body.refresh()
-        dv, dw = r.max_acc_v_mps2 * h, r.max_acc_w_radps2 * h
-        kinematic = isinstance(self.body, KinematicRobot)
-        if kinematic and not hit and self.min_clearance() > r.max_v_mps * self.dt + CLEAR_MARGIN_M:
-            # Nothing is within reach this period (the movers have already moved): no substep can
-            # touch anything, so skip asking pybullet at every substep. Same arithmetic, same result.
-            for _ in range(self.substeps):
-                self._v_ref += min(max(v_cmd - self._v_ref, -dv), dv)
-                self._w_ref += min(max(w_cmd - self._w_ref, -dw), dw)
-                self.body.drive_clear(self._v_ref, self._w_ref, h)
-            self.body.settle()
-        else:
-            hit = self._substeps(v_cmd, w_cmd, dv, dw, kinematic) or hit
-        self.k += 1
-        if hit:
-            self.collisions += 1
-        self.collided_last = hit
-        self._truth = self.body.truth()
-        self._odom = self._odometry()
-
-    def _substeps(self, v_cmd: float, w_cmd: float, dv: float, dw: float, kinematic: bool) -> bool:
-        hit, h = False, self.h
-        for _ in range(self.substeps):
-            self._v_ref += min(max(v_cmd - self._v_ref, -dv), dv)
-            self._w_ref += min(max(w_cmd - self._w_ref, -dw), dw)
-            if self.body.substep(self._v_ref, self._w_ref, h):
-                hit = True
-                if kinematic:
-                    self._v_ref = self.body.v  # a blocked kinematic body stops
-        return hit
+            ep.body.refresh()
+        # Nothing within reach this period (the movers have already moved): no substep can touch anything.
+        clear = (not hit and ep.body.skips_contacts_when_clear
+                 and self.min_clearance() > r.max_v_mps * dt + CLEAR_MARGIN_M)
+        hit = ep.body.period(ep.limiter, v_cmd, w_cmd, sc.substeps, dt / sc.substeps, clear) or hit
+        ep.collided_last = hit
+        ep.truth = ep.body.truth()
+        ep.odom = ep.odometry.read(ep.truth)
 
     def stop(self) -> None:
         """Stop the robot where it is (v = w = 0)."""
-        self.body.halt()
-        self._v_ref = self._w_ref = 0.0
-        self._truth = self.body.truth()
-        o = self._odom
-        self._odom = RobotState(o.x, o.y, o.theta, 0.0, 0.0)
+        ep = self._episode("stop")
+        ep.body.halt()
+        ep.limiter.stop()
+        ep.truth = ep.body.truth()
+        o = ep.odom
+        ep.odom = RobotState(o.x, o.y, o.theta, 0.0, 0.0)
 
-    def _odometry(self) -> RobotState:
-        s, r = self._truth, self.scenario.robot
-        if r.odometry_noise_std_m == 0.0 and r.odometry_noise_std_rad == 0.0:
-            return s
-        nx, ny = self.rng_odom.normal(0.0, r.odometry_noise_std_m, 2) if r.odometry_noise_std_m else (0.0, 0.0)
-        nt = self.rng_odom.normal(0.0, r.odometry_noise_std_rad) if r.odometry_noise_std_rad else 0.0
-        return RobotState(s.x + float(nx), s.y + float(ny), s.theta + float(nt), s.v, s.w)
+    # -- what the episode is made of ---------------------------------------------------------
+
+    @property
+    def scenario(self) -> Scenario:
+        return self._episode("scenario").scenario
+
+    @property
+    def path(self) -> np.ndarray:
+        """The resampled reference path (N, 2) [m]."""
+        return self._episode("path").path
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Ray directions in the robot frame [rad] (plant/sensor.py)."""
+        return self._episode("angles").sensor.angles
+
+    @property
+    def arena(self) -> Arena:
+        return self._episode("arena").arena
+
+    @property
+    def obstacles(self) -> list[Obstacle]:
+        """Every obstacle as built at t = 0: the statics, then the movers."""
+        return self._episode("obstacles").obstacles
+
+    @property
+    def field(self) -> MoverField:
+        """The moving obstacles (plant/movers.py), in the order of the moving entries of ``obstacles``."""
+        return self._episode("field").field
+
+    @property
+    def body(self) -> Robot:
+        """The robot's body (plant/robot.py)."""
+        return self._episode("body").body
 
     # -- sensing and judging -----------------------------------------------------------------
 
     @property
     def state(self) -> RobotState:
         """Odometry: what the robot believes (the true state plus robot.odometry_noise_*)."""
-        return self._odom
+        return self._episode("state").odom
 
     @property
     def truth(self) -> RobotState:
         """The true state of the body, which the referee judges."""
-        return self._truth
+        return self._episode("truth").truth
+
+    @property
+    def collided_last(self) -> bool:
+        """The robot touched something during the last period (after reset: it overlaps something)."""
+        return self._episode("collided_last").collided_last
 
     def ranges(self) -> np.ndarray:
         """Range from the sensor origin along each ray [m]; max_range_m where nothing is hit."""
-        sen, s = self.scenario.sensor, self._truth
-        c0, s0 = math.cos(s.theta), math.sin(s.theta)
-        ox = s.x + c0 * self._mount[0] - s0 * self._mount[1]
-        oy = s.y + s0 * self._mount[0] + c0 * self._mount[1]
-        dirs = s.theta + self.angles
-        c, si = np.cos(dirs), np.sin(dirs)
-        z = np.full_like(c, sen.height_m)
-        t0 = self._ray_start
-        starts = np.stack([ox + t0 * c, oy + t0 * si, z], axis=1)
-        ends = np.stack([ox + sen.max_range_m * c, oy + sen.max_range_m * si, z], axis=1)
-        hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self.client)
-        frac = np.array([hit[2] if hit[0] >= 0 else 1.0 for hit in hits])
-        out = t0 + frac * (sen.max_range_m - t0)
-        if sen.noise_std_m > 0:
-            out = out + self.rng_noise.normal(0.0, sen.noise_std_m, out.shape)
-        if sen.dropout > 0:
-            out = np.where(self.rng_noise.random(out.shape) < sen.dropout, sen.max_range_m, out)
-        return np.clip(out, 0.0, sen.max_range_m)
+        ep = self._episode("ranges")
+        return ep.sensor.read(ep.truth)
 
     def min_clearance(self) -> float:
-        """Gap between the robot's body (a disc of robot.radius_m) and the nearest wall, static or
-        moving obstacle [m], negative when overlapping, capped at CLEARANCE_CAP_M. Exact plane geometry."""
-        s, r = self._truth, self.scenario.robot.radius_m
-        xmin, ymin, xmax, ymax = self.scenario.arena.bounds
-        best = min(CLEARANCE_CAP_M, s.x - xmin - r, xmax - s.x - r, s.y - ymin - r, ymax - s.y - r)
-        if len(self.shapes.circles) or len(self.shapes.boxes):
-            best = min(best, float(self.shapes.gaps(np.array([[s.x, s.y]]), np.array([r]))[0]))
-        if self.field.movers:
-            pos = self.field.positions()
-            best = min(best, float((np.hypot(pos[:, 0] - s.x, pos[:, 1] - s.y) - self.field.radii).min()) - r)
-        return float(best)
+        """Gap between the robot's body and the nearest wall, static or moving obstacle [m] (plant/referee.py)."""
+        ep = self._episode("min_clearance")
+        return _clearance(ep.scenario, ep.field, ep.truth)
 
     def tracking(self) -> tuple[float, float, int]:
-        """(cross-track [m], heading error [rad], segment) of the true pose (bus_schemas/geometry.py)."""
-        s = self._truth
-        return tracking_error(self.path, s.x, s.y, s.theta)
+        """(cross-track [m], heading error [rad], segment) of the true pose (plant/path.py)."""
+        ep = self._episode("tracking")
+        s = ep.truth
+        return tracking_error(ep.path, s.x, s.y, s.theta)
 
     def goal_distance(self) -> float:
-        return math.hypot(self._truth.x - self.path[-1, 0], self._truth.y - self.path[-1, 1])
+        """Distance [m] of the true position from the last path point."""
+        ep = self._episode("goal_distance")
+        return goal_distance_m(ep.truth.x, ep.truth.y, ep.path)
 
     def movers(self) -> list[tuple[float, float]]:
         """(x, y) of each moving obstacle, in the order of the moving entries of ``obstacles``."""
-        return [(m.x, m.y) for m in self.field.movers]
+        return [(m.x, m.y) for m in self._episode("movers").field.movers]
+
+
+def _clearance(sc: Scenario, field: MoverField, s: RobotState) -> float:
+    return min_clearance_m(s.x, s.y, sc.robot.radius_m, sc.arena.bounds, field.statics, field.positions(),
+                           field.radii)

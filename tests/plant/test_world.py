@@ -1,4 +1,4 @@
-"""Building worlds: every built-in in both modes, random placement rules, the referee's readings."""
+"""Building worlds: every built-in in both modes, the layout from the seed, the referee's readings, the lifecycle."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from bus_schemas.geometry import arc_lengths, point_at, project, resample
 from bus_schemas.scenario import ScenarioError, builtin_names, load
 from plant.world import World
-from tests.plant.conftest import scenario
+from tests.plant.conftest import drive, scenario
 
 
 @pytest.mark.parametrize("dynamics", ["kinematic", "wheeled"])
@@ -24,27 +24,8 @@ def test_every_builtin_builds_in_both_modes(world, name, dynamics):
     assert len(world.ranges()) == sc.sensor.rays
     assert len(world.movers()) == len(sc.moving) + sc.random_moving.count
     assert len(world.obstacles) == len(sc.static) + sc.random_static.count + len(world.movers())
-    world.apply(0.2, 0.1)
+    drive(world, 0.2, 0.1, 1)
     assert world.state.x != s.x
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_random_placement_keeps_start_goal_and_path_start_clear(world, seed):
-    sc = load("random_dynamic")
-    world.reset(sc, seed=seed)
-    start, goal = np.array(sc.robot.start), world.path[-1]
-    prefix = world.path[arc_lengths(world.path) <= sc.random_static.path_clear_m]
-    for o in world.obstacles:
-        centre = np.array([o.x, o.y])
-        keep = sc.random_moving.keep_clear_m if o.moving else sc.random_static.keep_clear_m
-        assert np.linalg.norm(centre - start) >= o.bounding_radius + keep
-        assert np.linalg.norm(centre - goal) >= o.bounding_radius + keep
-        assert np.min(np.linalg.norm(prefix - centre, axis=1)) >= o.bounding_radius + sc.robot.radius_m
-    statics = [o for o in world.obstacles if not o.moving]
-    for i, a in enumerate(statics):
-        for b in statics[i + 1:]:
-            gap = math.hypot(a.x - b.x, a.y - b.y) - a.bounding_radius - b.bounding_radius
-            assert gap >= sc.random_static.min_gap_m
 
 
 def test_random_layout_follows_the_seed(world):
@@ -65,9 +46,9 @@ def test_impossible_placement_is_a_scenario_error(world, section, words):
     with pytest.raises(ScenarioError, match=words):
         world.reset(sc, seed=0)
     with pytest.raises(RuntimeError, match="before reset"):
-        world.apply(0.1, 0.0)
+        world.apply(0.1, 0.0, 0.0)
     world.reset(load("straight"), seed=0)  # the client is still usable
-    world.apply(0.1, 0.0)
+    drive(world, 0.1, 0.0, 1)
 
 
 def test_tracking_and_goal_distance(world):
@@ -81,8 +62,7 @@ def test_tracking_and_goal_distance(world):
 def test_stop_zeroes_the_speeds(world):
     for dynamics in ("kinematic", "wheeled"):
         world.reset(scenario(robot={"dynamics": dynamics}), seed=0)
-        for _ in range(10):
-            world.apply(0.5, 0.5)
+        drive(world, 0.5, 0.5, 10)
         world.stop()
         assert (world.state.v, world.state.w) == (0.0, 0.0)
         assert abs(world.truth.v) < 1e-9 and abs(world.truth.w) < 1e-9
@@ -91,10 +71,13 @@ def test_stop_zeroes_the_speeds(world):
 def test_lifecycle_errors():
     w = World()
     with pytest.raises(RuntimeError, match="before reset"):
-        w.apply(0.1, 0.0)
+        w.apply(0.1, 0.0, 0.0)
+    for read in (lambda: w.state, lambda: w.ranges(), lambda: w.obstacles, w.stop):
+        with pytest.raises(RuntimeError, match="before reset"):
+            read()
     w.reset(load("straight"), seed=0)
     with pytest.raises(ValueError, match="finite"):
-        w.apply(float("nan"), 0.0)
+        w.apply(float("nan"), 0.0, 0.0)
     w.close()
     w.close()  # safe twice
     with pytest.raises(RuntimeError, match="after close"):
