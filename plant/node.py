@@ -36,11 +36,12 @@ from bus_schemas.geometry import wrap_angle
 from bus_schemas.inbox import Event, Inbox
 from bus_schemas.scenario import Scenario, ScenarioError
 from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
+from plant.errors import PlantError
 from plant.referee import judge
 from plant.world import World
 
 
-class Abort(Exception):
+class Abort(PlantError):
     """The episode cannot go on; the message is the reason recorded in ``end``."""
 
 

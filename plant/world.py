@@ -26,6 +26,7 @@ import numpy as np
 from bus_schemas.geometry import resample, tracking_error
 from bus_schemas.scenario import OBSTACLE_HEIGHT_M, ArenaSpec, Scenario
 from plant.bullet import connect_direct
+from plant.errors import WorldStateError
 from plant.layout import Layout, plan_layout
 from plant.movers import MoverField
 from plant.obstacles import Cylinder, Obstacle, create_body
@@ -99,7 +100,7 @@ class World:
         Raises ScenarioError when the scenario cannot be built (e.g. no room for its random
         obstacles); the world then needs another reset before it can be used."""
         if self.client is None:
-            raise RuntimeError("World.reset after close()")
+            raise WorldStateError("World.reset after close()")
         self._ep = None
         self._ep = self._build(scenario, seed)
 
@@ -159,7 +160,7 @@ class World:
 
     def _episode(self, what: str) -> _Episode:
         if self._ep is None:
-            raise RuntimeError(f"World.{what} before reset()")
+            raise WorldStateError(f"World.{what} before reset()")
         return self._ep
 
     # -- stepping ----------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import pytest
 
 from bus_schemas.geometry import arc_lengths, point_at, project, resample
 from bus_schemas.scenario import ScenarioError, builtin_names, load
+from plant.errors import WorldStateError
 from plant.world import World
 from tests.plant.conftest import drive, scenario
 
@@ -45,7 +46,7 @@ def test_impossible_placement_is_a_scenario_error(world, section, words):
     sc = scenario(**{section: {"count": 200}}, arena={"bounds": [-1.0, -1.0, 11.0, 1.0]})
     with pytest.raises(ScenarioError, match=words):
         world.reset(sc, seed=0)
-    with pytest.raises(RuntimeError, match="before reset"):
+    with pytest.raises(WorldStateError, match="before reset"):
         world.apply(0.1, 0.0, 0.0)
     world.reset(load("straight"), seed=0)  # the client is still usable
     drive(world, 0.1, 0.0, 1)
@@ -70,10 +71,10 @@ def test_stop_zeroes_the_speeds(world):
 
 def test_lifecycle_errors():
     w = World()
-    with pytest.raises(RuntimeError, match="before reset"):
+    with pytest.raises(WorldStateError, match="before reset"):
         w.apply(0.1, 0.0, 0.0)
     for read in (lambda: w.state, lambda: w.ranges(), lambda: w.obstacles, w.stop):
-        with pytest.raises(RuntimeError, match="before reset"):
+        with pytest.raises(WorldStateError, match="before reset"):
             read()
     w.reset(load("straight"), seed=0)
     with pytest.raises(ValueError, match="finite"):
