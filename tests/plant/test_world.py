@@ -81,7 +81,7 @@ def test_lifecycle_errors():
         w.apply(float("nan"), 0.0, 0.0)
     w.close()
     w.close()  # safe twice
-    with pytest.raises(RuntimeError, match="after close"):
+    with pytest.raises(WorldStateError, match="after close"):
         w.reset(load("straight"), seed=0)
 
 
