@@ -28,7 +28,9 @@ Point = tuple[float, float]
 OBSTACLE_HEIGHT_M = 0.5  # every obstacle is this tall; rays must pass below it
 WHEEL_WIDTH_M = 0.03  # of each wheel of the wheeled robot
 DYNAMICS = ("kinematic", "wheeled")
-SHAPES = ("box", "cylinder")  # static obstacle shapes (plant/obstacles.py builds each)
+# static obstacle shapes (plant/obstacles.py builds each): how many numbers its size has, and their names
+SHAPE_SIZES = {"box": ("size_x_m", "size_y_m"), "cylinder": ("radius_m",)}
+SHAPES = tuple(SHAPE_SIZES)
 MOVING_MODES = ("straight", "wander", "waypoints", "cross_path")  # how a mover moves (plant/obstacles.py)
 RANDOM_MOVING_MODES = ("straight", "wander")
 SIDES = ("left", "right")
@@ -136,10 +138,9 @@ class StaticObstacle(Table):
     yaw_deg: float = spec(0.0)
 
     def problems(self) -> Iterator[Problem]:
-        need = 1 if self.shape == "cylinder" else 2
-        if len(self.size) != need or min(self.size) <= 0:
-            example = "[radius_m]" if need == 1 else "[size_x_m, size_y_m]"
-            yield "size", f"of a {self.shape} must be {example} with positive numbers"
+        names = SHAPE_SIZES[self.shape]
+        if len(self.size) != len(names) or min(self.size) <= 0:
+            yield "size", f"of a {self.shape} must be [{', '.join(names)}] with positive numbers"
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
 """Moving obstacles: one class per motion mode, and the field that steps them all once per control period.
 
 They follow the paper's section VI: their speed never exceeds a set fraction of the robot's maximum
-speed and their heading changes at a bounded rate (checked on load, see plant/scenario.py). They are
-cylinders moved kinematically in 2D by this module; the world teleports their pybullet bodies.
+speed and their heading changes at a bounded rate (checked on load, bus_schemas/scenario_rules.py).
+They are cylinders moved kinematically in 2D by this module; the world teleports their pybullet bodies.
 Modes (``MovingObstacle.mode``; a new one is a subclass of :class:`Motion` added to ``MOTIONS``):
 
 - ``straight``: constant speed and heading.

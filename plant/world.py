@@ -263,7 +263,7 @@ class World:
         return _clearance(ep.scenario, ep.field, ep.truth)
 
     def tracking(self) -> tuple[float, float, int]:
-        """(cross-track [m], heading error [rad], segment) of the true pose (plant/path.py)."""
+        """(cross-track [m], heading error [rad], segment) of the true pose (bus_schemas/geometry.py)."""
         ep = self._episode("tracking")
         s = ep.truth
         return tracking_error(ep.path, s.x, s.y, s.theta)
