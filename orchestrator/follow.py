@@ -7,10 +7,17 @@ dropped and counted), and a payload that names no episode at all (garbage, forei
 logged as evidence; the plant counts it in ``rejected_messages``.
 
 The plant is the one witness. Its messages reach the orchestrator in the order it sent them, so
-its ``end`` is taken only if it fits its own observations. Its step record k + 1 carries the
-command it applied for step k, so once the end is in, the follower knows exactly which ``cmd``
-messages the log must still receive (the controller's last command can arrive after the plant's
-end) and waits for them, for at most ``STRAGGLER_GRACE_S``.
+its ``end`` is taken only if it fits its own step records (``metrics.end_contradiction``: the
+last step record's k, and the outcome holds in it); any other end is logged and left out. Its
+step record k + 1 carries the command it applied for step k, so once the end is in, the follower
+knows exactly which ``cmd`` messages the log must still receive (the controller's last command can
+arrive after the plant's end) and waits for them, for at most ``STRAGGLER_GRACE_S``.
+
+The plant is also judged: after each of its messages it owes the next within a known time (after
+``obs`` k: the step timeout, the longest it waits for command k; after ``task``: the ready wait;
+after ``reset``: the ready wait, for building the world), plus ``PLANT_GRACE_S``. A plant that is
+frozen (paused, swapping, its host gone) is named as such within that time, whether or not it ever
+resumes.
 """
 
 from __future__ import annotations
@@ -22,12 +29,14 @@ from dataclasses import dataclass, field
 
 import msgpack
 
-from bus_schemas import READY_TIMEOUT_MIN_S, Keys
+from bus_schemas import READY_TIMEOUT_MIN_S, Keys, SchemaError, StepRecord, decode
 from bus_schemas.inbox import Event, Inbox
+from bus_schemas.scenario import Scenario
+from orchestrator.metrics import end_contradiction
 from orchestrator.recorder import Recorder
 
 INTERRUPTED_REASON = "interrupted by the user (Ctrl-C or SIGTERM)"
-PLANT_SILENCE_MARGIN_S = 5.0  # beyond the step timeout, before the plant itself is judged gone
+PLANT_GRACE_S = 1.0  # beyond what the plant may wait itself, before it is judged not responding
 STRAGGLER_GRACE_S = 2.0  # how long a closed episode's log waits for the commands it still lacks
 
 Outcome = tuple[str, str]  # (outcome, reason) of an episode the orchestrator had to end itself
@@ -49,6 +58,7 @@ class EpisodeLog:
     run_id: str
     episode: int
     recorder: Recorder
+    scenario: Scenario | None = None  # what the orchestrator asked for (to check the plant's end)
     payloads: list[bytes] = field(default_factory=list)
     obs_seen: set[int] = field(default_factory=set)
     applied: dict[int, tuple] = field(default_factory=dict)  # k -> (v, w, behaviour) the plant applied
@@ -56,7 +66,8 @@ class EpisodeLog:
     ready: bool = False
     ended: bool = False
     dropped: int = 0  # messages of other episodes, kept out of this log
-    last_step: tuple[int, str | None] = (0, None)  # (k, behaviour applied before it), for progress
+    last_step: StepRecord | None = None  # the plant's latest step record
+    last_plant: tuple[str, int] = ("reset", 0)  # (kind, k) of the plant's latest message of this episode
 
     def take(self, event: Event) -> str | None:
         """Log event if it belongs here; returns its kind if it is this episode's message, else None."""
@@ -73,21 +84,31 @@ class EpisodeLog:
         if type(k) is not int:
             return None
         kind = event.kind
+        if kind in ("world", "task", "obs"):
+            self.last_plant = (kind, k)
         if kind == "obs":
             self.obs_seen.add(k)
         elif kind == "step":
-            if k > 0:
-                self.applied.setdefault(k - 1, (raw.get("cmd_v_mps"), raw.get("cmd_w_radps"), raw.get("cmd_behaviour")))
-            self.last_step = (k, raw.get("cmd_behaviour"))
+            self._take_step(event.payload)
         elif kind == "cmd":
             self.cmds_logged.add((k, raw.get("v_mps"), raw.get("w_radps"), raw.get("behaviour")))
         elif kind == "ready":
             self.ready = True
         elif kind == "end" and not self.ended:
-            # The plant's end follows its observations 0..N-1 (ended at N) or 0..N (aborted while
-            # waiting for command N). An end that does not fit them is not the plant's.
-            self.ended = k in (len(self.obs_seen), len(self.obs_seen) - 1)
+            outcome = raw.get("outcome")
+            fits = isinstance(outcome, str) and end_contradiction(k, outcome, self.last_step, self.scenario) is None
+            self.ended = fits
         return kind
+
+    def _take_step(self, payload: bytes) -> None:
+        try:
+            step = decode(payload, expect=StepRecord)
+        except SchemaError:
+            return  # logged as sent; not the plant's
+        if step.k > 0:
+            self.applied.setdefault(step.k - 1, (step.cmd_v_mps, step.cmd_w_radps, step.cmd_behaviour))
+        self.last_step = step
+        self.last_plant = ("step", step.k)
 
     def missing(self) -> list[str]:
         """What the log still lacks of this episode (empty when it is complete)."""
@@ -103,14 +124,27 @@ class Follower:
 
     def __init__(self, keys: Keys, episode: int, inbox: Inbox, recorder: Recorder, step_timeout_s: float,
                  cancel: threading.Event, plant_exited: Callable[[], int | None],
-                 on_step: Callable[[int, str | None], None] | None = None) -> None:
+                 on_step: Callable[[int, str | None], None] | None = None, scenario: Scenario | None = None) -> None:
         self.keys = keys
         self.inbox = inbox
-        self.log = EpisodeLog(keys.run_id, episode, recorder)
+        self.log = EpisodeLog(keys.run_id, episode, recorder, scenario)
         self.cancel = cancel
         self.plant_exited = plant_exited
         self.on_step = on_step
-        self.silence_s = max(step_timeout_s, READY_TIMEOUT_MIN_S) + PLANT_SILENCE_MARGIN_S
+        self.step_timeout_s = step_timeout_s
+
+    def _owed_within_s(self) -> float:
+        """How long the plant may stay silent after its latest message (before the grace)."""
+        kind = self.log.last_plant[0]
+        if kind in ("reset", "world", "task"):  # building the world, then waiting for ready
+            return max(self.step_timeout_s, READY_TIMEOUT_MIN_S)
+        return self.step_timeout_s  # after obs k it waits for command k at most this long
+
+    def _not_responding(self) -> str:
+        kind, k = self.log.last_plant
+        after = "the reset" if kind == "reset" else f"its {kind} message for step {k}"
+        return (f"plant sent nothing for {self._owed_within_s() + PLANT_GRACE_S:g} s after {after}, though it "
+                f"waits at most {self._owed_within_s():g} s: the plant is not responding (paused or gone) at step {k}")
 
     def run(self) -> Outcome | None:
         """Follow the episode; None if the plant ended it, else the (outcome, reason) it ended with."""
@@ -122,7 +156,7 @@ class Follower:
         log = self.log
         last_heard = time.monotonic()
         while not log.ended:
-            event = self.inbox.get(0.2)
+            event = self.inbox.get(0.1)
             log.recorder.flush_if_due()
             now = time.monotonic()
             if self.cancel.is_set():
@@ -130,22 +164,23 @@ class Follower:
             if event is None:
                 code = self.plant_exited()
                 if code is not None:
-                    return ("aborted", f"plant process exited with code {code} at step {log.last_step[0]}")
-                if now - last_heard > self.silence_s:
-                    return ("aborted", f"plant sent nothing for {self.silence_s:g} s after step {log.last_step[0]}")
+                    return ("aborted", f"plant process exited with code {code} at step {log.last_plant[1]}")
+                if now - last_heard > self._owed_within_s() + PLANT_GRACE_S:
+                    return ("aborted", self._not_responding())
                 continue
             if event.kind == "alive":
                 if event.key == self.keys.alive("plant") and not event.present:
                     self._until_complete(time.monotonic() + 0.2)  # what the plant sent before it left
                     if log.ended:
                         return None
-                    return ("aborted", f"plant left the bus (liveliness token lost) at step {log.last_step[0]}")
+                    return ("aborted", f"plant left the bus (liveliness token lost) at step {log.last_plant[1]}")
                 continue
+            before = log.last_plant
             kind = log.take(event)
-            if kind in ("step", "obs", "task", "world", "end"):
+            if log.last_plant != before or log.ended:
                 last_heard = now
-            if kind == "step" and self.on_step is not None:
-                self.on_step(*log.last_step)
+            if kind == "step" and self.on_step is not None and log.last_step is not None:
+                self.on_step(log.last_step.k, log.last_step.cmd_behaviour)
         return None
 
     def _until_complete(self, deadline: float) -> None:

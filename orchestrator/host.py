@@ -17,7 +17,7 @@ from typing import Any
 
 from bus_schemas import Keys, encode
 from bus_schemas.inbox import Inbox
-from bus_schemas.transport import BusOptions, TransportError, open_session
+from bus_schemas.transport import BusOptions, TransportError, file_endpoints, open_session
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 from orchestrator.procs import Children, free_loopback_port
@@ -49,7 +49,7 @@ class Host:
         """Start (or reach) the participants and wait until both are on the bus; RunError if they are not."""
         cfg = self.cfg
         if cfg.attach:
-            bus = BusOptions(connect=cfg.bus.connect, config_file=cfg.bus.config_file)
+            bus = BusOptions(connect=cfg.bus.connect, config_file=cfg.bus.config_file, no_listen=True)
             try:
                 self.session = open_session("orchestrator", bus, wait_s=cfg.wait_s)
             except TransportError as err:
@@ -68,19 +68,22 @@ class Host:
         self.session.put(self.keys.msg(message.TYPE), encode(message))
 
     def _spawn(self, attempts: int = 3) -> None:
-        """Start the plant on a free loopback port and the controller; a port taken in between is retried."""
+        """Start the plant and the controller: on the endpoints a --zenoh-config file names, or else on a
+        free loopback port (a port taken in between is retried)."""
         cfg = self.cfg
         common = ["--run-id", self.run_id, "--parent-pid", str(os.getpid()),
                   *_flag("--zenoh-config", cfg.bus.config_file)]
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        for attempt in range(attempts):
-            endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
-            plant = self.children.start("plant", [*common, "--listen", endpoint], self.log_dir / "plant.log")
+        named = file_endpoints(cfg.bus.config_file, "listen")  # the file says where the plant listens
+        for attempt in range(1 if named else attempts):
+            endpoint = named[0] if named else f"tcp/127.0.0.1:{free_loopback_port()}"
+            plant = self.children.start("plant", [*common, *([] if named else ["--listen", endpoint])],
+                                        self.log_dir / "plant.log")
             self.children.start("controller", [
-                *common, "--connect", endpoint, "--controller", cfg.controller,
+                *common, "--connect", endpoint, "--no-listen", "--controller", cfg.controller,
                 "--options", json.dumps(cfg.controller_options),
             ], self.log_dir / "controller.log")
-            bus = BusOptions(connect=(endpoint,), config_file=cfg.bus.config_file)
+            bus = BusOptions(connect=(endpoint,), config_file=cfg.bus.config_file, no_listen=True)
             try:
                 self.session = open_session("orchestrator", bus, wait_s=cfg.wait_s,
                                             give_up=lambda p=plant: p.exited() is not None)
@@ -119,7 +122,16 @@ class Host:
                 role = event.key.rsplit("/", 1)[-1]
                 if role in present:
                     present[role] = event.present
+        self._refuse_a_second_orchestrator()
         self.token = self.session.liveliness().declare_token(keys.alive("orchestrator"))
+
+    def _refuse_a_second_orchestrator(self) -> None:
+        """RunError if another orchestrator is on this run's bus: two would send resets for each other's
+        episodes. Nothing is published before this check, so the other run is unharmed."""
+        others = [r for r in self.session.liveliness().get(self.keys.alive("orchestrator"), timeout=2.0) if r.ok]
+        if others:
+            raise RunError(f"another orchestrator is already driving run {self.run_id} on this bus (its liveliness "
+                           "token is there): wait until its run ends, or start the participants with another --run-id")
 
     def plant_exited(self) -> int | None:
         """The exit code of a plant started here that has exited; None while it runs (or if attached)."""

@@ -17,6 +17,7 @@ from bus_schemas import SCHEMA_VERSION, End, Ready, Reset, StepRecord, World
 from orchestrator.summary import ControllerConfig, Metrics, ResolvedConfig, Summary
 
 if TYPE_CHECKING:
+    from bus_schemas.scenario import Scenario
     from orchestrator.config import RunConfig
 
 DANGER_DISTANCE_M = 0.1  # time closer than this to an obstacle is reported
@@ -34,31 +35,30 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     because the plant was gone).
     """
     steps: dict[int, StepRecord] = {}
+    last: StepRecord | None = None  # the latest step record in log order
     end: End | None = None
-    reset: Reset | None = None
+    rejected_ends = 0
     ready: Ready | None = None
-    world: World | None = None
     messages = list(messages)
     first = next((m for m in messages if isinstance(m, (Reset, End))), None)
     if first is not None:  # one episode: leave out anything late from an earlier one
         messages = [m for m in messages if m.episode == first.episode]
+    config = next((m.config for m in messages if isinstance(m, World)), None) or next(
+        (m.scenario for m in messages if isinstance(m, Reset)), None)
     for msg in messages:
         if isinstance(msg, StepRecord):
             steps.setdefault(msg.k, msg)
+            last = msg
         elif isinstance(msg, End):
-            # the plant's end follows its step records 0..N in its own order; any other is not its
-            if end is None and steps and msg.k == max(steps) and len(steps) == msg.k + 1:
+            if end is None and end_contradiction(msg.k, msg.outcome, last, config) is None:
                 end = msg
-        elif isinstance(msg, Reset):
-            reset = reset or msg
+            else:
+                rejected_ends += 1
         elif isinstance(msg, Ready):
             ready = ready or msg
-        elif isinstance(msg, World):
-            world = world or msg
     if end is not None:
         steps = {k: r for k, r in steps.items() if k <= end.k}
     records = [steps[k] for k in sorted(steps)]
-    config = world.config if world is not None else reset.scenario if reset is not None else None
     dt = config.sim.control_dt_s if config else 0.0
     # the command for step k, as the plant applied it, is carried by its step record k + 1
     cmds = [(r.cmd_v_mps, r.cmd_w_radps, r.cmd_behaviour) for r in records if r.k > 0]
@@ -89,6 +89,7 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
         time_to_goal_s=sim_time if outcome == "reached" else None,
         collisions=collisions,
         rejected_messages=rejected,
+        rejected_ends=rejected_ends,
         min_clearance_m=min(clear) if clear else None,
         time_in_danger_s=sum(1 for c in clear[:-1] if c < DANGER_DISTANCE_M) * dt if clear else 0.0,
         cross_track_rms_m=_rms(d),
@@ -105,6 +106,29 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
         controller=ready.controller if ready else None,
         controller_params=ready.params if ready else None,
     )
+
+
+def end_contradiction(k: int, outcome: str, last: StepRecord | None, scenario: Scenario | None) -> str | None:
+    """Why an ``end`` cannot be the plant's, or None if it fits its step records.
+
+    The plant publishes its step record N, then (at once) its end at k = N; the outcome it names
+    must hold in that record: a collision, the goal within reach, the time limit. An end that
+    contradicts them was sent by someone else (it is left out and counted).
+    """
+    if last is None:
+        return "no step record comes before it"
+    if k != last.k:
+        return f"it ends at step {k}, but the plant's last step record is {last.k}"
+    if scenario is None:
+        return None
+    if outcome == "collision" and not last.collision:
+        return "it names a collision the last step record does not have"
+    goal = scenario.path.vertices[-1]
+    if outcome == "reached" and math.dist((last.x_m, last.y_m), goal) > scenario.sim.goal_radius_m + 1e-9:
+        return "it names the goal reached, but the last step record is outside the goal radius"
+    if outcome == "timeout" and last.t_s < scenario.sim.time_limit_s - 1e-9:
+        return "it names a timeout before the time limit"
+    return None
 
 
 def episode_summary(cfg: RunConfig, run_id: str, messages: Iterable[Any], override: tuple[str, str] | None,

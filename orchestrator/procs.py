@@ -8,6 +8,7 @@ Only processes started here are ever signalled, each by its own id.
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -59,6 +60,7 @@ class Children:
         for child in reversed(self.items):
             if child.proc.poll() is None:
                 child.proc.terminate()
+                child.proc.send_signal(signal.SIGCONT)  # a stopped (paused) child acts on the SIGTERM now
         for child in reversed(self.items):
             try:
                 child.proc.wait(timeout=grace_s)

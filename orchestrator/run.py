@@ -75,7 +75,7 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     dt = scenario.sim.control_dt_s
     progress = Progress(math.ceil(scenario.sim.time_limit_s / dt), quiet)
     follower = Follower(host.keys, cfg.episode, host.inbox, recorder, cfg.step_timeout_s, host.cancel,
-                        host.plant_exited, on_step=lambda k, b: progress.update(k, k * dt, b))
+                        host.plant_exited, on_step=lambda k, b: progress.update(k, k * dt, b), scenario=scenario)
     try:
         host.publish(Reset(run_id=host.run_id, episode=cfg.episode, k=0, seed=seed, scenario=scenario,
                            step_timeout_s=cfg.step_timeout_s))

@@ -22,6 +22,7 @@ class Metrics:
     time_to_goal_s: float | None  # only when reached
     collisions: int
     rejected_messages: int  # what the plant rejected in the episode and since the previous one
+    rejected_ends: int  # end messages that contradict the plant's step records (not the plant's), left out
     min_clearance_m: float | None
     time_in_danger_s: float
     cross_track_rms_m: float | None

@@ -40,6 +40,9 @@ from plant.errors import PlantError
 from plant.referee import judge
 from plant.world import World
 
+WAIT_CHUNK_S = 0.5  # the longest single wait on the inbox (a pause is measured against it)
+PAUSE_TOLERANCE_S = 0.25  # a wait that overran by more than this means the process itself was paused
+
 
 class Abort(PlantError):
     """The episode cannot go on; the message is the reason recorded in ``end``."""
@@ -217,47 +220,61 @@ class PlantNode:
         print(f"plant: episode {ep.reset.episode} ended at step {k}: {outcome} ({reason})", file=self.log)
 
     def _wait_for(self, ep: _Episode, k: int, cls: type, what: str, timeout: float | None = None):
-        """Block until the message of kind ``cls`` for (episode, k) arrives; Abort otherwise."""
-        reset = ep.reset
-        timeout = reset.step_timeout_s if timeout is None else timeout
+        """Block until the message of kind ``cls`` for (episode, k) arrives; Abort otherwise.
+
+        The wait counts only time this process was running: if it was paused (SIGSTOP, a suspended
+        machine), the deadline moves on by the pause, so the plant's own stall is never blamed on
+        the controller (the orchestrator names a plant that does not respond).
+        """
+        timeout = ep.reset.step_timeout_s if timeout is None else timeout
         deadline = time.monotonic() + timeout
         while True:
             if self.stopping.is_set() or orphaned(self.parent_pid):
                 raise Abort(f"plant was shut down at step {k}")
-            event = self.inbox.get(deadline - time.monotonic())
+            chunk = min(max(deadline - time.monotonic(), 0.0), WAIT_CHUNK_S)
+            asked_at = time.monotonic()
+            event = self.inbox.get(chunk)
+            stall = time.monotonic() - asked_at - chunk  # beyond what was asked: this process was not running
+            if stall > PAUSE_TOLERANCE_S:
+                deadline += stall
             if event is None:
                 if time.monotonic() >= deadline:
                     raise Abort(f"controller sent no {what} within the timeout of {timeout:g} s")
                 continue
-            if event.kind == "alive":
-                role = self._track_alive(event)
-                if role in ("controller", "orchestrator") and not event.present:
-                    raise Abort(f"{role} left the bus (liveliness token lost) while the plant waited for step {k}")
-                continue
-            if event.kind == "reset":
-                newer = self._own_reset(event)
-                if newer is None:
-                    ep.rejected += 1
-                    continue
-                ep.superseding = newer
-                raise Abort(f"superseded by a reset for episode {newer.episode} at step {k}")
-            if event.kind != cls.TYPE:
-                ep.rejected += 1  # a ready during the steps, or a command before ready
-                continue
-            try:
-                msg = decode(event.payload, expect=cls)
-            except SchemaError as err:
+            msg = self._take(ep, k, cls, event)
+            if msg is not None:
+                return msg
+
+    def _take(self, ep: _Episode, k: int, cls: type, event: Event):
+        """The awaited message in event, or None (counted if it was rejected); Abort on a departure or a reset."""
+        reset = ep.reset
+        if event.kind == "alive":
+            role = self._track_alive(event)
+            if role in ("controller", "orchestrator") and not event.present:
+                raise Abort(f"{role} left the bus (liveliness token lost) while the plant waited for step {k}")
+            return None
+        if event.kind == "reset":
+            newer = self._own_reset(event)
+            if newer is None:
                 ep.rejected += 1
-                print(f"plant: rejected a {event.kind} message at step {k}: {err}", file=self.log)
-                continue
-            if msg.run_id != self.keys.run_id or msg.episode != reset.episode or msg.k != k:
-                ep.rejected += 1
-                print(
-                    f"plant: rejected a {event.kind} for run {msg.run_id} episode {msg.episode} step {msg.k}"
-                    f" while waiting for episode {reset.episode} step {k}", file=self.log,
-                )
-                continue
-            return msg
+                return None
+            ep.superseding = newer
+            raise Abort(f"superseded by a reset for episode {newer.episode} at step {k}")
+        if event.kind != cls.TYPE:
+            ep.rejected += 1  # a ready during the steps, or a command before ready
+            return None
+        try:
+            msg = decode(event.payload, expect=cls)
+        except SchemaError as err:
+            ep.rejected += 1
+            print(f"plant: rejected a {event.kind} message at step {k}: {err}", file=self.log)
+            return None
+        if msg.run_id != self.keys.run_id or msg.episode != reset.episode or msg.k != k:
+            ep.rejected += 1
+            print(f"plant: rejected a {event.kind} for run {msg.run_id} episode {msg.episode} step {msg.k}"
+                  f" while waiting for episode {reset.episode} step {k}", file=self.log)
+            return None
+        return msg
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -6,10 +6,12 @@ import random
 import pytest
 
 from bus_schemas import Command, End, Observation, Ready, Reset, StepRecord, World
-from bus_schemas.scenario import PathSpec, Scenario
+from bus_schemas.scenario import PathSpec, Scenario, SimSpec
 from orchestrator.metrics import summarize
 
-SCENARIO = Scenario(path=PathSpec(vertices=((0.0, 0.0), (1.0, 0.0))))  # control_dt_s 0.1 s
+# control_dt_s 0.1 s; the robot ends 0.3 m short of the 1 m path's end, within the goal radius
+SCENARIO = Scenario(path=PathSpec(vertices=((0.0, 0.0), (1.0, 0.0))), sim=SimSpec(goal_radius_m=0.35))
+SHORT = Scenario(path=PathSpec(vertices=((0.0, 0.0), (1.0, 0.0))), sim=SimSpec(time_limit_s=0.2))
 
 
 def _step(k: int, d: float, applied: Command | None) -> StepRecord:
@@ -21,11 +23,12 @@ def _step(k: int, d: float, applied: Command | None) -> StepRecord:
     )
 
 
-def _episode(ds: list[float], behaviours: list[str], outcome: str = "reached") -> list:
+def _episode(ds: list[float], behaviours: list[str], outcome: str = "reached",
+             scenario: Scenario = SCENARIO) -> list:
     """An episode's messages in the plant's order, with each command right after its observation."""
     n = len(behaviours)
-    msgs = [Reset("m", 0, 0, 0, SCENARIO, 2.0), World("m", 0, 0, (-1.0, -1.0, 2.0, 1.0), (), (0.0, 0.0, 0.0),
-                                                       SCENARIO), Ready("m", 0, 0, "ctl", {"gain": 1.0})]
+    msgs = [Reset("m", 0, 0, 0, scenario, 2.0), World("m", 0, 0, (-1.0, -1.0, 2.0, 1.0), (), (0.0, 0.0, 0.0),
+                                                       scenario), Ready("m", 0, 0, "ctl", {"gain": 1.0})]
     applied = None
     for k, d in enumerate(ds):
         msgs.append(_step(k, d, applied))
@@ -75,18 +78,23 @@ def test_the_controllers_messages_do_not_change_the_metrics_in_any_order():
 
 
 def test_no_time_to_goal_unless_reached_and_late_messages_of_other_episodes_are_ignored():
-    msgs = _episode([0.0, 0.1, 0.2], ["track", "track"], outcome="timeout")
+    msgs = _episode([0.0, 0.1, 0.2], ["track", "track"], outcome="timeout", scenario=SHORT)
     stale = Command("m", 5, 1, 9.0, 9.0, "avoid")
     s = summarize([*msgs, stale])
     assert s.outcome == "timeout" and s.time_to_goal_s is None
     assert s.behaviour_steps == {"track": 2}
 
 
-def test_an_end_that_does_not_follow_the_plants_step_records_is_not_taken():
+def test_an_end_that_contradicts_the_plants_step_records_is_left_out_and_counted():
     msgs = _episode(DS, BEHAVIOURS)
-    forged = End("m", 0, 3, 0.3, "collision", "forged", 1, 0)
-    s = summarize([*msgs[:4], forged, *msgs[4:]])
-    assert s.outcome == "reached" and s.steps == 7
+    at = next(i for i, m in enumerate(msgs) if isinstance(m, StepRecord) and m.k == 3) + 1
+    forged = [End("m", 0, 3, 0.3, "collision", "no collision in step 3", 1, 0),  # the right step, no collision
+              End("m", 0, 2, 0.2, "aborted", "not the last step record", 0, 0),
+              End("m", 0, 3, 0.3, "reached", "3 is far from the goal", 0, 0),
+              End("m", 0, 3, 0.3, "timeout", "before the time limit", 0, 0)]
+    s = summarize([*msgs[:at], *forged, *msgs[at:]])
+    assert s.outcome == "reached" and s.steps == 7 and s.rejected_ends == 4
+    assert summarize(msgs).rejected_ends == 0
 
 
 def test_an_episode_without_an_end_takes_the_fallback_and_counts_the_steps_recorded():
