@@ -157,6 +157,12 @@ def _out_dir(path: Path) -> Path:
         raise CliError(f"--out {path} exists and is not a directory") from err
     except OSError as err:
         raise CliError(f"cannot create the output directory {path}: {err.strerror}") from err
+    probe = path / f".cosim-write-test-{os.getpid()}"
+    try:  # an existing directory may still refuse files (permissions, chattr +i, a read-only mount)
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise CliError(f"cannot write into the output directory {path}: {err.strerror}") from err
     return path
 
 

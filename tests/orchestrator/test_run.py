@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
+import subprocess
 import time
 from collections import Counter
 
@@ -316,9 +318,23 @@ def test_killed_plant_aborts_the_run_and_names_the_plant(tmp_path, procs):
 def test_unusable_output_directory_is_a_usage_error(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    done = cosim("run", "--out", str(blocker), "--quiet")
-    assert done.returncode == 2 and "exists and is not a directory" in done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1
+    cases = [(blocker, "exists and is not a directory"), (blocker / "below", "cannot create the output directory")]
+    frozen = tmp_path / "immutable"
+    frozen.mkdir()
+    immutable = shutil.which("chattr") and subprocess.run(["chattr", "+i", str(frozen)]).returncode == 0
+    if immutable:  # root can write anywhere, but not into an immutable directory
+        cases.append((frozen, "cannot write into the output directory"))
+    try:
+        for out, words in cases:
+            for command in (["run"], ["batch", "--seeds", "0"]):
+                done = cosim(*command, "--out", str(out), "--quiet")
+                assert done.returncode == 2 and words in done.stderr, (command, out, done.stderr)
+                assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+    finally:
+        if immutable:
+            subprocess.run(["chattr", "-i", str(frozen)], check=True)
+    if not immutable:
+        pytest.skip("chattr +i is not available here: the immutable-directory case was not run")
 
 
 def test_a_failing_controller_is_named_with_its_error(tmp_path):
