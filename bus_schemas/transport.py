@@ -19,6 +19,7 @@ from pathlib import Path
 from bus_schemas.errors import BusError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+CLIENT_OPEN_TIMEOUT_MS = 2000  # a zenoh handshake with the plant takes milliseconds, even over TLS
 
 
 class TransportError(BusError):
@@ -141,6 +142,10 @@ def make_config(role: str, options: BusOptions):
                 [DEFAULT_ENDPOINT] if role == "plant" else []))
         if options.connect or (connect_unset and role != "plant"):
             put("connect/endpoints", list(options.connect) or [DEFAULT_ENDPOINT])
+        if role != "plant" and unset("transport/unicast/open_timeout"):
+            # a client that lost its plant keeps reconnecting; a frozen plant's port still accepts the
+            # TCP connection, and closing the session waits for that handshake: keep it short
+            put("transport/unicast/open_timeout", CLIENT_OPEN_TIMEOUT_MS)
         for key, value in options.extra.items():
             conf.insert_json5(key, value)
     except Exception as err:

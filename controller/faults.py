@@ -15,17 +15,21 @@ from controller.base import Action, ControllerError, make
 
 
 class Delayed:
+    """Another controller (``inner``), answering ``delay_s`` late every ``every`` steps, and becoming
+    ready ``reset_delay_s`` late at the start of each episode."""
+
     def __init__(self, inner: str = "fnn_flc", delay_s: float = 0.02, every: int = 1,
-                 options: dict[str, Any] | None = None) -> None:
-        if delay_s < 0 or every < 1:
-            raise ControllerError("delay_s must be >= 0 and every >= 1")
+                 options: dict[str, Any] | None = None, reset_delay_s: float = 0.0) -> None:
+        if delay_s < 0 or every < 1 or reset_delay_s < 0:
+            raise ControllerError("delay_s and reset_delay_s must be >= 0 and every >= 1")
         self.inner = make(inner, options or {})
-        self.name, self.delay_s, self.every = inner, delay_s, every
+        self.name, self.delay_s, self.every, self.reset_delay_s = inner, delay_s, every, reset_delay_s
 
     def params(self) -> dict[str, Any]:
         return self.inner.params()  # the delay is not a parameter of the behaviour
 
     def reset(self, task: Task) -> None:
+        time.sleep(self.reset_delay_s)
         self.inner.reset(task)
 
     def act(self, obs: Observation) -> Action:

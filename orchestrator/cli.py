@@ -243,7 +243,7 @@ def _fmt(value, spec: str) -> str:
 def _one_line(s: Summary, out: Path) -> str:
     m = s.metrics
     return (
-        f"{m.outcome}: {s.scenario} / {s.controller} seed {s.seed}, {m.steps} steps, "
+        f"{m.outcome}: {s.scenario} / {s.controller or 'controller (no ready)'} seed {s.seed}, {m.steps} steps, "
         f"{m.sim_time_s:.1f} s sim, cross-track rms {_fmt(m.cross_track_rms_m, '.3f')} m, "
         f"min clearance {_fmt(m.min_clearance_m, '.2f')} m, {m.collisions} collisions"
         f" ({m.reason}) -> {out}"

@@ -161,12 +161,12 @@ class Follower:
             now = time.monotonic()
             if self.cancel.is_set():
                 return ("aborted", INTERRUPTED_REASON)
+            if now - last_heard > self._owed_within_s() + PLANT_GRACE_S:  # whatever else arrives meanwhile
+                return ("aborted", self._not_responding())
             if event is None:
                 code = self.plant_exited()
                 if code is not None:
                     return ("aborted", f"plant process exited with code {code} at step {log.last_plant[1]}")
-                if now - last_heard > self._owed_within_s() + PLANT_GRACE_S:
-                    return ("aborted", self._not_responding())
                 continue
             if event.kind == "alive":
                 if event.key == self.keys.alive("plant") and not event.present:

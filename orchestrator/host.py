@@ -28,6 +28,9 @@ def new_run_id() -> str:
     return f"r{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(3)}"
 
 
+SETTLE_S = 0.2  # the liveliness history is read until no token arrives for this long
+
+
 class Host:
     """A plant and a controller (started here, or attached to) and the orchestrator's session to them."""
 
@@ -127,9 +130,21 @@ class Host:
 
     def _refuse_a_second_orchestrator(self) -> None:
         """RunError if another orchestrator is on this run's bus: two would send resets for each other's
-        episodes. Nothing is published before this check, so the other run is unharmed."""
-        others = [r for r in self.session.liveliness().get(self.keys.alive("orchestrator"), timeout=2.0) if r.ok]
-        if others:
+        episodes. Nothing is published before this check, so the other run is unharmed.
+
+        Two witnesses, since neither alone is certain at once: the liveliness history (the router
+        sends every token in one batch, in no fixed order, so the batch is read to its end: until
+        ``SETTLE_S`` passes with no further token) and a liveliness query.
+        """
+        key = self.keys.alive("orchestrator")
+        seen = False
+        quiet_until = time.monotonic() + SETTLE_S
+        while time.monotonic() < quiet_until and not seen:
+            event = self.inbox.get(max(quiet_until - time.monotonic(), 0.0))
+            if event is not None and event.kind == "alive":
+                seen = seen or (event.key == key and event.present)
+                quiet_until = time.monotonic() + SETTLE_S
+        if seen or any(r.ok for r in self.session.liveliness().get(key, timeout=2.0)):
             raise RunError(f"another orchestrator is already driving run {self.run_id} on this bus (its liveliness "
                            "token is there): wait until its run ends, or start the participants with another --run-id")
 

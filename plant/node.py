@@ -114,8 +114,10 @@ class PlantNode:
             if event.kind == "alive":
                 self._track_alive(event)
                 continue
-            if event.kind != "reset":
-                continue  # stale ready or cmd from an ended episode
+            if event.kind != "reset":  # a late ready or cmd of an ended episode, or foreign traffic
+                self.rejected_idle += 1
+                print(f"plant: rejected a {event.kind} message between episodes", file=self.log)
+                continue
             reset = self._own_reset(event)
             if reset is None:
                 self.rejected_idle += 1

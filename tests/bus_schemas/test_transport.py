@@ -28,6 +28,7 @@ def test_defaults_when_nothing_is_named():
     client = make_config("controller", BusOptions())
     assert _get(client, "mode") == "client" and _get(client, "connect/endpoints") == [DEFAULT_ENDPOINT]
     assert _get(client, "listen/endpoints") == []
+    assert _get(client, "transport/unicast/open_timeout") == 2000  # closing never waits 10 s on a frozen plant
 
 
 def test_a_config_file_is_applied_as_written_and_flags_override_only_what_they_name(tmp_path):
