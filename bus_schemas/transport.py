@@ -19,6 +19,12 @@ from pathlib import Path
 from bus_schemas.errors import BusError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+# Every message of the protocol matters (one per step and kind, a lost one aborts the episode), so
+# publications on cosim/** block rather than drop when a link stalls. zenoh's default for a put,
+# congestion control "drop", lets a message sent while a link was down be overtaken by a later one on
+# another key, or lost, once the link is back (measured: 1 in 5 cut links; the plant's end of an
+# aborted episode reached the controller after the next run's task, which it then refused).
+BLOCK_ON_CONGESTION = [{"key_exprs": ["cosim/**"], "config": {"congestion_control": "block"}}]
 
 
 class TransportError(BusError):
@@ -104,8 +110,9 @@ def make_config(role: str, options: BusOptions):
     """Build the zenoh Config of a participant: ``plant`` listens (a router), the others connect (clients).
 
     A config file is applied as written. Where it is silent, the product's defaults fill in: the
-    role's mode, scouting off, the plant listening on ``DEFAULT_ENDPOINT`` and the clients
-    connecting to it (and listening nowhere). Flags override only what they name.
+    role's mode, scouting off, publications that block rather than drop (``BLOCK_ON_CONGESTION``),
+    the plant listening on ``DEFAULT_ENDPOINT`` and the clients connecting to it (and listening
+    nowhere). Flags override only what they name.
     """
     import zenoh
 
@@ -124,6 +131,8 @@ def make_config(role: str, options: BusOptions):
                 put(key, False)
         if unset("mode"):
             put("mode", "router" if role == "plant" else "client")
+        if unset("qos/publication"):
+            put("qos/publication", BLOCK_ON_CONGESTION)
         listen_unset, connect_unset = unset("listen/endpoints"), unset("connect/endpoints")
         if options.no_listen or options.listen or listen_unset:
             put("listen/endpoints", [] if options.no_listen else list(options.listen) or (
