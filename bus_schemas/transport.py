@@ -19,11 +19,12 @@ from pathlib import Path
 from bus_schemas.errors import BusError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-# Every message of the protocol matters (one per step and kind, a lost one aborts the episode), so
-# publications on cosim/** block rather than drop when a link stalls. zenoh's default for a put,
-# congestion control "drop", lets a message sent while a link was down be overtaken by a later one on
-# another key, or lost, once the link is back (measured: 1 in 5 cut links; the plant's end of an
-# aborted episode reached the controller after the next run's task, which it then refused).
+# Every message of the protocol matters (one per step and kind; a lost end leaves the controller
+# thinking the episode still runs, and it refuses the next run's task), so publications on cosim/**
+# block rather than drop when a link stalls. Measured across two namespaces with the link down for
+# 1 s: with zenoh's default for a put ("drop") the first message sent during the outage was lost in
+# 2 of 10 trials, with "block" in none of 12. Either way zenoh may deliver a message sent after the
+# link is back before one sent during the outage (5 of 10 with drop, 2 of 7 with block).
 BLOCK_ON_CONGESTION = [{"key_exprs": ["cosim/**"], "config": {"congestion_control": "block"}}]
 
 
