@@ -71,7 +71,7 @@ class TwoHosts:
         reason = unavailable_reason()
         if reason:
             raise NetnsUnavailable(reason)
-        for host, ns in self.ns.items():
+        for ns in self.ns.values():
             done = _run("ip", "netns", "add", ns)
             if done.returncode != 0:
                 raise NetnsUnavailable(f"ip netns add failed: {done.stderr.strip()}")
@@ -154,8 +154,8 @@ class TwoHosts:
         with open(self.log_dir / log, "ab") as out:
             proc = subprocess.Popen(
                 ["ip", "netns", "exec", self.ns[host], *head, *argv], stdout=out, stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL, cwd=REPO, env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(REPO)},
-                start_new_session=True,
+                stdin=subprocess.DEVNULL, cwd=REPO, start_new_session=True,
+                env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(REPO)},
             )
         self.procs.append(proc)
         return proc

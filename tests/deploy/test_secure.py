@@ -62,7 +62,8 @@ def test_a_client_without_a_certificate_of_the_recipes_ca_cannot_connect(certs, 
 
 
 class Receiver:
-    """What one session received on cosim/*/** (as the orchestrator subscribes): (run, kind, payload) of samples, and the tokens seen."""
+    """What one session received: (run, kind, payload) of its samples and the tokens it saw; on
+    cosim/*/** as the orchestrator subscribes, or one key per kind as the plant and the controller do."""
 
     def __init__(self, session, kinds=None) -> None:
         self.samples: list[tuple[str, str, bytes]] = []
