@@ -68,3 +68,12 @@ def test_a_hand_started_plant_listens_on_the_endpoint_its_file_names(tmp_path, p
                                                       history=True)
         wait_for(lambda: seen, 20, "the plant's liveliness token through the file's endpoint")
         sub.undeclare()
+
+
+def test_publications_block_rather_than_drop_unless_a_file_says_otherwise(tmp_path):
+    assert _get(make_config("plant", BusOptions()), "qos/publication")[0]["config"]["congestion_control"] == "block"
+    assert _get(make_config("controller", BusOptions()), "qos/publication")[0]["key_exprs"] == ["cosim/**"]
+    own = [{"key_exprs": ["cosim/**"], "config": {"congestion_control": "drop"}}]
+    conf_file = _file(tmp_path, json.dumps({"qos": {"publication": own}}))
+    assert _get(make_config("plant", BusOptions(config_file=conf_file)), "qos/publication")[0]["config"][
+        "congestion_control"] == "drop"
