@@ -20,6 +20,13 @@ from bus_schemas.errors import BusError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 CLIENT_OPEN_TIMEOUT_MS = 2000  # a zenoh handshake with the plant takes milliseconds, even over TLS
+# Every message of the protocol matters (one per step and kind; a lost end leaves the controller
+# thinking the episode still runs, and it refuses the next run's task), so publications on cosim/**
+# block rather than drop when a link stalls. Measured across two namespaces with the link down for
+# 1 s: with zenoh's default for a put ("drop") the first message sent during the outage was lost in
+# 2 of 10 trials, with "block" in none of 12. Either way zenoh may deliver a message sent after the
+# link is back before one sent during the outage (5 of 10 with drop, 2 of 7 with block).
+BLOCK_ON_CONGESTION = [{"key_exprs": ["cosim/**"], "config": {"congestion_control": "block"}}]
 
 
 class TransportError(BusError):
@@ -116,8 +123,9 @@ def make_config(role: str, options: BusOptions):
     """Build the zenoh Config of a participant: ``plant`` listens (a router), the others connect (clients).
 
     A config file is applied as written. Where it is silent, the product's defaults fill in: the
-    role's mode, scouting off, the plant listening on ``DEFAULT_ENDPOINT`` and the clients
-    connecting to it (and listening nowhere). Flags override only what they name.
+    role's mode, scouting off, publications that block rather than drop (``BLOCK_ON_CONGESTION``),
+    the plant listening on ``DEFAULT_ENDPOINT`` and the clients connecting to it (and listening
+    nowhere). Flags override only what they name.
     """
     import zenoh
 
@@ -136,6 +144,8 @@ def make_config(role: str, options: BusOptions):
                 put(key, False)
         if unset("mode"):
             put("mode", "router" if role == "plant" else "client")
+        if unset("qos/publication"):
+            put("qos/publication", BLOCK_ON_CONGESTION)
         listen_unset, connect_unset = unset("listen/endpoints"), unset("connect/endpoints")
         if options.no_listen or options.listen or listen_unset:
             put("listen/endpoints", [] if options.no_listen else list(options.listen) or (

@@ -12,7 +12,19 @@ import json
 import sys
 import threading
 
-from bus_schemas import Command, End, Keys, Observation, Ready, SchemaError, Task, decode, encode, validate_run_id
+from bus_schemas import (
+    Command,
+    End,
+    Keys,
+    Observation,
+    Ready,
+    Reset,
+    SchemaError,
+    Task,
+    decode,
+    encode,
+    validate_run_id,
+)
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
 from controller.base import REGISTRY, Controller, ControllerError, make
@@ -34,10 +46,12 @@ class ControllerNode:
         k = self.keys
         self.pub_cmd = session.declare_publisher(k.msg("cmd"))
         self.pub_ready = session.declare_publisher(k.msg("ready"))
-        self.running = False  # between a task and the end of its episode
+        self.running = False  # between a task and the end of its episode (or a reset, or the plant gone)
         self.subs = [
-            session.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in ("task", "obs", "end")
+            session.declare_subscriber(k.msg(kind), self.inbox.on_sample)
+            for kind in ("task", "obs", "end", "reset")
         ]
+        self.subs.append(session.liveliness().declare_subscriber(k.alive("plant"), self.inbox.on_alive))
         # the token goes last: whoever sees it may rely on the subscriptions above
         self.token = session.liveliness().declare_token(k.alive("controller"))
 
@@ -57,7 +71,14 @@ class ControllerNode:
         print(f"controller: rejected {why}", file=self.log)
 
     def serve(self) -> None:
-        expect = {"task": Task, "obs": Observation, "end": End}
+        """Answer tasks and observations until stopped.
+
+        An episode runs from its task to its end. A reset of the run, or the plant leaving the bus,
+        also ends it here: the end may be lost with a cut link, or overtaken by the next run's task
+        (every run started with --attach numbers its episode 0), which is then a new episode, not a
+        second task for the running one.
+        """
+        expect = {"task": Task, "obs": Observation, "end": End, "reset": Reset}
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
             if orphaned(self.parent_pid):
@@ -65,6 +86,9 @@ class ControllerNode:
             if event is None:
                 continue
             kind = event.kind
+            if kind == "alive":
+                self.running = self.running and event.present
+                continue
             try:
                 msg = decode(event.payload, expect=expect[kind])
             except SchemaError as err:
@@ -76,6 +100,9 @@ class ControllerNode:
             if kind == "end":
                 if msg.episode == self.episode:
                     self.running = False
+                continue
+            if kind == "reset":
+                self.running = False  # a new episode starts: its task comes next
                 continue
             if kind == "task":
                 if self.running and msg.episode == self.episode:
