@@ -97,16 +97,18 @@ class ControllerNode:
             if msg.run_id != self.keys.run_id:
                 self._reject(f"a {kind} for run {msg.run_id}")
                 continue
-            if kind == "end":
-                if msg.episode == self.episode:
+            if kind == "end":  # the plant's end comes after observation k - 1 (or k, aborted while waiting)
+                if msg.episode == self.episode and msg.k in (self.next_k, self.next_k - 1):
                     self.running = False
+                elif msg.episode == self.episode:
+                    self._reject(f"an end at step {msg.k} for episode {msg.episode}, at step {self.next_k}")
                 continue
             if kind == "reset":
                 self.running = False  # a new episode starts: its task comes next
                 continue
             if kind == "task":
-                if self.running and msg.episode == self.episode:
-                    self._reject(f"a second task for episode {msg.episode}, which is running")
+                if self.running:  # a genuine task follows an end or a reset (or the plant's return)
+                    self._reject(f"a task for episode {msg.episode} while episode {self.episode} is running")
                     continue
                 self.running = True
                 self.controller.reset(msg)

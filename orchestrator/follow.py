@@ -105,6 +105,8 @@ class EpisodeLog:
             step = decode(payload, expect=StepRecord)
         except SchemaError:
             return  # logged as sent; not the plant's
+        if step.k != (self.last_step.k + 1 if self.last_step else 0):
+            return  # the plant's step records come in order: logged, not taken
         if step.k > 0:
             self.applied.setdefault(step.k - 1, (step.cmd_v_mps, step.cmd_w_radps, step.cmd_behaviour))
         self.last_step = step

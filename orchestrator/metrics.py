@@ -46,8 +46,8 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     config = next((m.config for m in messages if isinstance(m, World)), None) or next(
         (m.scenario for m in messages if isinstance(m, Reset)), None)
     for msg in messages:
-        if isinstance(msg, StepRecord):
-            steps.setdefault(msg.k, msg)
+        if isinstance(msg, StepRecord) and msg.k == (last.k + 1 if last else 0):  # the plant's come in order
+            steps[msg.k] = msg
             last = msg
         elif isinstance(msg, End):
             if end is None and end_contradiction(msg.k, msg.outcome, last, config) is None:
@@ -111,12 +111,13 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
 def end_contradiction(k: int, outcome: str, last: StepRecord | None, scenario: Scenario | None) -> str | None:
     """Why an ``end`` cannot be the plant's, or None if it fits its step records.
 
-    The plant publishes its step record N, then (at once) its end at k = N; the outcome it names
+    The plant publishes its step records k = 0, 1, ... in order, its end at once after record N, with
+    k = N (or at k = 0 with no record, aborted, when it could not build the world); the outcome it names
     must hold in that record: a collision, the goal within reach, the time limit. An end that
     contradicts them was sent by someone else (it is left out and counted).
     """
-    if last is None:
-        return "no step record comes before it"
+    if last is None:  # the plant ends an episode whose world it could not build before any step
+        return None if (k, outcome) == (0, "aborted") else "no step record comes before it"
     if k != last.k:
         return f"it ends at step {k}, but the plant's last step record is {last.k}"
     if scenario is None:

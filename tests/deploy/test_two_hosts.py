@@ -110,5 +110,5 @@ def _next_run_that_works(hosts, local: str, tmp_path: Path) -> Path:
     (or on the plant leaving the bus), even when the cut episode's end was lost or overtaken."""
     out = tmp_path / "after"
     assert attach(hosts, local, out).wait(timeout=60) == 0, (tmp_path / f"{out.name}.log").read_text()
-    assert "rejected a second task" not in (tmp_path / "controller.log").read_text()
+    assert "rejected a task for episode" not in (tmp_path / "controller.log").read_text()
     return out
