@@ -35,7 +35,15 @@ from bus_schemas import World as WorldMsg
 from bus_schemas.geometry import wrap_angle
 from bus_schemas.inbox import Event, Inbox
 from bus_schemas.scenario import Scenario, ScenarioError
-from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
+from bus_schemas.transport import (
+    BusOptions,
+    add_bus_flags,
+    add_participant_flags,
+    bus_options,
+    endpoints,
+    orphaned,
+    serve_node,
+)
 from plant.errors import PlantError
 from plant.referee import judge
 from plant.world import World
@@ -300,7 +308,7 @@ def main(argv: list[str] | None = None) -> int:
 def serve(run_id: str, options: BusOptions, once: bool = False, parent_pid: int | None = None) -> int:
     def build(session) -> PlantNode:
         node = PlantNode(session, run_id, once=once, parent_pid=parent_pid)
-        print(f"plant: serving run {run_id}", file=sys.stderr, flush=True)
+        print(f"plant: serving run {run_id} on {', '.join(endpoints('plant', options))}", file=sys.stderr, flush=True)
         return node
 
     return serve_node("cosim-plant", "plant", options, build)

@@ -78,3 +78,18 @@ def test_publications_block_rather_than_drop_unless_a_file_says_otherwise(tmp_pa
     conf_file = _file(tmp_path, json.dumps({"qos": {"publication": own}}))
     assert _get(make_config("plant", BusOptions(config_file=conf_file)), "qos/publication")[0]["config"][
         "congestion_control"] == "drop"
+
+
+@pytest.mark.slow
+def test_cosim_run_spawns_on_the_endpoint_its_config_file_names(tmp_path):
+    from tests.helpers import cosim, read_summary
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    conf_file = _file(tmp_path, json.dumps({"listen": {"endpoints": [endpoint]},
+                                            "transport": {"link": {"tx": {"lease": 4000}}}}))
+    done = cosim("run", "--scenario", "straight", "--zenoh-config", conf_file, "--out", str(tmp_path / "o"), "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert read_summary(tmp_path / "o")["outcome"] == "reached"
+    # the plant was started without --listen and served on the file's endpoint; the controller connected to it
+    assert f"plant: serving run {read_summary(tmp_path / 'o')['run_id']} on {endpoint}" in (
+        tmp_path / "o" / "plant.log").read_text()
