@@ -47,9 +47,14 @@ def resample(vertices: tuple[tuple[float, float], ...], spacing_m: float) -> np.
 
 
 def resampled_count(vertices: tuple[tuple[float, float], ...], spacing_m: float) -> int:
-    """How many points :func:`resample` makes, without making them."""
-    return 1 + sum(max(1, math.ceil(math.dist(a, b) / spacing_m - 1e-9))
-                   for a, b in zip(vertices[:-1], vertices[1:], strict=True))
+    """How many points :func:`resample` makes, without making them (any count beyond 10**12, or one
+    too large to compute, reads 10**12)."""
+    cap = 10**12
+    total = 1
+    for a, b in zip(vertices[:-1], vertices[1:], strict=True):
+        parts = math.dist(a, b) / spacing_m - 1e-9
+        total += max(1, math.ceil(parts)) if math.isfinite(parts) and parts < cap else cap
+    return min(total, cap)
 
 
 def arc_lengths(points: np.ndarray) -> np.ndarray:

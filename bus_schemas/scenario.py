@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from bus_schemas.errors import ScenarioError, SchemaError
-from bus_schemas.limits import MAX_CONTROL_DT_S, MAX_RAYS
+from bus_schemas.limits import MAX_CONTROL_DT_S, MAX_RAYS, MAX_TIME_LIMIT_S
 from bus_schemas.scenario_rules import CROSS_TABLE_CHECKS
 from bus_schemas.spec import Problem, build, plain, spec
 
@@ -31,7 +31,7 @@ DYNAMICS = ("kinematic", "wheeled")
 # static obstacle shapes (plant/obstacles.py builds each): how many numbers its size has, and their names
 SHAPE_SIZES = {"box": ("size_x_m", "size_y_m"), "cylinder": ("radius_m",)}
 SHAPES = tuple(SHAPE_SIZES)
-MOVING_MODES = ("straight", "wander", "waypoints", "cross_path")  # how a mover moves (plant/obstacles.py)
+MOVING_MODES = ("straight", "wander", "waypoints", "cross_path")  # how a mover moves (plant/movers.py)
 RANDOM_MOVING_MODES = ("straight", "wander")
 SIDES = ("left", "right")
 NO_PROBLEMS: tuple[Problem, ...] = ()
@@ -113,7 +113,7 @@ class SensorSpec(Table):
 class SimSpec(Table):
     control_dt_s: float = spec(0.1, gt=0.0, le=MAX_CONTROL_DT_S)  # one lock-step
     physics_hz: float = spec(240.0, gt=0.0)
-    time_limit_s: float = spec(120.0, gt=0.0)
+    time_limit_s: float = spec(120.0, gt=0.0, le=MAX_TIME_LIMIT_S)
     goal_radius_m: float = spec(0.25, gt=0.0)
     end_on_collision: bool = spec(True)
 
@@ -159,7 +159,7 @@ class RandomStatic(Table):
 
 @dataclass(frozen=True)
 class MovingObstacle(Table):
-    """A moving cylinder; ``mode`` says how it moves (plant/obstacles.py)."""
+    """A moving cylinder; ``mode`` says how it moves (plant/movers.py)."""
 
     mode: str = spec("straight", choices=MOVING_MODES)
     x: float = spec(0.0)  # start [m] (straight, wander)

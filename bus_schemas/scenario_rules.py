@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bus_schemas import geometry
-from bus_schemas.limits import MAX_OBSTACLES, MAX_PATH_POINTS
+from bus_schemas.limits import MAX_OBSTACLES, MAX_PATH_POINTS, MAX_SUBSTEPS
 from bus_schemas.spec import Problem
 
 if TYPE_CHECKING:
@@ -34,7 +34,9 @@ def _protocol_limits(sc: Scenario) -> Iterator[Problem]:
 
 def _whole_substeps(sc: Scenario) -> Iterator[Problem]:
     sub = sc.sim.control_dt_s * sc.sim.physics_hz
-    if abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
+    if not sub <= MAX_SUBSTEPS:
+        yield "sim.physics_hz", f"makes {sub:g} physics substeps per control step, more than {MAX_SUBSTEPS}"
+    elif abs(sub - round(sub)) > 1e-6 or round(sub) < 1:
         yield "sim.control_dt_s", f"times sim.physics_hz must be a whole number of substeps, got {sub:g}"
 
 

@@ -279,10 +279,15 @@ def fields_of(cls: type, data: Mapping[str, Any], prefix: str = "") -> dict[str,
 
 
 def check_problems(obj: Any, prefix: str = "") -> Any:
-    """obj, or the first of its cross-field problems as a SchemaError."""
+    """obj, or the first of its cross-field problems as a SchemaError (also when a rule cannot even
+    compute with the values: numbers too large or too small)."""
     method = getattr(obj, "problems", None)
-    for key, text in method() if method is not None else ():
-        raise _policy(type(obj)).fail(prefix + key, text)
+    try:
+        for key, text in method() if method is not None else ():
+            raise _policy(type(obj)).fail(prefix + key, text)
+    except ArithmeticError as err:
+        where = prefix.rstrip(".") or "top level"
+        raise _policy(type(obj)).fail(where, f"holds numbers too large or too small to check ({err})") from err
     return obj
 
 

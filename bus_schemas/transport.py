@@ -116,6 +116,8 @@ def file_endpoints(config_file: str | None, kind: str) -> tuple[str, ...]:
     if conf.get_json(key) == default.get_json(key):
         return ()
     value = json.loads(conf.get_json(key))
+    if isinstance(value, dict):  # zenoh's per-mode form, {"router": [...], "peer": [...]}: the plant's
+        value = value.get("router", [])
     return tuple(value) if isinstance(value, list) else ()
 
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
+import shutil
 import signal
 import sys
 import time
@@ -24,6 +26,7 @@ if TYPE_CHECKING:
     from orchestrator.summary import Summary
 
 DYNAMICS = ("kinematic", "wheeled")
+BATCH_EPISODE_DIR = re.compile(r"^\d{4}_")  # batch.Episode.label
 RUN_FILES = ("run.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
 
 
@@ -166,21 +169,31 @@ def _out_dir(path: Path) -> Path:
     return path
 
 
+def _earlier_output(path: Path, what: str) -> list[Path]:
+    """What an earlier run (its files) or batch (batch.json, its episode directories, hosts/) left in path."""
+    if what == "batch":
+        return [p for p in path.iterdir() if p.name in ("batch.json", "hosts") or BATCH_EPISODE_DIR.match(p.name)]
+    return [path / name for name in RUN_FILES] + list(path.glob(".summary.json.*.tmp"))
+
+
 def _fresh_dir(path: Path, force: bool, what: str) -> Path:
     """The output directory of a run or batch: never one that holds an earlier result, unless forced.
 
-    With ``force`` the files an earlier run wrote there are removed first (nothing else is touched),
-    so the directory holds this run's files only.
+    With ``force`` what an earlier run or batch wrote there is removed first (nothing else is
+    touched), so the directory holds this one's results only.
     """
     if path.is_dir() and any(path.iterdir()):
         if not force:
             raise CliError(f"{path} is not empty (an earlier {what}?): pass --force to write into it anyway, "
                            "or choose another --out")
-        for name in RUN_FILES:
+        for old in _earlier_output(path, what):
             try:
-                (path / name).unlink(missing_ok=True)
+                if old.is_dir():
+                    shutil.rmtree(old)
+                else:
+                    old.unlink(missing_ok=True)
             except OSError as err:
-                raise CliError(f"cannot replace {path / name}: {err.strerror}") from err
+                raise CliError(f"cannot replace {old}: {err.strerror}") from err
     return _out_dir(path)
 
 

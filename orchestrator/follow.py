@@ -65,46 +65,47 @@ class EpisodeLog:
     cmds_logged: set[tuple] = field(default_factory=set)  # (k, v, w, behaviour) of the logged commands
     ready: bool = False
     ended: bool = False
-    dropped: int = 0  # messages of other episodes, kept out of this log
     last_step: StepRecord | None = None  # the plant's latest step record
     last_plant: tuple[str, int] = ("reset", 0)  # (kind, k) of the plant's latest message of this episode
 
     def take(self, event: Event) -> str | None:
-        """Log event if it belongs here; returns its kind if it is this episode's message, else None."""
+        """Log event if it belongs here; returns its kind if it is a valid message of this episode.
+
+        Routing reads the payload without validation (an undecodable payload that names no episode
+        is logged as evidence); what the follower learns from a message, it learns only from one
+        that decodes (every field valid, this build's schema version).
+        """
         raw = peek(event.payload)
         if raw is not None and "run_id" in raw and "episode" in raw:
             if raw.get("run_id") != self.run_id or raw.get("episode") != self.episode:
-                self.dropped += 1
-                return None
+                return None  # another episode's: never in this log
         self.recorder.write(event.key, event.payload, event.wall_ns)
         self.payloads.append(event.payload)
-        if raw is None or raw.get("type") != event.kind:
+        try:
+            msg = decode(event.payload)
+        except SchemaError:
+            return None  # logged as sent; the receivers reject it
+        if msg.TYPE != event.kind or msg.run_id != self.run_id or msg.episode != self.episode:
             return None
-        k = raw.get("k")
-        if type(k) is not int:
-            return None
-        kind = event.kind
+        self._learn(msg)
+        return msg.TYPE
+
+    def _learn(self, msg) -> None:
+        kind = msg.TYPE
         if kind in ("world", "task", "obs"):
-            self.last_plant = (kind, k)
+            self.last_plant = (kind, msg.k)
         if kind == "obs":
-            self.obs_seen.add(k)
+            self.obs_seen.add(msg.k)
         elif kind == "step":
-            self._take_step(event.payload)
+            self._take_step(msg)
         elif kind == "cmd":
-            self.cmds_logged.add((k, raw.get("v_mps"), raw.get("w_radps"), raw.get("behaviour")))
+            self.cmds_logged.add((msg.k, msg.v_mps, msg.w_radps, msg.behaviour))
         elif kind == "ready":
             self.ready = True
         elif kind == "end" and not self.ended:
-            outcome = raw.get("outcome")
-            fits = isinstance(outcome, str) and end_contradiction(k, outcome, self.last_step, self.scenario) is None
-            self.ended = fits
-        return kind
+            self.ended = end_contradiction(msg.k, msg.outcome, self.last_step, self.scenario) is None
 
-    def _take_step(self, payload: bytes) -> None:
-        try:
-            step = decode(payload, expect=StepRecord)
-        except SchemaError:
-            return  # logged as sent; not the plant's
+    def _take_step(self, step: StepRecord) -> None:
         if step.k != (self.last_step.k + 1 if self.last_step else 0):
             return  # the plant's step records come in order: logged, not taken
         if step.k > 0:
@@ -144,9 +145,13 @@ class Follower:
 
     def _not_responding(self) -> str:
         kind, k = self.log.last_plant
-        after = "the reset" if kind == "reset" else f"its {kind} message for step {k}"
-        return (f"plant sent nothing for {self._owed_within_s() + PLANT_GRACE_S:g} s after {after}, though it "
-                f"waits at most {self._owed_within_s():g} s: the plant is not responding (paused or gone) at step {k}")
+        owed = self._owed_within_s()
+        if kind == "reset":
+            after, why = "the reset", f"it builds a world and waits for ready in at most {owed:g} s"
+        else:
+            after, why = f"its {kind} message for step {k}", f"it waits at most {owed:g} s"
+        return (f"plant sent nothing for {owed + PLANT_GRACE_S:g} s after {after}, though {why}: "
+                f"the plant is not responding (paused or gone) at step {k}")
 
     def run(self) -> Outcome | None:
         """Follow the episode; None if the plant ended it, else the (outcome, reason) it ended with."""
@@ -161,28 +166,35 @@ class Follower:
             event = self.inbox.get(0.1)
             log.recorder.flush_if_due()
             now = time.monotonic()
-            if self.cancel.is_set():
-                return ("aborted", INTERRUPTED_REASON)
-            if now - last_heard > self._owed_within_s() + PLANT_GRACE_S:  # whatever else arrives meanwhile
-                return ("aborted", self._not_responding())
-            if event is None:
-                code = self.plant_exited()
-                if code is not None:
-                    return ("aborted", f"plant process exited with code {code} at step {log.last_plant[1]}")
-                continue
-            if event.kind == "alive":
-                if event.key == self.keys.alive("plant") and not event.present:
-                    self._until_complete(time.monotonic() + 0.2)  # what the plant sent before it left
-                    if log.ended:
-                        return None
-                    return ("aborted", f"plant left the bus (liveliness token lost) at step {log.last_plant[1]}")
-                continue
-            before = log.last_plant
-            kind = log.take(event)
-            if log.last_plant != before or log.ended:
-                last_heard = now
-            if kind == "step" and self.on_step is not None and log.last_step is not None:
-                self.on_step(log.last_step.k, log.last_step.cmd_behaviour)
+            if event is not None and event.kind != "alive":  # logged before anything is decided
+                before = log.last_plant
+                kind = log.take(event)
+                if log.last_plant != before or log.ended:
+                    last_heard = now
+                if kind == "step" and self.on_step is not None and log.last_step is not None:
+                    self.on_step(log.last_step.k, log.last_step.cmd_behaviour)
+            verdict = self._verdict(event, now - last_heard)
+            if verdict is not None:
+                return verdict
+        return None
+
+    def _verdict(self, event: Event | None, silent_s: float) -> Outcome | None:
+        """The orchestrator's own end of the episode, if it must end it now."""
+        log = self.log
+        if log.ended:
+            return None
+        if self.cancel.is_set():
+            return ("aborted", INTERRUPTED_REASON)
+        if silent_s > self._owed_within_s() + PLANT_GRACE_S:  # whatever else arrives meanwhile
+            return ("aborted", self._not_responding())
+        if event is None:
+            code = self.plant_exited()
+            if code is not None:
+                return ("aborted", f"plant process exited with code {code} at step {log.last_plant[1]}")
+        elif event.kind == "alive" and event.key == self.keys.alive("plant") and not event.present:
+            self._until_complete(time.monotonic() + 0.2)  # what the plant sent before it left
+            if not log.ended:
+                return ("aborted", f"plant left the bus (liveliness token lost) at step {log.last_plant[1]}")
         return None
 
     def _until_complete(self, deadline: float) -> None:
@@ -191,9 +203,7 @@ class Follower:
         while True:
             waiting = not log.ended or bool(log.missing())
             event = self.inbox.get(max(deadline - time.monotonic(), 0.0) if waiting else 0.0)
-            if event is None:
-                if not waiting or time.monotonic() >= deadline:
-                    return
-                continue
-            if event.kind != "alive":
+            if event is not None and event.kind != "alive":
                 log.take(event)
+            if (event is None and not waiting) or time.monotonic() >= deadline:
+                return  # complete, or out of time (also under a flood that never empties the inbox)

@@ -3,6 +3,7 @@ summary recomputed from it."""
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -33,13 +34,25 @@ class LoadedLog:
     undecodable: int
     complete: bool
     problem: str  # why the log is not complete ("" when it is)
+    verdict: tuple[str, str] | None  # (outcome, reason) the orchestrator recorded, if it wrote them
 
 
 def load_log(path: Path) -> LoadedLog:
     log = read_log(path)
     channels = Counter(topic for topic, _payload, _t in log.messages)
     messages = decode_all(payload for _topic, payload, _t in log.messages)
-    return LoadedLog(channels, messages, len(log.messages) - len(messages), log.complete, log.problem)
+    return LoadedLog(channels, messages, len(log.messages) - len(messages), log.complete, log.problem,
+                     _verdict(log.metadata.get("summary")))
+
+
+def _verdict(metadata: dict[str, str] | None) -> tuple[str, str] | None:
+    """The outcome and reason in the log's ``summary`` metadata: the orchestrator's own verdict on an
+    episode the plant did not end (it ended it itself: the plant gone, Ctrl-C)."""
+    try:
+        outcome, reason = json.loads(metadata["outcome"]), json.loads(metadata["reason"])
+    except (TypeError, KeyError, ValueError):
+        return None
+    return (outcome, reason) if isinstance(outcome, str) and isinstance(reason, str) else None
 
 
 def episode_problems(messages: list[Any]) -> list[str]:
@@ -108,6 +121,6 @@ def inspect_log(path: Path) -> LogReport:
         problem=log.problem,
         last_step=last,
         episode_problems=episode_problems(log.messages),
-        summary=summarize(log.messages, fallback_outcome=None if log.complete else (
+        summary=summarize(log.messages, fallback_outcome=log.verdict if log.complete else (
             "aborted", f"the log was cut short after step {'-' if last is None else last}")),
     )

@@ -247,13 +247,11 @@ class PlantNode:
             stall = time.monotonic() - asked_at - chunk  # beyond what was asked: this process was not running
             if stall > PAUSE_TOLERANCE_S:
                 deadline += stall
-            if event is None:
-                if time.monotonic() >= deadline:
-                    raise Abort(f"controller sent no {what} within the timeout of {timeout:g} s")
-                continue
-            msg = self._take(ep, k, cls, event)
+            msg = self._take(ep, k, cls, event) if event is not None else None
             if msg is not None:
                 return msg
+            if time.monotonic() >= deadline:  # checked whatever else arrives: a flood never postpones it
+                raise Abort(f"controller sent no {what} within the timeout of {timeout:g} s")
 
     def _take(self, ep: _Episode, k: int, cls: type, event: Event):
         """The awaited message in event, or None (counted if it was rejected); Abort on a departure or a reset."""

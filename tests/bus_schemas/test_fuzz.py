@@ -139,3 +139,41 @@ def test_mutated_fields_are_refused_or_valid(msg, data):
     else:
         raw[data.draw(st.text(min_size=1, max_size=6))] = data.draw(MUTANT_VALUES)
     _decodes_cleanly_or_refuses(msgpack.packb(raw, use_bin_type=True))
+
+
+def _numeric_keys(data, prefix=()):
+    """Paths to every number in a plain scenario map."""
+    if isinstance(data, dict):
+        for key, value in data.items():
+            yield from _numeric_keys(value, (*prefix, key))
+    elif isinstance(data, list):
+        for i, value in enumerate(data):
+            yield from _numeric_keys(value, (*prefix, i))
+    elif isinstance(data, (int, float)) and not isinstance(data, bool):
+        yield prefix
+
+
+EXTREMES = st.sampled_from([0.0, -0.0, 1e-310, -1e-310, 1e308, -1e308, 1e15, -1e15, 10**18, -(10**18), 1.5, -1.0])
+
+
+@SETTINGS
+@given(st.sampled_from(SCENARIOS), st.data())
+def test_a_scenario_with_extreme_numbers_is_refused_with_one_line_or_valid(scenario, data):
+    """Any number anywhere: a ScenarioError naming a key, or a scenario valid by every rule; never
+    another exception (an overflow in a rule, say)."""
+    from bus_schemas.scenario import ScenarioError
+
+    plain = scenario.to_dict()
+    paths = list(_numeric_keys(plain))
+    for _ in range(data.draw(st.integers(1, 3))):
+        *head, last = data.draw(st.sampled_from(paths))
+        target = plain
+        for part in head:
+            target = target[part]
+        target[last] = data.draw(EXTREMES)
+    try:
+        again = Scenario.from_dict(plain, source="fuzz")
+    except ScenarioError as err:
+        assert str(err).startswith("fuzz: key '") and "\n" not in str(err)
+        return
+    assert Scenario.from_dict(again.to_dict()) == again

@@ -53,6 +53,8 @@ def _aborted(run, out, words: list[str], started: float, limit_s: float) -> dict
     assert elapsed < limit_s, f"cosim run ended {elapsed:.1f} s after the fault"
     steps = _steps_in_log(out)
     assert steps == list(range(len(steps))) and steps, "every step before the fault is in the log"
+    shown = cosim("inspect", "--json", str(out))  # the orchestrator's own verdict is in the log too
+    assert json.loads(shown.stdout)["reason"] == summary["reason"]
     assert f"step {steps[-1]}" in summary["reason"] or f"step {steps[-1] + 1}" in summary["reason"]
     return summary
 
@@ -194,16 +196,17 @@ def test_a_second_orchestrator_on_a_run_under_way_is_refused_and_the_first_is_un
     _plant(procs, "twice", endpoint)
     _controller(procs, "twice", endpoint)
     first = tmp_path / "first"
-    run = _run(procs, "twice", endpoint, first, "--scenario", "straight")
+    run = _run(procs, "twice", endpoint, first, "--scenario", "fig4_static")  # about 8 s of steps
     wait_for_step(first, 20)
     second = cosim("run", "--attach", "--run-id", "twice", "--connect", endpoint, "--scenario", "straight",
                    "--out", str(tmp_path / "second"), "--quiet")
+    assert run.poll() is None, "the first run was still under way when the second was refused"
     assert second.returncode == 1
     assert "another orchestrator is already driving run twice" in second.stderr
     assert len(second.stderr.strip().splitlines()) == 1 and "Traceback" not in second.stderr
     assert run.wait(timeout=60) == 0
     summary = read_summary(first)
-    assert summary["outcome"] == "reached" and summary["rejected_messages"] == 0
+    assert summary["outcome"] == "reached" and summary["rejected_messages"] == 0 and summary["log_complete"]
     messages = decode_all(p for _t, p, _l in read_log(first / "run.mcap").messages)
     assert episode_problems(messages) == []
     assert {decode(p).episode for t, p, _l in read_log(first / "run.mcap").messages if t.endswith("/obs")} == {0}

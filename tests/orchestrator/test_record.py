@@ -120,3 +120,15 @@ def test_an_earlier_run_is_never_silently_overwritten(tmp_path):
     reused = cosim("run", "--scenario", "straight", "--run-id", "same", "--quiet", cwd=tmp_path)
     assert reused.returncode == 2 and "--force" in reused.stderr
     assert logged_step(tmp_path / "runs" / "same" / "run.mcap") > 0
+    # a batch: --force replaces the earlier batch's episodes, hosts and batch.json, and nothing else
+    batch = tmp_path / "batch"
+    assert cosim("batch", "--scenario", "straight", "--seeds", "0-1", "--out", str(batch), "--quiet").returncode == 0
+    (batch / "mine.txt").write_text("the user's own file")
+    refused = cosim("batch", "--scenario", "straight", "--seeds", "7", "--out", str(batch), "--quiet")
+    assert refused.returncode == 2 and "--force" in refused.stderr
+    forced = cosim("batch", "--scenario", "straight", "--seeds", "7", "--out", str(batch), "--quiet", "--force")
+    assert forced.returncode == 0, forced.stderr
+    episodes = sorted(p.name for p in batch.iterdir() if p.is_dir() and p.name != "hosts")
+    assert episodes == ["0000_straight__fnn_flc__seed7"], episodes
+    assert len(json.loads((batch / "batch.json").read_text())["episodes"]) == 1
+    assert (batch / "mine.txt").read_text() == "the user's own file"
