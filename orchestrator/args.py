@@ -52,6 +52,14 @@ def positive_int(text: str) -> int:
     return value
 
 
+def port(text: str) -> int:
+    """A TCP port to listen on; 0 picks a free one."""
+    value = _whole_number(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port in 0 .. 65535 (0: any free one), got {value}")
+    return value
+
+
 def seconds(upper: float | None = None) -> Callable[[str], float]:
     """A duration in seconds: finite, > 0 and, if ``upper`` is given, at most that."""
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bus_schemas.transport import add_bus_flags
-from orchestrator.args import Parser, json_object, positive_int, run_id, seconds, seed, seed_list
+from orchestrator.args import Parser, json_object, port, positive_int, run_id, seconds, seed, seed_list
 from orchestrator.config import DEFAULTS, STEP_TIMEOUT_MAX_S, RunConfig
 from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, CliError, CosimError, LogError, RunError
 
@@ -24,7 +24,8 @@ if TYPE_CHECKING:
     from orchestrator.summary import Summary
 
 DYNAMICS = ("kinematic", "wheeled")
-RUN_FILES = ("run.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
+RUN_FILES = ("run.mcap", "view.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
+LIVE_HOST, LIVE_PORT = "127.0.0.1", 8765  # as orchestrator.live's defaults (not imported: the SDK loads late)
 
 
 def build_parser() -> Parser:
@@ -53,6 +54,12 @@ def build_parser() -> Parser:
     run.add_argument("--quiet", action="store_true", help="no live progress line")
     run.add_argument("--plot", action="store_true", help="also draw trajectory.png and errors.png in the run dir")
     run.add_argument("--force", action="store_true", help="replace the run in an --out directory that holds one")
+    run.add_argument("--live", action="store_true",
+                     help="serve the view live to Foxglove (WebSocket) while the run goes")
+    run.add_argument("--live-port", type=port, default=None, metavar="N",
+                     help=f"with --live: the port (default {LIVE_PORT}; 0: any free one)")
+    run.add_argument("--live-host", default=None, metavar="HOST",
+                     help=f"with --live: the address to listen on (default {LIVE_HOST}; 0.0.0.0: every interface)")
     add_bus_flags(run)
 
     inspect = sub.add_parser("inspect", help="message counts, step range and summary recomputed from a run.mcap")
@@ -78,6 +85,13 @@ def build_parser() -> Parser:
                        metavar="S", help="as for run (default %(default)g)")
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
     batch.add_argument("--force", action="store_true", help="write into an --out directory that is not empty")
+    batch.add_argument("--view", action="store_true", help="also write each episode's view.mcap (for Foxglove)")
+
+    view = sub.add_parser("view", help="write a run's view.mcap (for Foxglove, simulated time) from its run.mcap")
+    view.set_defaults(func=_view)
+    view.add_argument("log", help="path to run.mcap (or its run directory)")
+    view.add_argument("--out", type=Path, default=None, metavar="FILE",
+                      help="where to write it (default: view.mcap beside the log)")
 
     plot = sub.add_parser("plot", help="draw trajectory.png and errors.png of a run from its run.mcap")
     plot.set_defaults(func=_plot)
@@ -196,6 +210,8 @@ def _run(args: argparse.Namespace) -> int:
         raise CliError("--attach needs --run-id, the id the plant and the controller were started with")
     if not args.attach and (args.listen or args.connect):
         raise CliError("--listen and --connect are for --attach (cosim run picks a loopback port for what it starts)")
+    if not args.live and (args.live_port is not None or args.live_host is not None):
+        raise CliError("--live-port and --live-host go with --live")
     scenario = _load_scenario(args.scenario, args.dynamics)
     if not args.attach:
         _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
@@ -211,10 +227,14 @@ def _run(args: argparse.Namespace) -> int:
         out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach, bus=bus,
         wait_s=args.wait, quiet=args.quiet,
     )
+    live = _live(args, run_id) if args.live else None
     try:
-        summary = run(cfg)
+        summary = run(cfg, on_message=live.feed if live else None)
     except TransportError as err:
         raise RunError(str(err)) from err
+    finally:
+        if live is not None:
+            live.close()
     print(_one_line(summary, out))
     if args.plot:
         _figures(out)
@@ -223,6 +243,16 @@ def _run(args: argparse.Namespace) -> int:
     if summary.outcome == "aborted":
         return EXIT_INTERRUPTED if summary.reason == INTERRUPTED_REASON else EXIT_FAILED
     return EXIT_OK
+
+
+def _live(args: argparse.Namespace, run_id: str):
+    """cosim run --live: the view's WebSocket server, listening before the run starts."""
+    from orchestrator.live import LiveView
+
+    live = LiveView(run_id, args.live_host or LIVE_HOST, LIVE_PORT if args.live_port is None else args.live_port)
+    print(f"cosim run: live view on {live.url} (in Foxglove: Open connection > Foxglove WebSocket > {live.url})",
+          file=sys.stderr, flush=True)
+    return live
 
 
 def _figures(out: Path) -> None:
@@ -259,7 +289,7 @@ def _batch(args: argparse.Namespace) -> int:
         _check_controller(name, {})
     out = _fresh_dir(args.out or DEFAULTS.runs_dir / f"batch-{time.strftime('%Y%m%d-%H%M%S')}", args.force, "batch")
     episodes = [Episode(sc, c, n) for sc in scenarios for c in controllers for n in args.seeds]
-    base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
+    base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout, view=args.view)
     report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)
     print(format_table(report.table))
     print(f"-> {out / 'batch.json'}")
@@ -278,6 +308,18 @@ def _plot(args: argparse.Namespace) -> int:
     out = _out_dir(args.out) if args.out else path.parent
     for p in plot_run(path, out):  # a log that cannot be read is a LogError: exit 2
         print(p)
+    return EXIT_OK
+
+
+def _view(args: argparse.Namespace) -> int:
+    from orchestrator.viewlog import write_view
+
+    path = _log_path(args.log)
+    out = args.out or path.parent / "view.mcap"
+    if out.is_dir():
+        raise CliError(f"--out {out} is a directory; name the file, e.g. {out / 'view.mcap'}")
+    steps = write_view(path, out)  # a log that cannot be read is a LogError: exit 2
+    print(f"{out} ({steps} steps, simulated time)")
     return EXIT_OK
 
 

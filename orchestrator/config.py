@@ -55,3 +55,4 @@ class RunConfig:
     wait_s: float = DEFAULTS.wait_s
     quiet: bool = False
     episode: int = 0
+    view: bool = True  # write view.mcap (for Foxglove) beside run.mcap after the episode

@@ -126,13 +126,15 @@ class Follower:
 
     def __init__(self, keys: Keys, episode: int, inbox: Inbox, recorder: Recorder, step_timeout_s: float,
                  cancel: threading.Event, plant_exited: Callable[[], int | None],
-                 on_step: Callable[[int, str | None], None] | None = None, scenario: Scenario | None = None) -> None:
+                 on_step: Callable[[int, str | None], None] | None = None, scenario: Scenario | None = None,
+                 on_message: Callable[[Event], None] | None = None) -> None:
         self.keys = keys
         self.inbox = inbox
         self.log = EpisodeLog(keys.run_id, episode, recorder, scenario)
         self.cancel = cancel
         self.plant_exited = plant_exited
         self.on_step = on_step
+        self.on_message = on_message  # called with each message of this episode, once logged
         self.step_timeout_s = step_timeout_s
 
     def _owed_within_s(self) -> float:
@@ -178,12 +180,18 @@ class Follower:
                     return ("aborted", f"plant left the bus (liveliness token lost) at step {log.last_plant[1]}")
                 continue
             before = log.last_plant
-            kind = log.take(event)
+            kind = self._take(event)
             if log.last_plant != before or log.ended:
                 last_heard = now
             if kind == "step" and self.on_step is not None and log.last_step is not None:
                 self.on_step(log.last_step.k, log.last_step.cmd_behaviour)
         return None
+
+    def _take(self, event: Event) -> str | None:
+        kind = self.log.take(event)
+        if kind is not None and self.on_message is not None:
+            self.on_message(event)
+        return kind
 
     def _until_complete(self, deadline: float) -> None:
         """Take what is queued, and wait (until deadline at most) for what the ended log still lacks."""
@@ -196,4 +204,4 @@ class Follower:
                     return
                 continue
             if event.kind != "alive":
-                log.take(event)
+                self._take(event)

@@ -11,14 +11,16 @@ import math
 import os
 import sys
 import threading
+from collections.abc import Callable
 from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
 
 from bus_schemas import Reset
+from bus_schemas.inbox import Event
 from bus_schemas.scenario import Scenario
 from orchestrator.config import RunConfig
-from orchestrator.errors import RunError
+from orchestrator.errors import LogError, RunError
 from orchestrator.follow import INTERRUPTED_REASON, Follower, Outcome
 from orchestrator.host import Host
 from orchestrator.logview import decode_all
@@ -63,8 +65,11 @@ class Progress:
             self.bar.close()
 
 
-def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True) -> Summary:
-    """Run one episode through host to its end; writes out_dir/run.mcap and out_dir/summary.json.
+def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True,
+                on_message: Callable[[Event], None] | None = None) -> Summary:
+    """Run one episode through host to its end; writes out_dir/run.mcap and out_dir/summary.json,
+    and with ``cfg.view`` then out_dir/view.mcap from run.mcap. ``on_message`` sees each message of
+    the episode as it is logged (the live view).
 
     A participant that failed, or an aborted episode, marks the host broken: it serves no further one.
     """
@@ -75,7 +80,8 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     dt = scenario.sim.control_dt_s
     progress = Progress(math.ceil(scenario.sim.time_limit_s / dt), quiet)
     follower = Follower(host.keys, cfg.episode, host.inbox, recorder, cfg.step_timeout_s, host.cancel,
-                        host.plant_exited, on_step=lambda k, b: progress.update(k, k * dt, b), scenario=scenario)
+                        host.plant_exited, on_step=lambda k, b: progress.update(k, k * dt, b), scenario=scenario,
+                        on_message=on_message)
     try:
         host.publish(Reset(run_id=host.run_id, episode=cfg.episode, k=0, seed=seed, scenario=scenario,
                            step_timeout_s=cfg.step_timeout_s))
@@ -97,7 +103,19 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     recorder.add_metadata("summary", summary.to_dict())
     recorder.close()
     _write_summary(out_dir, summary)
+    if cfg.view:
+        write_view_beside(out_dir / "run.mcap")
     return summary
+
+
+def write_view_beside(log: Path) -> None:
+    """view.mcap beside a run.mcap, after the episode; a view that cannot be made is only reported."""
+    try:
+        from orchestrator.viewlog import write_view  # the Foxglove SDK, only when a view is written
+
+        write_view(log, log.with_name("view.mcap"))
+    except LogError as err:
+        print(f"cosim: no view.mcap: {err}", file=sys.stderr)
 
 
 def _write_summary(out_dir: Path, summary: Summary) -> None:
@@ -107,7 +125,8 @@ def _write_summary(out_dir: Path, summary: Summary) -> None:
     os.replace(tmp, out_dir / "summary.json")
 
 
-def run(cfg: RunConfig, cancel: threading.Event | None = None) -> Summary:
+def run(cfg: RunConfig, cancel: threading.Event | None = None,
+        on_message: Callable[[Event], None] | None = None) -> Summary:
     """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
 
     Both files are written however the run ends, also when it could not start (then RunError is
@@ -119,7 +138,7 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None) -> Summary:
     summary, error = None, None
     try:
         host.start()
-        summary = run_episode(host, cfg.scenario, cfg.seed, out, quiet=cfg.quiet)
+        summary = run_episode(host, cfg.scenario, cfg.seed, out, quiet=cfg.quiet, on_message=on_message)
     except KeyboardInterrupt:
         summary = _unstarted(cfg, host.run_id, out, INTERRUPTED_REASON)
     except RunError as err:
