@@ -225,14 +225,15 @@ class Scene:
 class ViewBuilder:
     """One episode's messages in, view messages out (``feed`` each as it comes, then ``finish``).
 
-    Takes the first ``world``, the plant's step records in order (k = 0, 1, ...; any other is left
-    out, as the orchestrator leaves it out), the first observation for the pending step, and the
-    first ``end``. Everything else is ignored.
+    Takes the first ``world``, then only messages of its run and episode: the plant's step records
+    in order (k = 0, 1, ...; any other is left out, as the orchestrator leaves it out), the first
+    observation for the pending step, and the first ``end``. Everything else is ignored.
     """
 
     def __init__(self, trajectory_period_s: float = TRAJECTORY_PERIOD_S) -> None:
         self.trajectory_period_s = trajectory_period_s
         self.scene: Scene | None = None
+        self.episode: tuple[str, int] | None = None  # (run_id, episode) of the world
         self.dt_s = 0.0
         self.period_steps = 1
         self.pending: StepRecord | None = None  # the step whose scene waits for its observation
@@ -244,10 +245,12 @@ class ViewBuilder:
     def feed(self, msg: Any) -> list[Out]:
         if isinstance(msg, World) and self.scene is None:
             self.scene = Scene(msg)
+            self.episode = (msg.run_id, msg.episode)
             self.dt_s = msg.config.sim.control_dt_s
             self.period_steps = max(1, round(self.trajectory_period_s / self.dt_s))
             return []
-        if self.scene is None or self.ended:
+        if self.scene is None or self.ended or (getattr(msg, "run_id", None), getattr(msg, "episode", None)) \
+                != self.episode:
             return []
         if isinstance(msg, StepRecord):
             return self._step(msg)
