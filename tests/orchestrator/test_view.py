@@ -206,3 +206,13 @@ def test_live_port_in_use_is_one_line_and_exit_2(tmp_path):
     assert done.stderr.startswith(f"cosim run: --live cannot listen on 127.0.0.1:{port}: Failed to bind port: ")
     assert "in use" in done.stderr and done.stderr.count("\n") == 1
     assert not (tmp_path / "out" / "run.mcap").exists(), "nothing was started"
+
+
+def test_the_foxglove_sdk_is_imported_only_when_a_view_is_asked_for():
+    import subprocess
+    import sys
+
+    code = ("import sys, orchestrator.cli, orchestrator.run, orchestrator.batch, orchestrator.follow; "
+            "print('foxglove' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.stdout.strip() == "False", done.stderr
