@@ -5,6 +5,7 @@
     CosimError       anything cosim reports as one line on stderr, never as a traceback
     ├── CliError     bad input: arguments, options, scenario files, an unusable --out       (exit 2)
     ├── LogError     a run.mcap that cannot be read: missing, empty, not MCAP              (exit 2)
+    │   └── NoEpisodeError  a readable run.mcap without an episode to view (cosim view)
     └── RunError     a run that could not start: a participant missing, dead or unreachable (exit 1)
 
 Each class carries the exit code ``cosim`` ends with when it is raised to the top; a message says
@@ -35,6 +36,10 @@ class LogError(CosimError):
     """A log file that cannot be read."""
 
     exit_code = EXIT_USAGE
+
+
+class NoEpisodeError(LogError):
+    """A log that holds no episode to show (no world, or no step record)."""
 
 
 class RunError(CosimError):

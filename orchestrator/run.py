@@ -20,7 +20,7 @@ from bus_schemas import Reset
 from bus_schemas.inbox import Event
 from bus_schemas.scenario import Scenario
 from orchestrator.config import RunConfig
-from orchestrator.errors import LogError, RunError
+from orchestrator.errors import LogError, NoEpisodeError, RunError
 from orchestrator.follow import INTERRUPTED_REASON, Follower, Outcome
 from orchestrator.host import Host
 from orchestrator.logview import decode_all
@@ -114,8 +114,12 @@ def write_view_beside(log: Path) -> None:
         from orchestrator.viewlog import write_view  # the Foxglove SDK, only when a view is written
 
         write_view(log, log.with_name("view.mcap"))
+    except NoEpisodeError:
+        pass  # an episode that never started (its world could not be built): nothing to show
     except LogError as err:
         print(f"cosim: no view.mcap: {err}", file=sys.stderr)
+    except KeyboardInterrupt:  # the episode and its files are done; only the view is given up
+        print("cosim: no view.mcap: interrupted (cosim view DIR makes it from run.mcap)", file=sys.stderr)
 
 
 def _write_summary(out_dir: Path, summary: Summary) -> None:

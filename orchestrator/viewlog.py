@@ -19,7 +19,7 @@ from foxglove.channels import FrameTransformChannel, PoseInFrameChannel, PosesIn
 
 from bus_schemas import End, Observation, StepRecord, World
 from orchestrator import view
-from orchestrator.errors import LogError
+from orchestrator.errors import LogError, NoEpisodeError
 from orchestrator.logview import load_log
 
 TYPED_CHANNELS = {view.SCENE: SceneUpdateChannel, view.TF: FrameTransformChannel, view.POSE: PoseInFrameChannel,
@@ -71,7 +71,7 @@ def view_messages(log: Path) -> tuple[list[view.Out], World]:
     """The view of the episode in a run.mcap; LogError if it holds none."""
     ordered = episode_order(load_log(log).messages)
     if not ordered or not any(isinstance(m, StepRecord) for m in ordered):
-        raise LogError(f"{log} holds no episode to view (no world or step messages)")
+        raise NoEpisodeError(f"{log} holds no episode to view (no world or step messages)")
     return view.build(ordered), ordered[0]
 
 
