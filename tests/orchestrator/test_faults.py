@@ -38,6 +38,18 @@ def _run(procs, run_id: str, endpoint: str, out, *extra: str, log: str = "run.lo
                        "--out", str(out), "--quiet", *extra, log=log)
 
 
+def _under_way(procs, tmp_path, run_id: str, *extra: str, at_step: int = 40):
+    """A hand-started plant and a slowed controller, and cosim run attached to them, ``at_step`` steps in;
+    (endpoint, plant, controller, run directory, cosim run)."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    plant = _plant(procs, run_id, endpoint)
+    ctrl = _controller(procs, run_id, endpoint)
+    out = tmp_path / "out"
+    run = _run(procs, run_id, endpoint, out, *extra)
+    wait_for_step(out, at_step)
+    return endpoint, plant, ctrl, out, run
+
+
 def _steps_in_log(out) -> list[int]:
     return sorted(m.k for m in decode_all(p for _t, p, _l in read_log(out / "run.mcap").messages)
                   if isinstance(m, StepRecord))
@@ -60,12 +72,7 @@ def _aborted(run, out, words: list[str], started: float, limit_s: float) -> dict
 
 
 def test_a_plant_paused_during_the_steps_is_named_within_the_step_timeout_and_a_second(tmp_path, procs):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    plant = _plant(procs, "pstop", endpoint)
-    _controller(procs, "pstop", endpoint)
-    out = tmp_path / "out"
-    run = _run(procs, "pstop", endpoint, out, "--step-timeout", "1")
-    wait_for_step(out, 40)
+    endpoint, plant, _ctrl, out, run = _under_way(procs, tmp_path, "pstop", "--step-timeout", "1")
     os.kill(plant.pid, signal.SIGSTOP)
     t0 = time.monotonic()
     try:  # the plant never resumes while cosim run decides
@@ -79,12 +86,7 @@ def test_a_plant_paused_during_the_steps_is_named_within_the_step_timeout_and_a_
 
 
 def test_a_plant_paused_and_resumed_is_blamed_on_the_plant_not_the_controller(tmp_path, procs):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    plant = _plant(procs, "presume", endpoint)
-    _controller(procs, "presume", endpoint)
-    out = tmp_path / "out"
-    run = _run(procs, "presume", endpoint, out, "--step-timeout", "2")
-    wait_for_step(out, 40)
+    _endpoint, plant, _ctrl, out, run = _under_way(procs, tmp_path, "presume", "--step-timeout", "2")
     os.kill(plant.pid, signal.SIGSTOP)
     t0 = time.monotonic()
     wait_for(lambda: run.poll() is not None, 10, "cosim run to name the paused plant")
@@ -146,12 +148,7 @@ def test_a_controller_paused_below_the_step_timeout_changes_nothing(tmp_path, pr
 
 
 def test_a_controller_paused_past_the_step_timeout_aborts_and_its_late_command_is_rejected(tmp_path, procs):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    _plant(procs, "clate", endpoint)
-    ctrl = _controller(procs, "clate", endpoint)
-    out = tmp_path / "out"
-    run = _run(procs, "clate", endpoint, out, "--step-timeout", "1")
-    wait_for_step(out, 40)
+    _endpoint, _plant_proc, ctrl, out, run = _under_way(procs, tmp_path, "clate", "--step-timeout", "1")
     os.kill(ctrl.pid, signal.SIGSTOP)
     t0 = time.monotonic()
     summary = _aborted(run, out, ["controller sent no valid command", "1 s"], t0, 1.0 + 1.0 + 3.0)
@@ -162,12 +159,7 @@ def test_a_controller_paused_past_the_step_timeout_aborts_and_its_late_command_i
 
 
 def test_a_killed_orchestrator_leaves_hand_started_participants_serving(tmp_path, procs):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    plant = _plant(procs, "okill", endpoint)
-    ctrl = _controller(procs, "okill", endpoint)
-    out = tmp_path / "out"
-    run = _run(procs, "okill", endpoint, out)
-    wait_for_step(out, 20)
+    endpoint, plant, ctrl, out, run = _under_way(procs, tmp_path, "okill", at_step=20)
     os.kill(run.pid, signal.SIGKILL)
     run.wait(timeout=10)
     wait_for(lambda: "orchestrator left the bus" in (tmp_path / "plant.log").read_text(), 10,
