@@ -24,6 +24,9 @@ from bus_schemas.spec import Problem, spec
 OUTCOMES = ("reached", "collision", "timeout", "aborted")
 READY_TIMEOUT_MIN_S = 10.0  # the plant waits at least this long for ``ready`` (a reset may take a while)
 BEHAVIOURS = ("track", "avoid", "stop", "goal")
+# who hit whom (plant/referee.py): the robot into a wall or static obstacle, the robot into a mover
+# (moving towards it), a mover into a robot that was stopped or moving away from it
+COLLISION_KINDS = ("static", "into_mover", "by_mover")
 
 Point = tuple[float, float]
 
@@ -139,7 +142,8 @@ class StepRecord:
     The plant's step records are the episode's ordered record: every metric is computed from them
     (and the ``end``), never from the arrival order of the other publishers' messages.
     ``movers`` holds the (x, y) of each moving obstacle, in the order of ``World.obstacles``
-    entries with ``moving`` true.
+    entries with ``moving`` true. ``collision_kind`` (one of :data:`COLLISION_KINDS`) says who hit
+    whom when ``collision`` is true, and is None otherwise.
     """
 
     TYPE: ClassVar[str] = "step"
@@ -161,9 +165,12 @@ class StepRecord:
     cmd_v_mps: float | None = spec()
     cmd_w_radps: float | None = spec()
     cmd_behaviour: str | None = spec(choices=BEHAVIOURS)
+    collision_kind: str | None = spec(None, choices=COLLISION_KINDS)  # set exactly when ``collision``
 
     def problems(self) -> Iterator[Problem]:
         """What is wrong across fields (the decoder rejects the message)."""
+        if self.collision != (self.collision_kind is not None):
+            yield "collision_kind", f"must be set exactly when collision is true, got {self.collision_kind!r}"
         given = [x is not None for x in (self.cmd_v_mps, self.cmd_w_radps, self.cmd_behaviour)]
         if self.k == 0 and any(given):
             yield "cmd_v_mps", "is set in step record 0, but no command is applied before step 0"

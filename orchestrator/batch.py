@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from bus_schemas.messages import COLLISION_KINDS
 from bus_schemas.scenario import Scenario
 from orchestrator.config import SEED_MAX, RunConfig
 from orchestrator.errors import RunError
@@ -228,6 +229,8 @@ def table(results: list[Result]) -> list[dict[str, Any]]:
             "scenario": scenario, "controller": controller, "episodes": n,
             "success": len(reached) / n,
             "collision": sum(r.outcome == "collision" for r in rs) / n,
+            "collision_by_kind": {kind: sum(r.metric("collision_kind") == kind for r in rs) / n
+                                  for kind in COLLISION_KINDS},
             "timeout": sum(r.outcome == "timeout" for r in rs) / n,
             "aborted": sum(r.outcome == "aborted" for r in rs) / n,
             "cross_track_rms_m": _mean(rs, "cross_track_rms_m"),
@@ -247,7 +250,8 @@ def _mean(results: list[Result], name: str) -> float | None:
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    head = (f"{'scenario':16s} {'controller':24s} {'n':>4s} {'success':>8s} {'collide':>8s} {'timeout':>8s} "
+    head = (f"{'scenario':16s} {'controller':24s} {'n':>4s} {'success':>8s} {'collide':>8s} "
+            f"{'static':>7s} {'into_mv':>7s} {'by_mv':>7s} {'timeout':>8s} "
             f"{'abort':>6s} {'d_rms[m]':>9s} {'d_max[m]':>9s} {'th_rms':>7s} {'clear[m]':>9s} {'t_goal[s]':>9s}"
             f" {'rejoin[s]':>9s}"
             "  failed seeds")
@@ -258,8 +262,10 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
     for r in rows:
         failed = ",".join(map(str, r["failed_seeds"])) or "-"
+        by_kind = r["collision_by_kind"]
         lines.append(
             f"{r['scenario']:16s} {r['controller']:24s} {r['episodes']:4d} {r['success']:8.0%} {r['collision']:8.0%} "
+            f"{by_kind['static']:7.0%} {by_kind['into_mover']:7.0%} {by_kind['by_mover']:7.0%} "
             f"{r['timeout']:8.0%} {r['aborted']:6.0%} {f(r['cross_track_rms_m'], '9.3f')} "
             f"{f(r['cross_track_max_m'], '9.3f')} {f(r['heading_rms_rad'], '7.3f')} {f(r['min_clearance_m'], '9.2f')} "
             f"{f(r['time_to_goal_s'], '9.1f')} {f(r['rejoin_time_s'], '9.1f')}  {failed}"

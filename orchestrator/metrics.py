@@ -77,6 +77,7 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     switches = sum(1 for a, b in zip(behaviours, behaviours[1:], strict=False) if a != b)
     effort = sum(v * v + w * w for v, w, _b in cmds) * dt
     rejoin = _rejoin_times([abs(x) for x in d], behaviours, dt)
+    kinds = [r.collision_kind for r in records if r.collision_kind is not None]
     ref_length = None
     if config is not None:
         path = config.path.vertices
@@ -88,6 +89,8 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
         sim_time_s=sim_time,
         time_to_goal_s=sim_time if outcome == "reached" else None,
         collisions=collisions,
+        collision_kind=records[-1].collision_kind if outcome == "collision" and records else None,
+        collision_kinds={kind: kinds.count(kind) for kind in sorted(set(kinds))},
         rejected_messages=rejected,
         rejected_ends=rejected_ends,
         min_clearance_m=min(clear) if clear else None,

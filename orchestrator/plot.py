@@ -1,7 +1,8 @@
 """Figures of a run, drawn from run.mcap alone, after the paper's Figs. 4 to 7.
 
 - ``trajectory.png``: the reference path, the robot's trajectory (coloured where avoidance drove
-  it), static obstacles, moving obstacles' tracks, start and goal (Figs. 4 and 6).
+  it), static obstacles, moving obstacles' tracks, start and goal (Figs. 4 and 6), and every
+  collision marked with its kind (``static``, ``into_mover``, ``by_mover``; plant/referee.py).
 - ``errors.png``: cross-track error d and heading error against simulated time, with the steps
   where avoidance drove shaded (Figs. 5 and 7).
 """
@@ -30,7 +31,10 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
     end = next((m for m in messages if isinstance(m, End)), None)
     if world is None or not steps:
         raise LogError(f"{log} holds no episode to plot (no world or step messages)")
-    title = f"{world.config.name}: {end.outcome if end else 'no end'} at step {end.k if end else '-'}"
+    outcome = end.outcome if end else "no end"
+    if end is not None and end.outcome == "collision" and steps[-1].collision_kind:
+        outcome = f"collision ({steps[-1].collision_kind})"
+    title = f"{world.config.name}: {outcome} at step {end.k if end else '-'}"
 
     fig, ax = plt.subplots(figsize=(9, 5.5))
     xmin, ymin, xmax, ymax = world.arena
@@ -58,6 +62,11 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
     avoid = [s for s in steps if applied.get(s.k) == "avoid"]
     if avoid:
         ax.plot([s.x_m for s in avoid], [s.y_m for s in avoid], ".", color="tab:orange", ms=3, label="avoiding")
+    for s in steps:
+        if s.collision:
+            ax.plot(s.x_m, s.y_m, "x", color="black", ms=10, mew=2)
+            ax.annotate(f"collision ({s.collision_kind})", (s.x_m, s.y_m), textcoords="offset points",
+                        xytext=(6, 6), fontsize=8)
     ax.plot(xs[0], ys[0], "o", color="tab:green", label="start")
     ax.plot(path[-1][0], path[-1][1], "*", color="tab:purple", ms=12, label="goal")
     ax.set_aspect("equal")

@@ -21,6 +21,8 @@ class Metrics:
     sim_time_s: float
     time_to_goal_s: float | None  # only when reached
     collisions: int
+    collision_kind: str | None  # who hit whom in the collision that ended it (plant/referee.py); None without
+    collision_kinds: dict[str, int]  # steps with a collision, by kind
     rejected_messages: int  # what the plant rejected in the episode and since the previous one
     rejected_ends: int  # end messages that contradict the plant's step records (not the plant's), left out
     min_clearance_m: float | None

@@ -210,6 +210,7 @@ class PlantNode:
             segment=seg, min_clearance_m=w.min_clearance(), collision=collided, movers=tuple(w.movers()),
             cmd_v_mps=applied.v_mps if applied else None, cmd_w_radps=applied.w_radps if applied else None,
             cmd_behaviour=applied.behaviour if applied else None,
+            collision_kind=w.collision_kind_last if collided else None,
         ))
         ep.collisions += collided
         return judge(k, t, collided, w.goal_distance(), sc.sim)

@@ -9,6 +9,20 @@ At every step k (t = k * dt, from the node's clock) the referee judges the true 
 4. else the episode goes on.
 
 ``aborted`` (a participant missing or late) is the node's, not the referee's.
+
+Every collision also gets a kind (:func:`collision_kind`, one of
+:data:`bus_schemas.messages.COLLISION_KINDS`), judged on the true pose at the end of the period in
+which it happened, against the obstacle the robot overlaps most (the nearest, if none overlaps),
+with the robot's forward speed at the start of that period or at its end, whichever is larger (a
+blocked kinematic body has stopped by then; plant/world.py):
+
+- ``static``: a wall or a static obstacle (which never moves, so the robot drove into it);
+- ``into_mover``: a moving obstacle, and the robot was moving towards it (its velocity has a
+  component of more than APPROACH_TOL_MPS along the line from its centre to the mover's);
+- ``by_mover``: a moving obstacle hit a robot that was stopped or moving away from it.
+
+All three are collisions and all end the episode alike (``sim.end_on_collision``); the kind only
+tells the robot's share in it.
 """
 
 from __future__ import annotations
@@ -20,10 +34,11 @@ import numpy as np
 from bus_schemas.scenario import SimSpec
 from plant.obstacles import Shapes
 
-__all__ = ["CLEARANCE_CAP_M", "goal_distance_m", "judge", "min_clearance_m"]
+__all__ = ["APPROACH_TOL_MPS", "CLEARANCE_CAP_M", "collision_kind", "goal_distance_m", "judge", "min_clearance_m"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 TIME_TOL_S = 1e-9  # t = k * dt reaches the time limit within rounding
+APPROACH_TOL_MPS = 0.02  # the robot moves towards a mover when faster than this along the line to it [m/s]
 
 
 def judge(k: int, t_s: float, collided: bool, goal_distance_m: float, sim: SimSpec) -> tuple[str | None, str]:
@@ -50,6 +65,22 @@ def min_clearance_m(x: float, y: float, radius_m: float, bounds: tuple[float, ..
         gaps = np.hypot(mover_xy[:, 0] - x, mover_xy[:, 1] - y) - mover_radii_m
         best = min(best, float(gaps.min()) - radius_m)
     return float(best)
+
+
+def collision_kind(x: float, y: float, theta: float, v_mps: float, radius_m: float, bounds: tuple[float, ...],
+                   statics: Shapes, mover_xy: np.ndarray, mover_radii_m: np.ndarray) -> str:
+    """Who hit whom: ``static``, ``into_mover`` or ``by_mover`` (module docstring), for a robot at
+    (x, y) heading ``theta`` [rad] at forward speed ``v_mps`` (negative: backwards)."""
+    fixed = min_clearance_m(x, y, radius_m, bounds, statics, np.zeros((0, 2)), np.zeros(0))
+    if not len(mover_xy):
+        return "static"
+    gaps = np.hypot(mover_xy[:, 0] - x, mover_xy[:, 1] - y) - mover_radii_m - radius_m
+    j = int(np.argmin(gaps))
+    if fixed <= float(gaps[j]):
+        return "static"
+    dx, dy = float(mover_xy[j, 0]) - x, float(mover_xy[j, 1]) - y
+    towards = v_mps * (math.cos(theta) * dx + math.sin(theta) * dy) / max(math.hypot(dx, dy), 1e-12)
+    return "into_mover" if towards > APPROACH_TOL_MPS else "by_mover"
 
 
 def goal_distance_m(x: float, y: float, path: np.ndarray) -> float:

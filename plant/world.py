@@ -30,7 +30,7 @@ from plant.errors import WorldStateError
 from plant.layout import Layout, plan_layout
 from plant.movers import MoverField
 from plant.obstacles import Cylinder, Obstacle, create_body
-from plant.referee import goal_distance_m, min_clearance_m
+from plant.referee import collision_kind, goal_distance_m, min_clearance_m
 from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir
 from plant.sensor import Odometry, RangeSensor
 
@@ -66,6 +66,7 @@ class _Episode:
     truth: RobotState
     odom: RobotState
     collided_last: bool
+    collision_kind_last: str | None = None
 
 
 class World:
@@ -127,6 +128,7 @@ class World:
             limiter=RateLimiter(sc.robot, sc.sim.control_dt_s / sc.substeps), sensor=sensor, odometry=odometry,
             rng_motion=rng_motion, truth=truth, odom=odometry.read(truth),
             collided_last=_clearance(sc, field, truth) < 0.0,  # at k = 0: it starts overlapping something
+            collision_kind_last=_kind(sc, field, truth, truth.v) if _clearance(sc, field, truth) < 0.0 else None,
         )
 
     def _build_arena(self, spec: ArenaSpec) -> Arena:
@@ -175,6 +177,7 @@ class World:
         dt = sc.sim.control_dt_s
         v_cmd, w_cmd = ep.limiter.clip(v_cmd, w_cmd)
         hit = False
+        before = ep.truth
         if ep.field.movers:
             s = ep.truth
             hit = ep.field.advance(t_s, dt, ep.rng_motion, (s.x, s.y), r.radius_m)
@@ -189,6 +192,9 @@ class World:
         hit = ep.body.period(ep.limiter, v_cmd, w_cmd, sc.substeps, dt / sc.substeps, clear) or hit
         ep.collided_last = hit
         ep.truth = ep.body.truth()
+        # a blocked kinematic body has stopped by the end of the period: judge the speed it came with
+        v = before.v if abs(before.v) > abs(ep.truth.v) else ep.truth.v
+        ep.collision_kind_last = _kind(sc, ep.field, ep.truth, v) if hit else None
         ep.odom = ep.odometry.read(ep.truth)
 
     def stop(self) -> None:
@@ -252,6 +258,11 @@ class World:
         """The robot touched something during the last period (after reset: it overlaps something)."""
         return self._episode("collided_last").collided_last
 
+    @property
+    def collision_kind_last(self) -> str | None:
+        """Who hit whom in the last period's collision (plant/referee.py); None without one."""
+        return self._episode("collision_kind_last").collision_kind_last
+
     def ranges(self) -> np.ndarray:
         """Range from the sensor origin along each ray [m]; max_range_m where nothing is hit."""
         ep = self._episode("ranges")
@@ -281,3 +292,9 @@ class World:
 def _clearance(sc: Scenario, field: MoverField, s: RobotState) -> float:
     return min_clearance_m(s.x, s.y, sc.robot.radius_m, sc.arena.bounds, field.statics, field.positions(),
                            field.radii)
+
+
+def _kind(sc: Scenario, field: MoverField, s: RobotState, v_mps: float = 0.0) -> str:
+    """The kind of a collision at the true state s, the robot moving at v_mps (plant/referee.py)."""
+    return collision_kind(s.x, s.y, s.theta, v_mps, sc.robot.radius_m, sc.arena.bounds, field.statics,
+                          field.positions(), field.radii)

@@ -36,13 +36,26 @@ EXAMPLES = [
     StepRecord("r1", 0, 5, 0.5, 1.0, -2.0, 0.3, 0.4, -0.1, 0.05, -0.02, 3, 0.7, False, ((1.0, 2.0),),
                0.4, -0.2, "track"),
     StepRecord("r1", 0, 0, 0.0, 1.0, -2.0, 0.3, 0.0, 0.0, 0.05, -0.02, 0, 0.7, False, (), None, None, None),
+    StepRecord("r1", 0, 6, 0.6, 1.0, -2.0, 0.3, 0.4, -0.1, 0.05, -0.02, 3, -0.01, True, ((1.0, 2.0),),
+               0.4, -0.2, "avoid", "by_mover"),
     End("r1", 0, 230, 23.0, "reached", "within the goal radius", 0, 1),
 ]
 
 
 def test_every_message_type_has_an_example():
     assert {type(m) for m in EXAMPLES} == set(MESSAGE_TYPES.values())
-    assert SCHEMA_VERSION == 2
+    assert SCHEMA_VERSION == 3
+
+
+@pytest.mark.parametrize(("collision", "kind"), [(True, None), (False, "static"), (True, "sideways")])
+def test_a_collision_kind_comes_exactly_with_a_collision(collision, kind):
+    with pytest.raises(SchemaError, match="collision_kind"):
+        encode(dataclasses.replace(EXAMPLES[6], collision=collision, collision_kind=kind))
+    raw = _raw(EXAMPLES[8])
+    raw["collision_kind"] = kind
+    raw["collision"] = collision
+    with pytest.raises(SchemaError, match="collision_kind"):
+        decode(_pack(raw))
 
 
 @pytest.mark.parametrize("msg", EXAMPLES, ids=lambda m: m.TYPE)

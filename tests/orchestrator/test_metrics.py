@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 
@@ -102,3 +103,15 @@ def test_an_episode_without_an_end_takes_the_fallback_and_counts_the_steps_recor
     s = summarize(msgs, fallback_outcome=("aborted", "plant left"))
     assert (s.outcome, s.reason, s.steps) == ("aborted", "plant left", 7)
     assert s.sim_time_s == pytest.approx(0.7)
+
+
+def test_collision_kinds_from_the_step_records():
+    msgs = _episode([0.0, 0.0, 0.0], ["track", "track"], outcome="collision")
+    steps = [m for m in msgs if isinstance(m, StepRecord)]
+    for record, kind in zip(steps[1:], ("into_mover", "by_mover"), strict=True):
+        msgs[msgs.index(record)] = dataclasses.replace(record, collision=True, collision_kind=kind)
+    s = summarize(msgs)
+    assert s.outcome == "collision" and s.collision_kind == "by_mover"  # the one that ended it
+    assert s.collision_kinds == {"by_mover": 1, "into_mover": 1}
+    clean = summarize(_episode(DS, BEHAVIOURS))
+    assert clean.collision_kind is None and clean.collision_kinds == {}

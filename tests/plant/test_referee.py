@@ -9,7 +9,7 @@ import pytest
 
 from bus_schemas.scenario import SimSpec
 from plant.obstacles import Shapes
-from plant.referee import CLEARANCE_CAP_M, goal_distance_m, judge, min_clearance_m
+from plant.referee import CLEARANCE_CAP_M, collision_kind, goal_distance_m, judge, min_clearance_m
 
 SIM = SimSpec(time_limit_s=12.0, goal_radius_m=0.25, end_on_collision=True)
 NO_MOVERS = (np.zeros((0, 2)), np.zeros(0))
@@ -45,3 +45,29 @@ def test_clearance_to_walls_statics_and_movers():
 def test_goal_distance():
     path = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]])
     assert goal_distance_m(0.0, 0.0, path) == 5.0
+
+
+BOUNDS = (-2.0, -5.0, 12.0, 5.0)
+MOVER_AHEAD = (np.array([[0.5, 0.0]]), np.array([0.3]))  # overlapping a robot of radius 0.2 at the origin
+
+
+def test_a_wall_or_static_is_always_driven_into():
+    box = Shapes.empty().add("box", 0.4, 0.0, 0.0, (0.2, 1.0))
+    assert collision_kind(0.0, 0.0, 0.0, 0.0, 0.2, BOUNDS, box, *NO_MOVERS) == "static"
+    assert collision_kind(-1.85, 0.0, math.pi, 0.3, 0.2, BOUNDS, Shapes.empty(), *NO_MOVERS) == "static"
+    # a mover farther than the box it touches does not change the kind
+    movers = (np.array([[-1.0, 0.0]]), np.array([0.3]))
+    assert collision_kind(0.0, 0.0, 0.0, 0.0, 0.2, BOUNDS, box, *movers) == "static"
+
+
+@pytest.mark.parametrize(("theta", "v", "kind"), [
+    (0.0, 0.3, "into_mover"),  # driving at it
+    (0.0, 0.0, "by_mover"),  # stopped
+    (math.pi, 0.3, "by_mover"),  # driving away
+    (0.0, -0.3, "by_mover"),  # backing away
+    (math.pi / 2, 0.4, "by_mover"),  # passing it sideways: no component towards it
+    (math.pi / 4, 0.3, "into_mover"),  # at an angle towards it
+    (0.0, 0.01, "by_mover"),  # creeping, below the tolerance
+])
+def test_a_mover_collision_says_who_moved_into_whom(theta, v, kind):
+    assert collision_kind(0.0, 0.0, theta, v, 0.2, BOUNDS, Shapes.empty(), *MOVER_AHEAD) == kind
