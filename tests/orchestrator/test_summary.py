@@ -13,7 +13,8 @@ from tests.orchestrator.test_metrics import BEHAVIOURS, DS, _episode
 KEYS = {
     "run_id", "scenario", "controller", "seed", "episode", "schema_version",
     "outcome", "reason", "steps", "sim_time_s", "time_to_goal_s",
-    "collisions", "collision_kind", "collision_kinds", "min_clearance_m", "time_in_danger_s", "cross_track_rms_m", "cross_track_max_m", "heading_rms_rad",
+    "collisions", "collision_kind", "collision_kinds",
+    "min_clearance_m", "time_in_danger_s", "cross_track_rms_m", "cross_track_max_m", "heading_rms_rad",
     "path_length_m", "path_length_ratio", "behaviour_switches", "behaviour_steps", "control_effort",
     "cross_track_ise_m2s", "detours", "rejoin_time_s", "rejected_messages", "rejected_ends",
     "log_complete", "failed_participants", "versions", "config", "step_timeout_s",

@@ -21,7 +21,8 @@ def _kinds(world, v: float, steps: int) -> list[str]:
 
 @pytest.mark.parametrize("dynamics", ["kinematic", "wheeled"])
 def test_driving_into_a_box_is_static(world, dynamics):
-    world.reset(scenario(robot={"dynamics": dynamics}, static=[{"shape": "box", "x": 1.0, "y": 0.0, "size": [0.2, 2.0]}]), 0)
+    wall = {"shape": "box", "x": 1.0, "y": 0.0, "size": [0.2, 2.0]}
+    world.reset(scenario(robot={"dynamics": dynamics}, static=[wall]), 0)
     kinds = _kinds(world, 0.5, 40)
     assert kinds and set(kinds) == {"static"}
 
