@@ -26,6 +26,20 @@ this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m
 ``ceil(min_dwell_s / dt)`` with ``min_dwell_s`` = 0.5 s, so the dwell does not shrink with dt),
 ``horizon_s`` (range prediction), ``near_m``/``medium_m``/``far_m`` (FLC sets),
 ``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
+
+Additions for crowds (not in the paper; each switchable, ``preset`` sets them all at once):
+``preset`` = ``"crowd"`` (default: all on) or ``"paper"`` (all off: the system as it was before them);
+``obstacle_tracking`` (ray hits clustered into tracked objects with velocities,
+:mod:`controller.obstacle_tracker`; without it the filter below sees every hit as static),
+``vo_filter`` (every command, tracking or avoiding, passes the velocity-obstacle filter of
+:mod:`controller.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
+else replaced by the safest nearby arc; a replaced tracking command is labelled ``avoid``),
+``back_off`` (the filter may also reverse, at up to half of max_v, away from something closing in
+from the side or behind), ``turn_against_all`` (the latched turn is chosen, and while avoiding
+re-chosen at most once a second, by the time to collision of a left and a right arc against every
+tracked point, not by the ray groups of the first obstacle alone), ``side_speed_limit`` (v at most
+max_v x clip((side clearance - 0.03 m) / 0.27 m, 0.3, 1): never full speed beside an obstacle).
+With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
 """
 
 from __future__ import annotations
@@ -40,15 +54,31 @@ import numpy as np
 from bus_schemas import Observation, Task
 from controller import flc as flc_mod
 from controller import fnn
+from controller import velocity_obstacle as vo
 from controller.arbiter import Arbiter, ArbiterConfig
 from controller.base import Action, ControllerError, LifecycleError
 from controller.geometry import PathTracker, heading_error
+from controller.obstacle_tracker import ObstacleTracker
 
 DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent / "params" / "fnn_trained.json"
 REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
+ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
+PRESETS: dict[str, dict[str, bool]] = {
+    "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
+    "crowd": dict.fromkeys(ADDITIONS, True),
+}
+SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
+TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
+RELATCH_S, RELATCH_MARGIN = 1.0, 1.0  # re-choose the turn at most this often, when the other side is this much better
 _FLC_KEYS = ("near_m", "medium_m", "far_m", "horizon_s", "front_half_angle_rad", "side_max_angle_rad")
+
+
+def side_speed_fraction(side_clearance_m: float) -> float:
+    """The side clearance speed limit, a fraction of max_v: SIDE_MIN_FRAC below SIDE_SLOW_M, rising
+    linearly to 1 at SIDE_FULL_M (Nav2 Regulated Pure Pursuit's proximity regulation, in spirit)."""
+    return min(max((side_clearance_m - SIDE_SLOW_M) / (SIDE_FULL_M - SIDE_SLOW_M), SIDE_MIN_FRAC), 1.0)
 
 
 class _Cooperative:
@@ -65,12 +95,24 @@ class _Cooperative:
         reach_radius_m: float | None = None,
         min_dwell_steps: int | None = None,
         min_dwell_s: float = 0.5,
+        preset: str = "crowd",
         **gains: Any,
     ) -> None:
+        if preset not in PRESETS:
+            raise ControllerError(f"unknown preset {preset!r} for {self.name}: use one of {', '.join(PRESETS)}")
+        self.preset = preset
+        self.additions = dict(PRESETS[preset])
+        for key in ADDITIONS:
+            if key in gains:
+                value = gains.pop(key)
+                if not isinstance(value, bool):
+                    raise ControllerError(f"{key} must be true or false, got {value!r}")
+                self.additions[key] = value
         unknown = sorted(set(gains) - set(_ARBITER_KEYS) - set(_FLC_KEYS))
         if unknown:
             known = ", ".join(
-                ("guard_angle_rad", "reach_radius_m", "min_dwell_steps", "min_dwell_s", *_ARBITER_KEYS, *_FLC_KEYS)
+                ("guard_angle_rad", "reach_radius_m", "min_dwell_steps", "min_dwell_s", "preset", *ADDITIONS,
+                 *_ARBITER_KEYS, *_FLC_KEYS)
             )
             raise ControllerError(f"unknown option(s) {', '.join(unknown)} for {self.name}: use {known}")
         try:
@@ -97,7 +139,11 @@ class _Cooperative:
         self._tracker: PathTracker | None = None
         self._predictor: flc_mod.RangePredictor | None = None
         self._masks: np.ndarray | None = None
+        self._obstacles: ObstacleTracker | None = None
+        self.vo_config = vo.VoConfig()
         self._turn = flc_mod.TURN_RIGHT
+        self._latched_k = 0
+        self._k = 0
         self._at_goal = False
 
     def reset(self, task: Task) -> None:
@@ -113,7 +159,12 @@ class _Cooperative:
             task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
         )
         self._masks = flc_mod.group_masks(task.ray_angles_rad, self.flc_config)
+        self._obstacles = None
+        if self.additions["obstacle_tracking"]:
+            self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
         self._turn = flc_mod.TURN_RIGHT
+        self._latched_k = 0
+        self._k = 0
         self._at_goal = False
 
     def act(self, obs: Observation) -> Action:
@@ -121,6 +172,9 @@ class _Cooperative:
         if task is None or tracker is None or predictor is None or masks is None:
             raise LifecycleError(f"{self.name}: act() called before reset(): reset with a task first")
         state = tracker.update(obs.x_m, obs.y_m, obs.theta_rad)
+        self._k += 1
+        pose = (obs.x_m, obs.y_m, obs.theta_rad)
+        points, velocity = self._moving_points(obs, pose)
         if self._at_goal or state.at_goal:
             self._at_goal = True
             return Action(0.0, 0.0, "goal")
@@ -144,6 +198,9 @@ class _Cooperative:
             self._turn = flc_mod.choose_turn(
                 predicted, predictor.closing_mps, scan.front_balance_m, state.d_m, self.flc_config
             )
+            self._latched_k = self._k
+        if decision.behaviour == "avoid" and self.additions["turn_against_all"] and len(points):
+            self._turn_against_all(pose, points, velocity, decision.started)
         w_unit = task.max_w_radps  # the FLC, the guard and the rule table command fractions of max_w
         if decision.behaviour == "avoid":
             w_n, v_n = flc_mod.infer(predicted, self._turn, self.flc_config)
@@ -160,7 +217,53 @@ class _Cooperative:
         v = min(max(v_n, 0.0) * task.max_v_mps, task.max_v_mps)
         v = min(v, math.sqrt(2.0 * task.max_acc_v_mps2 * state.goal_dist_m))
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
-        return Action(float(v), float(w), decision.behaviour)
+        behaviour = decision.behaviour
+        if self.additions["side_speed_limit"]:
+            side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
+            v = min(v, task.max_v_mps * side_speed_fraction(side))
+        if self.additions["vo_filter"]:
+            choice = vo.choose(pose, (v, w), points, velocity, task.robot_radius_m, task.max_v_mps, task.max_w_radps,
+                               self.additions["back_off"], self.vo_config)
+            if choice.changed:
+                v, w = choice.v_mps, choice.w_radps
+                behaviour = "avoid"
+        return Action(float(v), float(w), behaviour)
+
+    def _moving_points(self, obs: Observation, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+        """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
+        task = self._task
+        assert task is not None
+        if self._obstacles is not None:
+            tracks = self._obstacles.update(obs.ranges_m, pose)
+            return tracks.points_xy, tracks.point_velocity
+        if not (self.additions["vo_filter"] or self.additions["turn_against_all"]):
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        r = np.asarray(obs.ranges_m, dtype=float)
+        a = np.asarray(task.ray_angles_rad, dtype=float)
+        hit = np.isfinite(r) & (r < task.max_range_m - 1e-6)
+        x, y, theta = pose
+        pts = np.column_stack([x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])])
+        return pts, np.zeros_like(pts)
+
+    def _turn_against_all(self, pose: tuple[float, float, float], points: np.ndarray, velocity: np.ndarray,
+                          started: bool) -> None:
+        """Latch (at the start) or re-latch (at most once per RELATCH_S) the turn whose arc is safer
+        against every tracked point; keep the FLC's choice when the two are alike."""
+        task = self._task
+        assert task is not None
+        if not started and (self._k - self._latched_k) * task.dt_s < RELATCH_S:
+            return
+        v = np.full(2, TURN_ARC_V_FRAC * task.max_v_mps)
+        w = np.array([1.0, -1.0]) * TURN_ARC_W_FRAC * task.max_w_radps  # left, right
+        ttc, clear = vo.arc_safety(pose, v, w, points, velocity, task.robot_radius_m, self.vo_config)
+        cfg = self.vo_config
+        cost = (np.clip((cfg.safe_s - ttc) / cfg.safe_s, 0.0, 1.0) * cfg.ttc_weight
+                + np.clip((cfg.comfort_m - clear) / cfg.comfort_m, 0.0, None) * cfg.clear_weight)
+        latched = 0 if self._turn == flc_mod.TURN_LEFT else 1
+        margin = 0.5 if started else RELATCH_MARGIN
+        if cost[latched] > cost[1 - latched] + margin:
+            self._turn = flc_mod.TURN_LEFT if latched == 1 else flc_mod.TURN_RIGHT
+            self._latched_k = self._k
 
     def params(self) -> dict[str, Any]:
         """Options and network as given (``min_dwell_steps`` None: ceil(min_dwell_s / dt) at reset)."""
@@ -171,6 +274,8 @@ class _Cooperative:
             "reach_radius_m": self.reach_radius_m,
             "min_dwell_steps": self.min_dwell_steps,
             "min_dwell_s": self.min_dwell_s,
+            "preset": self.preset,
+            "additions": dict(self.additions),
             "arbiter": {k: getattr(self.arbiter_config, k) for k in _ARBITER_KEYS},
             "flc": dict(vars(self.flc_config)),
             "network": fnn.to_dict(self.network),

@@ -113,3 +113,15 @@ def test_params_file_option(tmp_path):
     assert len(a.x_m) == len(b.x_m)
     np.testing.assert_allclose(a.x_m, b.x_m, atol=1e-6)
     np.testing.assert_allclose(a.y_m, b.y_m, atol=1e-6)
+
+
+def test_the_crowd_additions_save_the_robot_from_a_mover_coming_at_its_side():
+    """A mover drops onto the path from the left, timed to hit the robot's side: the paper's system
+    (preset "paper") is hit, the default with the crowd additions is not (kinematic model)."""
+    task = kinematic.make_task(kinematic.polyline_path([(0.0, 0.0), (10.0, 0.0)], 0.25), time_limit_s=40.0)
+    mover = (kinematic.Circle(2.5, 2.4, 0.3, 0.0, -0.45),)
+    start = (0.0, 0.0, 0.0)
+    paper = kinematic.simulate(make("fnn_flc", {"preset": "paper"}), task, start, mover, stop_on_collision=True)
+    crowd = kinematic.simulate(make("fnn_flc"), task, start, mover, stop_on_collision=True)
+    assert paper.outcome == "collision"
+    assert crowd.outcome == "reached" and crowd.clearance_m.min() > 0.05

@@ -68,3 +68,20 @@ def test_unknown_names_say_what_to_use():
         make("no_such_controller")
     with pytest.raises(UnknownControllerError, match="cannot import"):
         make("no_such_module:Thing")
+
+
+@pytest.mark.parametrize("options", [
+    {"preset": "paper"}, {"preset": "paper", "vo_filter": True}, {"preset": "paper", "turn_against_all": True},
+    {"obstacle_tracking": False}, {"back_off": False, "side_speed_limit": False},
+])
+def test_every_preset_and_addition_conforms(options):
+    check_controller(lambda: make("fnn_flc", options))
+
+
+def test_presets_and_additions_are_checked():
+    with pytest.raises(Exception, match="unknown preset"):
+        make("fnn_flc", {"preset": "fast"})
+    with pytest.raises(Exception, match="true or false"):
+        make("flc", {"vo_filter": 1})
+    params = make("fnn_flc", {"preset": "paper", "vo_filter": True}).params()
+    assert params["preset"] == "paper" and params["additions"]["vo_filter"] and not params["additions"]["back_off"]
