@@ -142,8 +142,10 @@ class ObstacleTracker:
         pts = np.column_stack([x + r[hit] * np.cos(a), y + r[hit] * np.sin(a)])
         labels = cluster(pts, index, r[hit], self.spacing_rad, cfg, self.wraps)
         n_clusters = int(labels.max()) + 1 if len(labels) else 0
-        centroids = np.array([pts[labels == c].mean(axis=0) for c in range(n_clusters)]).reshape(-1, 2)
-        extents = np.array([_extent(pts[labels == c]) for c in range(n_clusters)])
+        counts = np.bincount(labels, minlength=n_clusters)
+        centroids = np.column_stack([np.bincount(labels, pts[:, 0], n_clusters),
+                                     np.bincount(labels, pts[:, 1], n_clusters)]) / np.maximum(counts, 1)[:, None]
+        extents = _extents(pts, labels, n_clusters)
         gates = np.maximum(cfg.gate_m, cfg.gate_rays * self.spacing_rad * np.hypot(centroids[:, 0] - x,
                                                                                     centroids[:, 1] - y))
         owner = self._associate(centroids, extents, gates)
@@ -208,5 +210,10 @@ class ObstacleTracker:
         return track
 
 
-def _extent(points: np.ndarray) -> float:
-    return float(math.dist(points[0], points[-1])) if len(points) > 1 else 0.0
+def _extents(points: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
+    """Diagonal of each cluster's bounding box [m]."""
+    lo = np.full((n, 2), np.inf)
+    hi = np.full((n, 2), -np.inf)
+    np.minimum.at(lo, labels, points)
+    np.maximum.at(hi, labels, points)
+    return np.hypot(*(hi - lo).T) if n else np.zeros(0)

@@ -97,13 +97,19 @@ def choose(pose: tuple[float, float, float], proposal: tuple[float, float], poin
            config: VoConfig) -> Choice:
     """The proposal if its arc is comfortably clear, else the candidate of least cost (module docstring)."""
     v0, w0 = proposal
+    # only points the robot (at most max_v) and they (at most max_v, the paper's bound) can bring
+    # within comfort_m of each other over the horizon matter
+    reach = 2.0 * max_v_mps * config.horizon_s + config.comfort_m + radius_m
+    near = np.hypot(points_xy[:, 0] - pose[0], points_xy[:, 1] - pose[1]) < reach
+    points_xy, point_velocity = points_xy[near], point_velocity[near]
+    ttc0, clear0 = arc_safety(pose, np.array([v0]), np.array([w0]), points_xy, point_velocity, radius_m, config)
+    if not np.isfinite(ttc0[0]) and clear0[0] >= config.comfort_m:
+        return Choice(float(v0), float(w0), False, float(ttc0[0]))
     vf = np.array([f for f in config.v_fracs if allow_reverse or f >= 0.0]) * max_v_mps
     wf = np.array(config.w_fracs) * max_w_radps
     v = np.concatenate([[v0], np.repeat(vf, len(wf))])
     w = np.concatenate([[w0], np.tile(wf, len(vf))])
     ttc, clear = arc_safety(pose, v, w, points_xy, point_velocity, radius_m, config)
-    if not np.isfinite(ttc[0]) and clear[0] >= config.comfort_m:
-        return Choice(float(v0), float(w0), False, float(ttc[0]))
     cost = (np.abs(v - v0) / max_v_mps + config.w_weight * np.abs(w - w0) / max_w_radps
             + config.ttc_weight * np.clip((config.safe_s - ttc) / config.safe_s, 0.0, 1.0)
             + config.clear_weight * np.clip((config.comfort_m - clear) / config.comfort_m, 0.0, None))

@@ -66,6 +66,8 @@ def build_parser() -> Parser:
                        help=f"scenario name or file; repeatable (default {DEFAULTS.scenario})")
     batch.add_argument("--controller", action="append", default=[],
                        help=f"controller name; repeatable (default {DEFAULTS.controller})")
+    batch.add_argument("--controller-options", type=json_object, default="{}", metavar="JSON",
+                       help="keyword options for every controller of the batch, a JSON object")
     batch.add_argument("--seeds", type=seed_list, default=DEFAULTS.batch_seeds,
                        help="seeds, e.g. 0-99 or 1,5,7 (default %(default)s)")
     batch.add_argument("--dynamics", choices=DYNAMICS, default=None,
@@ -256,10 +258,11 @@ def _batch(args: argparse.Namespace) -> int:
     scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or [DEFAULTS.scenario])]
     controllers = args.controller or [DEFAULTS.controller]
     for name in controllers:
-        _check_controller(name, {})
+        _check_controller(name, args.controller_options)
     out = _fresh_dir(args.out or DEFAULTS.runs_dir / f"batch-{time.strftime('%Y%m%d-%H%M%S')}", args.force, "batch")
     episodes = [Episode(sc, c, n) for sc in scenarios for c in controllers for n in args.seeds]
-    base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout)
+    base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout,
+                     controller_options=args.controller_options)
     report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)
     print(format_table(report.table))
     print(f"-> {out / 'batch.json'}")

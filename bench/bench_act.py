@@ -1,0 +1,74 @@
+"""The cost of one ``act()`` call of ``fnn_flc`` for each preset and crowd addition.
+
+Not a test: prints a table. Each variant drives the same crowd-like closed loop on the kinematic
+model (``controller/kinematic.py``: a straight 12 m path, 32 rays, 10 static and 8 moving circles
+from a fixed seed) several times over; the cost is the wall time of ``act()`` alone, per call
+(median and 95th percentile over all calls). Run with ``PYTHONPATH=. python bench/bench_act.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+
+from controller import kinematic as km
+from controller.base import make
+from controller.fnn_flc import ADDITIONS
+
+
+class Timed:
+    """Forwards to a controller and keeps the wall time of each act() [s]."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.times = inner, []
+
+    def params(self):
+        return self.inner.params()
+
+    def reset(self, task) -> None:
+        self.inner.reset(task)
+
+    def act(self, obs):
+        t0 = time.perf_counter()
+        action = self.inner.act(obs)
+        self.times.append(time.perf_counter() - t0)
+        return action
+
+
+def world(seed: int) -> tuple[km.Circle, ...]:
+    rng = np.random.default_rng(seed)
+    static = [km.Circle(rng.uniform(2, 11), rng.uniform(-2.5, 2.5), rng.uniform(0.2, 0.4)) for _ in range(10)]
+    moving = []
+    for _ in range(8):
+        a = rng.uniform(-math.pi, math.pi)
+        s = rng.uniform(0.1, 0.5)
+        moving.append(km.Circle(rng.uniform(2, 11), rng.uniform(-3, 3), rng.uniform(0.2, 0.3),
+                                s * math.cos(a), s * math.sin(a)))
+    return tuple(static + moving)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    args = parser.parse_args()
+    task = km.make_task(km.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25), time_limit_s=60.0)
+    variants = [("paper", {"preset": "paper"})] + [
+        (f"paper + {a}", {"preset": "paper", a: True, **({"vo_filter": True} if a == "back_off" else {})})
+        for a in ADDITIONS] + [("crowd (default)", {})]
+    print(f"| variant | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
+    for label, options in variants:
+        times: list[float] = []
+        for seed in range(args.runs):
+            c = Timed(make("fnn_flc", options))
+            km.simulate(c, task, (0.0, 0.0, 0.0), world(seed), max_steps=300)
+            times += c.times
+        q = statistics.quantiles(times, n=20)
+        print(f"| {label} | {statistics.median(times) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(times)} |")
+
+
+if __name__ == "__main__":
+    main()
