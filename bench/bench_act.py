@@ -59,7 +59,7 @@ def main() -> None:
     variants = [("paper", {"preset": "paper"})] + [
         (f"paper + {a}", {"preset": "paper", a: True, **({"vo_filter": True} if a == "back_off" else {})})
         for a in ADDITIONS] + [("crowd (default)", {})]
-    print(f"| variant | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
+    print("| variant | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
     for label, options in variants:
         times: list[float] = []
         for seed in range(args.runs):

@@ -141,9 +141,26 @@ def test_file_errors_name_the_file(tmp_path):
 def test_builtin_names_and_descriptions():
     names = builtin_names()
     assert {"straight", "fig4_static", "fig6_crossing", "random_dynamic", "polyline"} <= set(names)
+    assert {"crowd", "head_on", "overtake", "crossing_pair"} <= set(names)  # the stress scenarios
     for name in names:
         text = describe(name)
         assert text and "\n" not in text
+
+
+def test_the_stress_scenarios_are_at_least_as_hard_as_asked():
+    crowd = load("crowd")
+    rs, rm = crowd.random_static, crowd.random_moving
+    assert crowd.arena.bounds == (-2.0, -5.0, 14.0, 5.0) and crowd.path.vertices == ((0.0, 0.0), (12.0, 0.0))
+    assert rs.count >= 10 and (rs.min_size_m, rs.max_size_m) == (0.2, 0.4) and rs.min_gap_m <= 0.8
+    assert rm.count >= 8 and (rm.min_radius_m, rm.max_radius_m) == (0.2, 0.3) and rm.keep_clear_m == 1.5
+    assert rm.max_speed_mps >= crowd.robot.max_v_mps and rm.turn_rate_max_degps >= 30.0
+    assert crowd.sensor.noise_std_m >= 0.01 and crowd.sensor.dropout >= 0.02
+    v_max = load("head_on").robot.max_v_mps
+    assert load("head_on").moving[0].speed_mps >= 0.9 * v_max
+    overtake = load("overtake")
+    assert overtake.moving[0].speed_mps >= v_max and overtake.moving[0].x < overtake.robot.start[0] and overtake.static
+    pair = load("crossing_pair").moving
+    assert {m.side for m in pair} == {"left", "right"} and min(m.speed_mps for m in pair) >= 0.8 * v_max
 
 
 @pytest.mark.parametrize("name", builtin_names())
