@@ -20,8 +20,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
-NEEDS = {"back_off": ("vo_filter",)}  # an addition that does nothing alone comes with what it needs
+ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit")
+# an addition that does nothing alone comes with what it needs
+NEEDS = {"back_off": ("vo_filter",), "escape_arcs": ("vo_filter",)}
 
 
 def variants() -> list[tuple[str, dict]]:

@@ -19,6 +19,7 @@ from controller import kinematic as km
 from controller.base import make
 from controller.fnn_flc import ADDITIONS
 
+NEEDS_VO = ("back_off", "escape_arcs")  # additions that act through the filter
 
 class Timed:
     """Forwards to a controller and keeps the wall time of each act() [s]."""
@@ -57,7 +58,7 @@ def main() -> None:
     args = parser.parse_args()
     task = km.make_task(km.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25), time_limit_s=60.0)
     variants = [("paper", {"preset": "paper"})] + [
-        (f"paper + {a}", {"preset": "paper", a: True, **({"vo_filter": True} if a == "back_off" else {})})
+        (f"paper + {a}", {"preset": "paper", a: True, **({"vo_filter": True} if a in NEEDS_VO else {})})
         for a in ADDITIONS] + [("crowd (default)", {})]
     print("| variant | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
     for label, options in variants:

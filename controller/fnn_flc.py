@@ -28,14 +28,17 @@ this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m
 ``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
 
 Additions for crowds (not in the paper; each switchable, ``preset`` sets them all at once):
-``preset`` = ``"crowd"`` (default: all on) or ``"paper"`` (all off: the system as it was before them);
+``preset`` = ``"crowd"`` (default: all on but ``escape_arcs``, which is opt-in) or ``"paper"`` (all
+off: the system as it was before them);
 ``obstacle_tracking`` (ray hits clustered into tracked objects with velocities,
 :mod:`controller.obstacle_tracker`; without it the filter below sees every hit as static),
 ``vo_filter`` (every command, tracking or avoiding, passes the velocity-obstacle filter of
 :mod:`controller.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
 else replaced by the safest nearby arc; a replaced tracking command is labelled ``avoid``),
 ``back_off`` (the filter may also reverse, at up to half of max_v, away from something closing in
-from the side or behind), ``turn_against_all`` (the latched turn is chosen, and while avoiding
+from the side or behind), ``escape_arcs`` (the filter judges each turning candidate also as
+a turn of 90 deg and then straight on, so it can see a way out sideways, not only backwards),
+``turn_against_all`` (the latched turn is chosen, and while avoiding
 re-chosen at most once a second, by the time to collision of a left and a right arc against every
 tracked point, not by the ray groups of the first obstacle alone), ``side_speed_limit`` (v at most
 max_v x clip((side clearance - 0.03 m) / 0.27 m, 0.3, 1): never full speed beside an obstacle).
@@ -64,10 +67,11 @@ DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent / "params" / "fnn_trained.
 REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
-ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
+ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit")
+ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
 PRESETS: dict[str, dict[str, bool]] = {
     "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
-    "crowd": dict.fromkeys(ADDITIONS, True),
+    "crowd": {**dict.fromkeys(ADDITIONS, True), "escape_arcs": False},  # escape_arcs: opt-in, measured less
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
@@ -140,7 +144,7 @@ class _Cooperative:
         self._predictor: flc_mod.RangePredictor | None = None
         self._masks: np.ndarray | None = None
         self._obstacles: ObstacleTracker | None = None
-        self.vo_config = vo.VoConfig()
+        self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
         self._turn = flc_mod.TURN_RIGHT
         self._latched_k = 0
         self._k = 0

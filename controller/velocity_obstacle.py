@@ -19,7 +19,10 @@ the obstacles' hit points, each moved at its track's velocity (:mod:`controller.
   shortfall of the arc's smallest clearance below ``comfort_m`` (in units of ``comfort_m``).
 
 Candidates: v in ``v_fracs`` x max_v (negative ones, backing off, only when allowed), w in
-``w_fracs`` x max_w. Pure: no I/O, no clock.
+``w_fracs`` x max_w. Held for 2 s, a hard turn is a small circle that never gets out of the way; the
+command is re-chosen every step, so with ``turn_then_go_rad`` > 0 each turning candidate is also
+judged as turning by that angle and then going straight on, and scores the better of the two (the
+receding-horizon reading of a dynamic window's arcs). Pure: no I/O, no clock.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ class VoConfig:
     w_weight: float = 0.3
     v_fracs: tuple[float, ...] = (-0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
     w_fracs: tuple[float, ...] = (-1.0, -0.6, -0.3, 0.0, 0.3, 0.6, 1.0)
+    turn_then_go_rad: float = 0.0  # > 0: a turning candidate is also judged turning this far, then straight
 
     def __post_init__(self) -> None:
         if not 0.0 < self.step_s <= self.horizon_s:
@@ -63,27 +67,33 @@ class Choice:
     proposal_ttc_s: float  # time to collision of the proposal (inf: none within the horizon)
 
 
-def rollout(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, times_s: np.ndarray) -> np.ndarray:
-    """(C, T, 2) positions of the unicycle arcs (v[c], w[c]) at ``times_s`` (exact, eq. (1))."""
+def rollout(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, times_s: np.ndarray,
+            turn_s: np.ndarray | None = None) -> np.ndarray:
+    """(C, T, 2) positions of the unicycle (v[c], w[c]) at ``times_s`` (exact, eq. (1)): on the arc,
+    or, with ``turn_s``, on the arc until turn_s[c] and straight on from there."""
     x, y, theta = pose
     t = times_s[None, :]
     vv, ww = v[:, None], w[:, None]
+    tt = np.minimum(t, turn_s[:, None]) if turn_s is not None else t
     small = np.abs(ww) < 1e-9
     wsafe = np.where(small, 1.0, ww)
-    heading = theta + ww * t
-    dx = np.where(small, vv * t * np.cos(theta), vv / wsafe * (np.sin(heading) - np.sin(theta)))
-    dy = np.where(small, vv * t * np.sin(theta), -vv / wsafe * (np.cos(heading) - np.cos(theta)))
-    return np.stack([x + dx, y + dy], axis=-1)
+    heading = theta + ww * tt
+    dx = np.where(small, vv * tt * np.cos(theta), vv / wsafe * (np.sin(heading) - np.sin(theta)))
+    dy = np.where(small, vv * tt * np.sin(theta), -vv / wsafe * (np.cos(heading) - np.cos(theta)))
+    rest = vv * (t - tt)  # straight on after the turn
+    return np.stack([x + dx + rest * np.cos(heading), y + dy + rest * np.sin(heading)], axis=-1)
 
 
 def arc_safety(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, points_xy: np.ndarray,
-               point_velocity: np.ndarray, radius_m: float, config: VoConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(time to collision [s], smallest clearance [m]) of each arc over the horizon."""
+               point_velocity: np.ndarray, radius_m: float, config: VoConfig,
+               turn_s: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(time to collision [s], smallest clearance [m]) of each arc (turning until ``turn_s``, if
+    given, then straight) over the horizon."""
     times = np.arange(config.step_s, config.horizon_s + 1e-9, config.step_s)
     n = len(v)
     if len(points_xy) == 0:
         return np.full(n, np.inf), np.full(n, np.inf)
-    robot = rollout(pose, v, w, times)  # (C, T, 2)
+    robot = rollout(pose, v, w, times, turn_s)  # (C, T, 2)
     moved = points_xy[None, :, :] + point_velocity[None, :, :] * times[:, None, None]  # (T, P, 2)
     gap = np.hypot(robot[:, :, None, 0] - moved[None, :, :, 0], robot[:, :, None, 1] - moved[None, :, :, 1])
     clearance = gap.min(axis=2) - radius_m  # (C, T)
@@ -110,6 +120,11 @@ def choose(pose: tuple[float, float, float], proposal: tuple[float, float], poin
     v = np.concatenate([[v0], np.repeat(vf, len(wf))])
     w = np.concatenate([[w0], np.tile(wf, len(vf))])
     ttc, clear = arc_safety(pose, v, w, points_xy, point_velocity, radius_m, config)
+    if config.turn_then_go_rad > 0.0:  # judge each turning candidate also as "turn, then straight on"
+        turn = np.where(np.abs(w) > 1e-9, config.turn_then_go_rad / np.maximum(np.abs(w), 1e-9), np.inf)
+        ttc2, clear2 = arc_safety(pose, v, w, points_xy, point_velocity, radius_m, config, turn)
+        better = (ttc2 > ttc) | ((ttc2 == ttc) & (clear2 > clear))
+        ttc, clear = np.where(better, ttc2, ttc), np.where(better, clear2, clear)
     cost = (np.abs(v - v0) / max_v_mps + config.w_weight * np.abs(w - w0) / max_w_radps
             + config.ttc_weight * np.clip((config.safe_s - ttc) / config.safe_s, 0.0, 1.0)
             + config.clear_weight * np.clip((config.comfort_m - clear) / config.comfort_m, 0.0, None))

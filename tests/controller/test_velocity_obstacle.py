@@ -52,3 +52,16 @@ def test_no_points_no_danger():
 def test_bad_settings_are_refused():
     with pytest.raises(ControllerError, match="margin_m"):
         vo.VoConfig(margin_m=0.5, comfort_m=0.3)
+
+
+def test_turn_then_straight_rollout_and_its_judgement():
+    quarter = math.pi / 2
+    pos = vo.rollout(ORIGIN, np.array([0.5]), np.array([1.0]), np.array([quarter, quarter + 1.0]), np.array([quarter]))
+    assert pos[0, 0] == pytest.approx([0.5, 0.5]) and pos[0, 1] == pytest.approx([0.5, 1.0])  # then straight on, +y
+    # a mover passing left of the robot: the hard left turn held for 2 s circles back towards its
+    # track; turned a quarter and gone straight on, it leaves it more room
+    pts, vel = np.array([[0.8, 1.0]]), np.array([[-0.45, 0.0]])
+    v, w = np.array([0.5]), np.array([1.5])
+    _, clear_arc = vo.arc_safety(ORIGIN, v, w, pts, vel, 0.2, CFG)
+    _, clear_go = vo.arc_safety(ORIGIN, v, w, pts, vel, 0.2, CFG, np.array([quarter / 1.5]))
+    assert clear_go[0] > clear_arc[0] + 0.05
