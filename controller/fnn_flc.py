@@ -5,8 +5,8 @@ and their predicted clearances (:mod:`controller.flc`), the priority arbiter
 (:mod:`controller.arbiter`), then either the FLC avoidance command or the FNN tracking command
 (:mod:`controller.fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
 stopped. Past the end of the last segment without having reached the goal it steers straight at the
-final point. Commands lie in [0, max_v] x [-max_w, max_w]; near the goal v is capped at
-``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
+final point. Commands lie in [0, max_v] x [-max_w, max_w] (with ``back_off``, v down to -max_v / 2);
+near the goal v is capped at ``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
 
 The arbiter gets the predicted front clearance minus the robot's own travel over the prediction
 horizon (v * horizon_s, so a faster robot starts avoiding earlier) and the nearer predicted side
