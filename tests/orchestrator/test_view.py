@@ -35,7 +35,8 @@ def _step(k: int) -> StepRecord:
                       theta_rad=0.03 * k - 0.5, v_mps=0.3, w_radps=0.1, cross_track_m=-1.0 + 0.01 * k,
                       heading_err_rad=0.5 - 0.03 * k, segment=k // 10, min_clearance_m=1.0 + 0.1 * k,
                       collision=k == 13, movers=((4.0, 0.1 * k),), cmd_v_mps=cmd.get("cmd_v_mps"),
-                      cmd_w_radps=cmd.get("cmd_w_radps"), cmd_behaviour=cmd.get("cmd_behaviour"))
+                      cmd_w_radps=cmd.get("cmd_w_radps"), cmd_behaviour=cmd.get("cmd_behaviour"),
+                      collision_kind="static" if k == 13 else None)
 
 
 def _episode() -> list:
