@@ -59,7 +59,7 @@ class EpisodeLog:
     episode: int
     recorder: Recorder
     scenario: Scenario | None = None  # what the orchestrator asked for (to check the plant's end)
-    payloads: list[bytes] = field(default_factory=list)
+    messages: list = field(default_factory=list)  # the logged ones that decode, in log order
     obs_seen: set[int] = field(default_factory=set)
     applied: dict[int, tuple] = field(default_factory=dict)  # k -> (v, w, behaviour) the plant applied
     cmds_logged: set[tuple] = field(default_factory=set)  # (k, v, w, behaviour) of the logged commands
@@ -80,11 +80,11 @@ class EpisodeLog:
             if raw.get("run_id") != self.run_id or raw.get("episode") != self.episode:
                 return None  # another episode's: never in this log
         self.recorder.write(event.key, event.payload, event.wall_ns)
-        self.payloads.append(event.payload)
         try:
             msg = decode(event.payload)
         except SchemaError:
             return None  # logged as sent; the receivers reject it
+        self.messages.append(msg)
         if msg.TYPE != event.kind or msg.run_id != self.run_id or msg.episode != self.episode:
             return None
         self._learn(msg)

@@ -23,7 +23,6 @@ from orchestrator.config import RunConfig
 from orchestrator.errors import LogError, NoEpisodeError, RunError
 from orchestrator.follow import INTERRUPTED_REASON, Follower, Outcome
 from orchestrator.host import Host
-from orchestrator.logview import decode_all
 from orchestrator.metrics import episode_summary
 from orchestrator.recorder import Recorder
 from orchestrator.summary import Summary
@@ -96,7 +95,7 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
         print(f"cosim: the log of episode {cfg.episode} lacks {', '.join(missing[:5])}"
               f"{' ...' if len(missing) > 5 else ''}", file=sys.stderr)
     failed = host.failed()
-    summary = replace(_summary(cfg, host.run_id, log.payloads, override), log_complete=not missing,
+    summary = replace(_summary(cfg, host.run_id, log.messages, override), log_complete=not missing,
                       failed_participants=failed)
     if failed or summary.outcome == "aborted":
         host.broken = True
@@ -167,5 +166,6 @@ def _unstarted(cfg: RunConfig, run_id: str, out: Path, reason: str) -> Summary:
     return summary
 
 
-def _summary(cfg: RunConfig, run_id: str, payloads: list[bytes], override: Outcome | None) -> Summary:
-    return episode_summary(cfg, run_id, decode_all(payloads), override, versions())
+def _summary(cfg: RunConfig, run_id: str, messages: list, override: Outcome | None) -> Summary:
+    """The summary from the decoded messages the follower logged (each payload is decoded once)."""
+    return episode_summary(cfg, run_id, messages, override, versions())

@@ -4,8 +4,6 @@ a killed writer, and a summary that names what really ran (real processes, real 
 from __future__ import annotations
 
 import json
-import os
-import signal
 from collections import defaultdict
 from pathlib import Path
 
@@ -14,8 +12,8 @@ import pytest
 from bus_schemas import Observation, StepRecord
 from orchestrator.logview import decode_all, episode_problems
 from orchestrator.recorder import read_log
-from tests.helpers import cosim, free_port, logged_step, read_summary, wait_for, wait_for_step
-from tests.orchestrator.test_run import _children_of, _zombie
+from tests.helpers import cosim, free_port, logged_step, read_summary
+from tests.orchestrator.test_run import kill_a_slowed_run
 
 pytestmark = pytest.mark.slow
 
@@ -64,16 +62,7 @@ def test_a_batch_of_40_episodes_has_every_log_whole_and_separated(tmp_path):
 
 def test_sigkill_of_cosim_run_leaves_a_readable_prefix_and_inspect_says_it_was_cut_short(tmp_path, procs):
     out = tmp_path / "out"
-    run = procs.start("-m", "orchestrator", "run", "--controller", "controller.faults:Delayed",
-                      "--controller-options", json.dumps({"delay_s": 0.02}), "--out", str(out), "--quiet",
-                      "--run-id", "killed", log="run.log")
-    wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
-    participants = _children_of(run.pid)
-    wait_for_step(out, 60)  # about two seconds into the slowed episode
-    os.kill(run.pid, signal.SIGKILL)
-    run.wait(timeout=10)
-    wait_for(lambda: all(not os.path.exists(f"/proc/{p}") or _zombie(p) for p in participants), 10,
-             "the participants to exit on their own")
+    kill_a_slowed_run(procs, out, "killed", at_step=60)  # about two seconds into the slowed episode
     assert not (out / "summary.json").exists()
     log = read_log(out / "run.mcap")
     assert not log.complete and "cut short" in log.problem

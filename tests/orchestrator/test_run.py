@@ -349,15 +349,20 @@ def test_a_failing_controller_is_named_with_its_error(tmp_path):
     assert "Traceback" not in done.stderr + (out / "controller.log").read_text()
 
 
-def test_participants_do_not_outlive_a_killed_cosim_run(tmp_path, procs):
-    out = tmp_path / "out"
+def kill_a_slowed_run(procs, out, run_id: str, at_step: int) -> None:
+    """Start a slowed cosim run, SIGKILL it once ``at_step`` is logged, and wait for the participants it
+    spawned to exit on their own (they watch its pid)."""
     run = procs.start("-m", "orchestrator", "run", "--controller", "controller.faults:Delayed",
                       "--controller-options", json.dumps({"delay_s": 0.02}), "--out", str(out), "--quiet",
-                      "--run-id", "orphans", log="run.log")
+                      "--run-id", run_id, log="run.log")
     wait_for(lambda: len(_children_of(run.pid)) == 2, 20, "both participants")
     pids = _children_of(run.pid)
-    wait_for_step(out, 20)
+    wait_for_step(out, at_step)
     os.kill(run.pid, signal.SIGKILL)
     run.wait(timeout=10)
     wait_for(lambda: all(not os.path.exists(f"/proc/{p}") or _zombie(p) for p in pids), 10,
              "the participants to exit on their own")
+
+
+def test_participants_do_not_outlive_a_killed_cosim_run(tmp_path, procs):
+    kill_a_slowed_run(procs, tmp_path / "out", "orphans", at_step=20)
