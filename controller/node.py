@@ -107,7 +107,10 @@ class ControllerNode:
                 self.running = False  # a new episode starts: its task comes next
                 continue
             if kind == "task":
-                if self.running:  # a genuine task follows an end or a reset (or the plant's return)
+                # A genuine task follows an end or a reset (or the plant's return), but under load the
+                # next episode's task can overtake them: a task for a later episode starts it; one for
+                # the running episode or an earlier one is rejected.
+                if self.running and msg.episode <= self.episode:
                     self._reject(f"a task for episode {msg.episode} while episode {self.episode} is running")
                     continue
                 self.running = True

@@ -51,7 +51,10 @@ def _attacks(run_id: str) -> list[tuple[str, bytes]]:
             (kind, b"\x00\x01garbage"), (kind, b""), (kind, encode(msg)[:7]),  # garbage, truncated
             (kind, _pack({**raw, "v": 1})), (kind, _pack({**raw, "v": 99})),  # wrong versions
             (kind, _pack({**raw, "k": "five"})), (kind, _pack({**raw, "k": -1})),  # wrong type, out of range
-            (kind, _pack({**raw, "run_id": "other"})), (kind, _pack({**raw, "episode": 7})),  # other run, episode
+            (kind, _pack({**raw, "run_id": "other"})),  # another run
+            # another episode; a well-formed task for a later episode is the plant's next task as far as
+            # anyone can tell without authentication (README: what the loopback default does not guarantee)
+            *([] if kind == "task" else [(kind, _pack({**raw, "episode": 7}))]),
             (kind, _pack({**raw, "k": 10**9})),  # far-future step
         ]
         first_float = next((f for f, v in raw.items() if isinstance(v, float)), None)
