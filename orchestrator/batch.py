@@ -7,6 +7,12 @@ inspected, plotted or re-run alone with ``cosim run --scenario S --controller C 
 results; the run id and episode number in the messages differ). Each worker keeps one plant and
 controller pair per controller and runs its episodes through it one after the other; a pair whose
 participant failed is replaced before the next episode.
+
+The episodes run on this machine (``jobs`` threads, each with its hosts) or on a Dask cluster
+(``orchestrator.cluster``); either way the results, the table, results.csv and report.md
+(``orchestrator.report``) are written here. A batch directory holds its plan (batch-plan.json:
+everything that decides the episodes' results); run again with the same plan it runs only the
+episodes without a finished summary.
 """
 
 from __future__ import annotations
@@ -14,9 +20,10 @@ from __future__ import annotations
 import json
 import queue
 import re
+import shutil
 import statistics
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -24,12 +31,13 @@ from typing import Any
 from bus_schemas.messages import COLLISION_KINDS
 from bus_schemas.scenario import Scenario
 from orchestrator.config import SEED_MAX, RunConfig
-from orchestrator.errors import RunError
+from orchestrator.errors import CliError, RunError
 from orchestrator.host import Host
 from orchestrator.run import run_episode
-from orchestrator.summary import Summary
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+PLAN_FILE = "batch-plan.json"
+PLAN_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -37,6 +45,7 @@ class Episode:
     scenario: Scenario
     controller: str
     seed: int
+    source: str = ""  # the scenario as given on the command line (a built-in name or a file); "" : its name
 
     def label(self, index: int) -> str:
         """The episode's directory name: unique in the batch (its index) and safe as a path."""
@@ -46,22 +55,27 @@ class Episode:
 
 @dataclass(frozen=True)
 class Result:
-    """What became of one episode of a batch: its summary, or why it has none."""
+    """What became of one episode of a batch: its summary (summary.json as a dict), or why it has none."""
 
     episode: Episode
     dir: Path
-    summary: Summary | None
+    record: dict[str, Any] | None
     reason: str = ""  # why there is no summary (the episode could not run)
 
     @property
     def outcome(self) -> str:
-        return self.summary.outcome if self.summary is not None else "aborted"
+        return self.record["outcome"] if self.record is not None else "aborted"
+
+    @property
+    def why(self) -> str:
+        """The reason the episode ended as it did."""
+        return self.record.get("reason", "") if self.record is not None else self.reason
 
     @property
     def group(self) -> tuple[str, str]:
         """(scenario, controller) as the summary names them."""
-        if self.summary is not None:
-            return self.summary.scenario, self.summary.controller
+        if self.record is not None and self.record.get("controller"):
+            return self.record["scenario"], self.record["controller"]
         return self.episode.scenario.name, self.episode.controller
 
     @property
@@ -70,12 +84,12 @@ class Result:
 
     def metric(self, name: str) -> Any:
         """One of the summary's metrics; None without a summary."""
-        return getattr(self.summary.metrics, name) if self.summary is not None else None
+        return self.record.get(name) if self.record is not None else None
 
     def to_dict(self) -> dict[str, Any]:
         """The episode's entry in batch.json: its summary.json and its directory."""
-        if self.summary is not None:
-            return {**self.summary.to_dict(), "dir": str(self.dir)}
+        if self.record is not None:
+            return {**self.record, "dir": str(self.dir)}
         ep = self.episode
         return {"outcome": "aborted", "reason": self.reason, "scenario": ep.scenario.name,
                 "controller": ep.controller, "seed": ep.seed, "dir": str(self.dir)}
@@ -87,6 +101,7 @@ class Report:
 
     episodes: list[Result]
     table: list[dict[str, Any]]
+    ran: int = 0  # episodes run now (the others were finished before: a resumed batch)
 
     def to_dict(self) -> dict[str, Any]:
         return {"episodes": [r.to_dict() for r in self.episodes], "table": self.table}
@@ -116,20 +131,111 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(seeds)
 
 
-def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False) -> Report:
-    """Run every episode, ``jobs`` at a time; returns (and writes out/batch.json) the results and the table."""
+# --- the plan: what decides the episodes' results, and resuming a batch by it ---------------------------
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A batch's configuration: every scenario x controller x seed, and what each episode is run with.
+
+    Two batches with equal plans give the same episodes, in the same order, with the same results
+    (``to_dict`` is batch-plan.json). How they are run (``--jobs``, ``--scheduler``) is not part of it.
+    """
+
+    sources: tuple[str, ...]  # the scenarios as given
+    scenarios: tuple[Scenario, ...]  # as loaded (with --dynamics applied)
+    controllers: tuple[str, ...]
+    seeds: tuple[int, ...]
+    controller_options: dict[str, Any]
+    dynamics: str | None
+    step_timeout_s: float
+    view: bool
+
+    def episodes(self) -> list[Episode]:
+        return [Episode(sc, c, n, src) for src, sc in zip(self.sources, self.scenarios, strict=True)
+                for c in self.controllers for n in self.seeds]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "plan_version": PLAN_VERSION,
+            "scenarios": [{"source": src, "resolved": sc.to_dict()} for src, sc in zip(self.sources, self.scenarios,
+                                                                                     strict=True)],
+            "controllers": list(self.controllers), "seeds": list(self.seeds),
+            "controller_options": self.controller_options, "dynamics": self.dynamics,
+            "step_timeout_s": self.step_timeout_s, "view": self.view,
+        }
+
+
+def _canonical(value: Any) -> Any:
+    return json.loads(json.dumps(value, sort_keys=True, default=str))
+
+
+def resumable(out: Path, plan: Plan) -> bool:
+    """True if out holds a batch of this plan (run it on); False if it holds no batch plan.
+
+    CliError, naming what differs, if out holds the plan of another configuration: its results are
+    never mixed with this one's or overwritten (``--force`` replaces them).
+    """
+    path = out / PLAN_FILE
+    if not path.is_file():
+        return False
+    try:
+        theirs = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise CliError(f"{path} cannot be read ({err}): pass --force to replace that batch, or choose another --out") \
+            from err
+    ours = _canonical(plan.to_dict())
+    if not isinstance(theirs, dict):
+        theirs = {}
+    differ = [key for key in ours if ours[key] != theirs.get(key)]
+    if differ:
+        raise CliError(f"{out} holds a batch of another configuration ({', '.join(differ)} differ): pass --force "
+                       "to replace it, or choose another --out")
+    return True
+
+
+def write_plan(out: Path, plan: Plan) -> None:
+    (out / PLAN_FILE).write_text(json.dumps(_canonical(plan.to_dict()), indent=2, sort_keys=True) + "\n")
+
+
+def finished(out: Path, index: int, ep: Episode) -> Result | None:
+    """The episode's result if its directory holds a finished summary (an aborted one is not finished)."""
+    out_dir = out / ep.label(index)
+    try:
+        record = json.loads((out_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    ok = (isinstance(record, dict) and record.get("outcome") not in (None, "aborted")
+          and record.get("seed") == ep.seed and record.get("scenario") == ep.scenario.name
+          and (out_dir / "run.mcap").is_file())
+    return Result(ep, out_dir, record) if ok else None
+
+
+# --- running the episodes ---------------------------------------------------------------------------------
+
+
+def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False,
+              scheduler: str | None = None, dynamics: str | None = None) -> Report:
+    """Run every episode without a finished summary in out, ``jobs`` at a time here or on the Dask
+    cluster at ``scheduler``; returns (and writes out/batch.json, results.csv, report.md) the results
+    of all of them and the table."""
+    from orchestrator.report import write_reports
+
     out.mkdir(parents=True, exist_ok=True)
-    todo: queue.SimpleQueue[tuple[int, Episode]] = queue.SimpleQueue()
-    for item in enumerate(episodes):
-        todo.put(item)
     results: dict[int, Result] = {}
-    lock = threading.Lock()
-    cancel = threading.Event()
+    todo: list[tuple[int, Episode]] = []
+    for index, ep in enumerate(episodes):
+        done = finished(out, index, ep)
+        if done is not None:
+            results[index] = done
+        else:
+            todo.append((index, ep))
     bar = None
-    if not quiet:
+    if not quiet and todo:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(episodes), unit="episode", disable=None)
+        bar = tqdm(total=len(todo), unit="episode", disable=None)
+    lock = threading.Lock()
 
     def done(index: int, result: Result) -> None:
         with lock:
@@ -137,19 +243,41 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
             if bar is not None:
                 bar.update(1)
 
-    workers = [_Worker(base, out, cancel) for _ in range(max(1, jobs))]
-    threads = [threading.Thread(target=w.run, args=(todo, done), daemon=True) for w in workers]
+    for index, ep in todo:  # what an earlier, unfinished attempt left there goes first
+        shutil.rmtree(out / ep.label(index), ignore_errors=True)
+    interrupted = False
     try:
-        _run_all(threads, cancel)
+        if not todo:
+            pass
+        elif scheduler is None:
+            interrupted = _run_here(base, todo, out, jobs, done)
+        else:
+            from orchestrator.cluster import run_on_cluster
+
+            interrupted = run_on_cluster(scheduler, base, todo, out, done)
     finally:
         if bar is not None:
             bar.close()
     ordered = [results[i] for i in sorted(results)]
-    report = Report(episodes=ordered, table=table(ordered))
+    report = Report(episodes=ordered, table=table(ordered), ran=len(todo))
     (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
-    if cancel.is_set():
+    write_reports(out, ordered, base, dynamics)
+    if interrupted:
         raise KeyboardInterrupt
     return report
+
+
+def _run_here(base: RunConfig, todo: list[tuple[int, Episode]], out: Path, jobs: int,
+              done: Callable[[int, Result], None]) -> bool:
+    """The episodes on this machine, ``jobs`` threads at a time; True if interrupted (Ctrl-C)."""
+    items: queue.SimpleQueue[tuple[int, Episode]] = queue.SimpleQueue()
+    for item in todo:
+        items.put(item)
+    cancel = threading.Event()
+    workers = [_Worker(base, out, cancel) for _ in range(max(1, min(jobs, len(todo))))]
+    threads = [threading.Thread(target=w.run, args=(items, done), daemon=True) for w in workers]
+    _run_all(threads, cancel)
+    return cancel.is_set()
 
 
 def _run_all(threads: list[threading.Thread], cancel: threading.Event) -> None:
@@ -167,61 +295,82 @@ def _run_all(threads: list[threading.Thread], cancel: threading.Event) -> None:
 
 
 class _Worker:
-    """One thread of a batch: runs the episodes it takes, each through a host of its controller."""
+    """One thread of a local batch: runs the episodes it takes, each through a host of its controller."""
 
     def __init__(self, base: RunConfig, out: Path, cancel: threading.Event) -> None:
         self.base = base
         self.out = out
-        self.cancel = cancel
-        self.hosts: dict[str, Host] = {}  # one plant + controller pair per controller, reused across episodes
+        self.hosts = Hosts(out / "hosts", cancel)
 
     def run(self, todo: queue.SimpleQueue, done: Callable[[int, Result], None]) -> None:
         try:
-            while not self.cancel.is_set():
+            while not self.hosts.cancel.is_set():
                 try:
                     index, ep = todo.get_nowait()
                 except queue.Empty:
                     return
-                done(index, self.episode(index, ep))
+                done(index, self.hosts.episode(self.base, index, ep, self.out / ep.label(index)))
         finally:
-            for host in self.hosts.values():
-                host.close()
+            self.hosts.close()
 
-    def episode(self, index: int, ep: Episode) -> Result:
-        """Run one episode; one that cannot run is recorded as aborted, never lost."""
-        out_dir = self.out / ep.label(index)
+
+class Hosts:
+    """One thread's plant and controller pairs, one per controller (and its options), reused across
+    episodes; a pair whose participant failed is replaced before the next episode."""
+
+    def __init__(self, log_root: Path, cancel: threading.Event) -> None:
+        self.log_root = log_root
+        self.cancel = cancel
+        self.hosts: dict[str, Host] = {}
+
+    def episode(self, base: RunConfig, index: int, ep: Episode, out_dir: Path) -> Result:
+        """Run one episode into out_dir; one that cannot run is recorded as aborted, never lost."""
+        key = json.dumps([ep.controller, base.controller_options, base.step_timeout_s, base.view], sort_keys=True,
+                         default=str)
         try:
-            return Result(ep, out_dir, run_episode(self._host(ep.controller, index), ep.scenario, ep.seed, out_dir))
+            summary = run_episode(self._host(key, base, ep.controller, index), ep.scenario, ep.seed, out_dir)
+            return Result(ep, out_dir, summary.to_dict())
         except Exception as err:
             reason = str(err) if isinstance(err, RunError) else f"orchestrator error: {type(err).__name__}: {err}"
         except KeyboardInterrupt:
             reason = "interrupted"
-        host = self.hosts.get(ep.controller)
+        host = self.hosts.get(key)
         if host is not None:  # it may have failed to start: replace it before the next episode
             host.broken = True
         return Result(ep, out_dir, None, reason)
 
-    def _host(self, controller: str, index: int) -> Host:
+    def _host(self, key: str, base: RunConfig, controller: str, index: int) -> Host:
         """The controller's host, started now if there is none or it is broken."""
-        host = self.hosts.get(controller)
+        host = self.hosts.get(key)
         if host is not None and not host.broken:
             return host
         if host is not None:
             host.close()
-        cfg = replace(self.base, controller=controller, run_id=None, attach=False, quiet=True)
-        host = Host(cfg, self.out / "hosts" / f"{controller.replace(':', '.')}-{index}", self.cancel)
-        self.hosts[controller] = host
+        cfg = replace(base, controller=controller, run_id=None, attach=False, quiet=True)
+        host = Host(cfg, self.log_root / f"{controller.replace(':', '.')}-{index}", self.cancel)
+        self.hosts[key] = host
         host.start()
         return host
+
+    def close(self) -> None:
+        """Stop every pair. Safe to call twice."""
+        for host in self.hosts.values():
+            host.close()
+        self.hosts.clear()
+
+
+def groups(results: Iterable[Result]) -> dict[tuple[str, str], list[Result]]:
+    """The results by (scenario, controller) as the summaries name them, in order of first appearance."""
+    out: dict[tuple[str, str], list[Result]] = {}
+    for r in results:
+        out.setdefault(r.group, []).append(r)
+    return out
 
 
 def table(results: list[Result]) -> list[dict[str, Any]]:
     """One row per (scenario, controller): rates over seeds, means over the reached episodes."""
-    groups: dict[tuple[str, str], list[Result]] = {}
-    for r in results:
-        groups.setdefault(r.group, []).append(r)
     rows = []
-    for (scenario, controller), rs in groups.items():
+    for (scenario, controller), rs in groups(results).items():
         n = len(rs)
         reached = [r for r in rs if r.outcome == "reached"]
         clearances = [c for c in (r.metric("min_clearance_m") for r in rs) if c is not None]

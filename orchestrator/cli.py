@@ -27,6 +27,8 @@ if TYPE_CHECKING:
 
 DYNAMICS = ("kinematic", "wheeled")
 BATCH_EPISODE_DIR = re.compile(r"^\d{4}_")  # batch.Episode.label
+BATCH_FILES = ("batch.json", "hosts", "batch-plan.json", "results.csv", "report.md", "success.png",
+               "distributions.png")
 RUN_FILES = ("run.mcap", "view.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
 LIVE_HOST, LIVE_PORT = "127.0.0.1", 8765  # as orchestrator.live's defaults (not imported: the SDK loads late)
 
@@ -89,7 +91,11 @@ def build_parser() -> Parser:
     batch.add_argument("--step-timeout", type=seconds(STEP_TIMEOUT_MAX_S), default=DEFAULTS.step_timeout_s,
                        metavar="S", help="as for run (default %(default)g)")
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
-    batch.add_argument("--force", action="store_true", help="write into an --out directory that is not empty")
+    batch.add_argument("--force", action="store_true",
+                       help="run every episode again, replacing an earlier batch in --out (of any configuration)")
+    batch.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run the episodes on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786); "
+                            "--jobs is then the cluster's (its workers' threads)")
     batch.add_argument("--view", action="store_true", help="also write each episode's view.mcap (for Foxglove)")
 
     view = sub.add_parser("view", help="write a run's view.mcap (for Foxglove, simulated time) from its run.mcap")
@@ -98,9 +104,10 @@ def build_parser() -> Parser:
     view.add_argument("--out", type=Path, default=None, metavar="FILE",
                       help="where to write it (default: view.mcap beside the log)")
 
-    plot = sub.add_parser("plot", help="draw trajectory.png and errors.png of a run from its run.mcap")
+    plot = sub.add_parser("plot", help="draw trajectory.png and errors.png of a run from its run.mcap, or a "
+                                       "batch directory's comparison figures (success.png, distributions.png)")
     plot.set_defaults(func=_plot)
-    plot.add_argument("log", help="path to run.mcap (or its run directory)")
+    plot.add_argument("log", help="path to run.mcap (or its run directory), or a batch directory")
     plot.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="where to write the figures (default: beside the log)")
 
@@ -188,7 +195,7 @@ def _out_dir(path: Path) -> Path:
 def _earlier_output(path: Path, what: str) -> list[Path]:
     """What an earlier run (its files) or batch (batch.json, its episode directories, hosts/) left in path."""
     if what == "batch":
-        return [p for p in path.iterdir() if p.name in ("batch.json", "hosts") or BATCH_EPISODE_DIR.match(p.name)]
+        return [p for p in path.iterdir() if p.name in BATCH_FILES or BATCH_EPISODE_DIR.match(p.name)]
     return [path / name for name in RUN_FILES] + list(path.glob(".summary.json.*.tmp"))
 
 
@@ -296,19 +303,32 @@ def _one_line(s: Summary, out: Path) -> str:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    from orchestrator.batch import Episode, format_table, run_batch
+    from orchestrator.batch import Plan, format_table, resumable, run_batch, write_plan
 
-    scenarios = [_load_scenario(s, args.dynamics) for s in (args.scenario or [DEFAULTS.scenario])]
+    sources = args.scenario or [DEFAULTS.scenario]
+    scenarios = [_load_scenario(s, args.dynamics) for s in sources]
     controllers = args.controller or [DEFAULTS.controller]
     for name in controllers:
         _check_controller(name, args.controller_options)
-    out = _fresh_dir(args.out or DEFAULTS.runs_dir / f"batch-{time.strftime('%Y%m%d-%H%M%S')}", args.force, "batch")
-    episodes = [Episode(sc, c, n) for sc in scenarios for c in controllers for n in args.seeds]
+    plan = Plan(sources=tuple(sources), scenarios=tuple(scenarios), controllers=tuple(controllers),
+                seeds=tuple(args.seeds), controller_options=args.controller_options, dynamics=args.dynamics,
+                step_timeout_s=args.step_timeout, view=args.view)
+    out = args.out or DEFAULTS.runs_dir / f"batch-{time.strftime('%Y%m%d-%H%M%S')}"
+    if not args.force and out.is_dir() and resumable(out, plan):  # the same batch: run on what is missing
+        out = _out_dir(out)
+    else:
+        out = _fresh_dir(out, args.force, "batch")
+    write_plan(out, plan)
+    episodes = plan.episodes()
     base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout, view=args.view,
                      controller_options=args.controller_options)
-    report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet)
+    report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet, scheduler=args.scheduler,
+                       dynamics=args.dynamics)
     print(format_table(report.table))
-    print(f"-> {out / 'batch.json'}")
+    if report.ran < len(episodes):
+        print(f"resumed: {len(episodes) - report.ran} of {len(episodes)} episodes were finished before, "
+              f"{report.ran} ran now")
+    print(f"-> {out / 'batch.json'}, {out / 'results.csv'}, {out / 'report.md'}")
     return EXIT_FAILED if any(r["aborted"] > 0 for r in report.table) else EXIT_OK
 
 
@@ -320,6 +340,12 @@ def _log_path(arg: str) -> Path:
 def _plot(args: argparse.Namespace) -> int:
     from orchestrator.plot import plot_run
 
+    if any((Path(args.log) / name).is_file() for name in ("results.csv", "batch.json")):  # a batch directory
+        from orchestrator.batchplot import plot_batch
+
+        for p in plot_batch(Path(args.log), _out_dir(args.out) if args.out else Path(args.log)):
+            print(p)
+        return EXIT_OK
     path = _log_path(args.log)
     out = _out_dir(args.out) if args.out else path.parent
     for p in plot_run(path, out):  # a log that cannot be read is a LogError: exit 2

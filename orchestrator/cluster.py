@@ -1,0 +1,125 @@
+"""``cosim batch --scheduler ADDRESS``: the batch's episodes as tasks on a Dask distributed cluster.
+
+Each episode is one task (``client.submit``; the results are taken ``as_completed``). Each worker
+holds an ``EpisodeHosts`` plugin: per worker thread, one plant and controller pair per controller,
+started on the worker's machine (on its loopback, as a local batch does) and kept between tasks. A
+task runs its episode in the worker's local directory and returns the episode's files (run.mcap,
+summary.json, view.mcap) as data; the client writes them into the batch directory, so no disk is
+shared. A worker that dies mid-episode takes its plant and controller with it (they watch their
+parent); the scheduler runs the task again on another worker, up to its
+``distributed.scheduler.allowed-failures``, after which the episode is recorded as aborted with
+the reason. Results do not depend on which worker ran an episode or in which order (the record is
+the plant's, from scenario and seed).
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import threading
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from distributed import Client, as_completed, get_worker
+from distributed.diagnostics.plugin import WorkerPlugin
+from distributed.scheduler import KilledWorker
+
+from orchestrator.batch import Episode, Hosts, Result
+from orchestrator.config import RunConfig
+from orchestrator.errors import RunError
+
+PLUGIN = "cosim-episode-hosts"
+CONNECT_TIMEOUT_S = 10.0  # [s] to reach the scheduler
+
+
+class EpisodeHosts(WorkerPlugin):
+    """A worker's plant and controller pairs, one set per worker thread, kept between tasks."""
+
+    idempotent = True  # a second batch's client keeps the pairs already running
+    name = PLUGIN
+
+    def setup(self, worker: Any) -> None:
+        self.root = Path(worker.local_directory) / "cosim"
+        (self.root / "episodes").mkdir(parents=True, exist_ok=True)
+        self.cancel = threading.Event()
+        self.lock = threading.Lock()
+        self.by_thread: dict[int, Hosts] = {}
+
+    def teardown(self, worker: Any) -> None:
+        self.cancel.set()
+        with self.lock:
+            for hosts in self.by_thread.values():
+                hosts.close()
+            self.by_thread.clear()
+
+    def hosts(self) -> Hosts:
+        """This thread's pairs."""
+        with self.lock:
+            return self.by_thread.setdefault(threading.get_ident(), Hosts(self.root / "hosts", self.cancel))
+
+    def episode(self, base: RunConfig, index: int, ep: Episode) -> dict[str, Any]:
+        """Run one episode here; its summary (or why it has none) and its files, as data."""
+        out_dir = Path(tempfile.mkdtemp(prefix=f"{ep.label(index)}-", dir=self.root / "episodes"))
+        try:
+            result = self.hosts().episode(base, index, ep, out_dir)
+            files = {p.name: p.read_bytes() for p in sorted(out_dir.iterdir())
+                     if p.is_file() and not p.name.startswith(".")}
+        finally:
+            shutil.rmtree(out_dir, ignore_errors=True)
+        return {"record": result.record, "reason": result.reason, "files": files}
+
+
+def run_episode_task(base: RunConfig, index: int, ep: Episode) -> dict[str, Any]:
+    """The task: the episode through this worker's plugin."""
+    worker = get_worker()
+    plugin = worker.plugins[PLUGIN]
+    return {**plugin.episode(base, index, ep), "worker": worker.address}
+
+
+def _connect(address: str) -> Client:
+    try:
+        return Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise RunError(f"cannot reach the dask scheduler at {address}: {err} (is `dask scheduler` running there, "
+                       "and the address reachable from here?)") from err
+
+
+def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]], out: Path,
+                   done: Callable[[int, Result], None]) -> bool:
+    """Run the episodes as tasks on the cluster at address and write each one's files into out as it
+    arrives; True if interrupted (Ctrl-C: the tasks not finished are cancelled)."""
+    client = _connect(address)
+    try:
+        client.register_plugin(EpisodeHosts(), name=PLUGIN)
+        batch = uuid.uuid4().hex[:8]
+        futures = {client.submit(run_episode_task, base, index, ep, key=f"cosim-{batch}-{ep.label(index)}",
+                                 pure=False): (index, ep) for index, ep in todo}
+        try:
+            for future in as_completed(futures, loop=client.loop):
+                index, ep = futures[future]
+                done(index, _collect(future, out / ep.label(index), ep))
+        except KeyboardInterrupt:
+            client.cancel(list(futures))
+            return True
+    finally:
+        client.close()
+    return False
+
+
+def _collect(future: Any, out_dir: Path, ep: Episode) -> Result:
+    """The task's result, its files written into out_dir; a task that failed is an aborted episode."""
+    try:
+        payload = future.result()
+    except KilledWorker as err:
+        return Result(ep, out_dir, None, f"cluster: every worker that ran it died ({err})")
+    except Exception as err:  # the task raised on the worker, or could not be sent there
+        return Result(ep, out_dir, None, f"cluster error: {type(err).__name__}: {err}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = payload["files"]
+    for name in sorted(files, key=lambda n: n == "summary.json"):  # the summary last: it marks the episode done
+        tmp = out_dir / f".{Path(name).name}.tmp"
+        tmp.write_bytes(files[name])
+        tmp.replace(out_dir / Path(name).name)
+    return Result(ep, out_dir, payload["record"], payload["reason"])
