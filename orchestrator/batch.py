@@ -254,7 +254,7 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
         else:
             from orchestrator.cluster import run_on_cluster
 
-            interrupted = run_on_cluster(scheduler, base, todo, out, done)
+            interrupted = run_on_cluster(scheduler, base, todo, out, done, quiet)
     finally:
         if bar is not None:
             bar.close()

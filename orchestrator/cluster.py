@@ -15,6 +15,7 @@ the plant's, from scenario and seed).
 from __future__ import annotations
 
 import shutil
+import sys
 import tempfile
 import threading
 import uuid
@@ -87,12 +88,22 @@ def _connect(address: str) -> Client:
 
 
 def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]], out: Path,
-                   done: Callable[[int, Result], None]) -> bool:
+                   done: Callable[[int, Result], None], quiet: bool = False) -> bool:
     """Run the episodes as tasks on the cluster at address and write each one's files into out as it
     arrives; True if interrupted (Ctrl-C: the tasks not finished are cancelled)."""
     client = _connect(address)
     try:
-        client.register_plugin(EpisodeHosts(), name=PLUGIN)
+        try:
+            client.register_plugin(EpisodeHosts(), name=PLUGIN)
+        except Exception as err:  # what a worker raised while loading or setting up the plugin
+            raise RunError(f"a dask worker of {address} cannot set up cosim: {type(err).__name__}: {err} (is the "
+                           "same cosim installed on every worker's machine?)") from err
+        if not quiet:
+            workers = client.scheduler_info(n_workers=-1).get("workers", {})
+            threads = sum(w.get("nthreads", 0) for w in workers.values())
+            print(f"cosim batch: {len(todo)} episodes to the cluster at {address}: {len(workers)} workers, "
+                  f"{threads} threads" + ("" if workers else " (none yet: the episodes wait for `dask worker`)"),
+                  file=sys.stderr, flush=True)
         batch = uuid.uuid4().hex[:8]
         futures = {client.submit(run_episode_task, base, index, ep, key=f"cosim-{batch}-{ep.label(index)}",
                                  pure=False): (index, ep) for index, ep in todo}

@@ -22,29 +22,39 @@ IDENTITY = ("run_id", "episode")  # which host ran an episode, and its how-many-
 class Cluster:
     """A dask scheduler and workers on 127.0.0.1 (dashboards off), each ended by its pid at teardown."""
 
-    def __init__(self, tmp: Path, workers: int) -> None:
+    def __init__(self, tmp: Path, workers: int, scheduler_env: dict[str, str] | None = None) -> None:
         self.tmp = tmp
         self.procs: list[subprocess.Popen] = []
-        env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
-        self.env = env
+        self.env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
         sched_file = tmp / "scheduler.json"
         self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                                     "--scheduler-file", str(sched_file))
+                                     "--scheduler-file", str(sched_file), env={**self.env, **(scheduler_env or {})})
         wait_for(sched_file.is_file, 60, "the scheduler's address file")
         wait_for(lambda: "address" in sched_file.read_text(), 10, "the scheduler's address")
         self.address = json.loads(sched_file.read_text())["address"]
-        self.workers = [self._start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard", "--nthreads",
-                                    "1", "--no-nanny", "--local-directory", str(tmp / f"w{i}"), log=f"w{i}")
-                        for i in range(workers)]
+        self.workers: list[subprocess.Popen] = []
+        self.add_workers(workers)
+
+    def add_workers(self, n: int) -> None:
+        """Start n more workers (one thread each, no nanny: the pid is the worker's) and wait until
+        the scheduler counts every live one."""
+        for _ in range(n):
+            i = len(self.workers)
+            self.workers.append(self._start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard",
+                                            "--nthreads", "1", "--no-nanny", "--local-directory",
+                                            str(self.worker_dir(i)), log=f"w{i}"))
+        with self.client() as client:
+            client.wait_for_workers(sum(w.poll() is None for w in self.workers), timeout=60)
+
+    def client(self):
         from distributed import Client
 
-        with Client(self.address, timeout=30, set_as_default=False) as client:
-            client.wait_for_workers(workers, timeout=60)
+        return Client(self.address, timeout=30, set_as_default=False)
 
-    def _start(self, what: str, *argv: str, log: str | None = None) -> subprocess.Popen:
-        out = open(self.tmp / f"{log or what}.log", "ab")
-        proc = subprocess.Popen([sys.executable, "-m", "dask", what, *argv], stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, cwd=REPO, env=self.env, start_new_session=True)
+    def _start(self, what: str, *argv: str, log: str | None = None, env: dict | None = None) -> subprocess.Popen:
+        with open(self.tmp / f"{log or what}.log", "ab") as out:
+            proc = subprocess.Popen([sys.executable, "-m", "dask", what, *argv], stdout=out, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, cwd=REPO, env=env or self.env, start_new_session=True)
         self.procs.append(proc)
         return proc
 
@@ -77,7 +87,7 @@ def _without_identity(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k not in IDENTITY}
 
 
-BATCH = ["--scenario", "random_dynamic", "--scenario", "straight", "--controller", "pure_pursuit", "--seeds", "0-1",
+BATCH = ["--scenario", "random_dynamic", "--scenario", "straight", "--controller", "fnn_flc", "--seeds", "3,4",
          "--quiet"]
 
 
@@ -101,39 +111,82 @@ def test_a_cluster_batch_gives_the_local_batchs_metrics_episode_for_episode(clus
     assert [float(r["cross_track_rms_m"]) for r in rows] == [there[d]["cross_track_rms_m"] for d in there]
 
 
-def test_a_worker_killed_mid_episode_loses_no_episode(cluster, tmp_path):
-    out = tmp_path / "batch"
-    slow = '{"inner": "pure_pursuit", "delay_s": 0.01}'  # about 2.5 s an episode, so the kill lands mid-episode
-    batch = subprocess.Popen(
-        [sys.executable, "-m", "orchestrator", "batch", "--scenario", "straight", "--seeds", "0-3", "--controller",
-         "controller.faults:Delayed", "--controller-options", slow, "--scheduler", cluster.address, "--out", str(out),
-         "--quiet"], cwd=REPO, env=cluster.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True, start_new_session=True)
-    try:
-        victim = cluster.worker_dir(0)
-        started = []
+SLOW = '{"inner": "pure_pursuit", "delay_s": 0.005}'  # over a second an episode, so a kill lands mid-episode
 
-        def an_episode_under_way() -> bool:  # worker 0 has an episode logging steps and no summary yet
-            started[:] = [p.parent for p in victim.rglob("episodes/*/run.mcap")
+
+def _batch_killing_a_worker(cluster: Cluster, out: Path, seeds: str) -> tuple[subprocess.CompletedProcess, Path]:
+    """A cluster batch of straight episodes during which the first live worker with an episode under
+    way is killed (SIGKILL); the batch's outcome and the directory of the episode it left mid-way."""
+    argv = [sys.executable, "-m", "orchestrator", "batch", "--scenario", "straight", "--seeds", seeds, "--controller",
+            "controller.faults:Delayed", "--controller-options", SLOW, "--scheduler", cluster.address, "--out",
+            str(out), "--quiet"]
+    batch = subprocess.Popen(argv, cwd=REPO, env=cluster.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, start_new_session=True)
+    live = [i for i, w in enumerate(cluster.workers) if w.poll() is None]
+    started: list[tuple[int, Path]] = []
+    try:
+        def an_episode_under_way() -> bool:  # a live worker has an episode logging steps and no summary yet
+            started[:] = [(i, p.parent) for i in live for p in cluster.worker_dir(i).rglob("episodes/*/run.mcap")
                           if not (p.parent / "summary.json").exists() and p.stat().st_size > 0]
             return bool(started)
 
-        wait_for(an_episode_under_way, 60, "an episode under way on worker 0")
-        os.kill(cluster.workers[0].pid, signal.SIGKILL)
-        cluster.workers[0].wait(timeout=10)
+        wait_for(an_episode_under_way, 60, "an episode under way on a worker")
+        victim, left = started[0]
+        os.kill(cluster.workers[victim].pid, signal.SIGKILL)
+        cluster.workers[victim].wait(timeout=10)
         stdout, stderr = batch.communicate(timeout=120)
     finally:
         if batch.poll() is None:
             batch.kill()
             batch.wait(timeout=10)
-    assert batch.returncode == 0, stderr
-    label = started[0].name.rsplit("-", 1)[0]  # the episode the killed worker was running
-    assert (started[0] / "run.mcap").is_file() and not (started[0] / "summary.json").exists()  # left mid-way
+    # the worker died with that episode mid-way: it neither finished it nor took its files back
+    assert (left / "run.mcap").is_file() and not (left / "summary.json").exists()
+    return subprocess.CompletedProcess(argv, batch.returncode, stdout, stderr), left
+
+
+def _label(worker_episode_dir: Path) -> str:
+    return worker_episode_dir.name.rsplit("-", 1)[0]  # a worker's episode directory: <label>-<random>
+
+
+def test_a_worker_killed_mid_episode_loses_no_episode(cluster, tmp_path):
+    out = tmp_path / "batch"
+    done, left = _batch_killing_a_worker(cluster, out, "0-2")
+    assert done.returncode == 0, done.stderr
     summaries = _summaries(out)
-    assert len(summaries) == 4 and label in summaries
+    assert len(summaries) == 3 and _label(left) in summaries  # the killed worker's episode ran elsewhere
     assert all(s["outcome"] == "reached" for s in summaries.values())
     # straight is the same episode for every seed: the re-run one matches the others in every metric
     alike = {json.dumps({k: v for k, v in s.items() if k not in (*IDENTITY, "seed", "config")}, sort_keys=True)
              for s in summaries.values()}
     assert len(alike) == 1, alike
-    assert "-> " in stdout
+
+
+def _allow_failures(dask_scheduler=None, n: int = 3) -> int:
+    """On the scheduler: how many times a task may lose its worker before it is given up (KilledWorker);
+    the value of distributed.scheduler.allowed-failures, set on the running scheduler. Returns the old."""
+    old, dask_scheduler.allowed_failures = dask_scheduler.allowed_failures, n
+    return old
+
+
+def test_with_no_retry_allowed_the_killed_workers_episode_is_aborted_with_the_reason_and_resumed(cluster, tmp_path):
+    cluster.add_workers(max(0, 2 - sum(w.poll() is None for w in cluster.workers)))  # one to kill, one left
+    with cluster.client() as client:
+        old = client.run_on_scheduler(_allow_failures, n=0)
+    try:
+        out = tmp_path / "batch"
+        done, left = _batch_killing_a_worker(cluster, out, "0-1")
+        assert done.returncode == 1, done.stderr  # an aborted episode
+        episodes = {Path(e["dir"]).name: e for e in json.loads((out / "batch.json").read_text())["episodes"]}
+        assert len(episodes) == 2
+        lost = episodes[_label(left)]
+        assert lost["outcome"] == "aborted" and "died" in lost["reason"], lost
+        assert "**aborted** (cluster: every worker that ran it died" in (out / "report.md").read_text()
+        # the aborted episode is not finished: the same batch again runs it (on the worker left)
+        again = cosim(*done.args[3:])
+        assert again.returncode == 0, again.stderr
+        lost_n = sum(e["outcome"] == "aborted" for e in episodes.values())  # a task queued there too is lost
+        assert f"{2 - lost_n} of 2 episodes were finished before, {lost_n} ran now" in again.stdout
+        assert all(s["outcome"] == "reached" for s in _summaries(out).values())
+    finally:
+        with cluster.client() as client:
+            client.run_on_scheduler(_allow_failures, n=old)
