@@ -69,7 +69,7 @@ def plot_batch(batch_dir: Path, out_dir: Path) -> list[Path]:
     ax.set_xticks(range(len(scenarios)), scenarios)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("success rate")
-    ax.set_title("success per scenario and controller (bars: 95 % Wilson intervals)")
+    ax.set_title("success per scenario and controller (error bars: 95 % Wilson intervals)")
     ax.legend(fontsize=8, loc="best")
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
