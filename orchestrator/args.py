@@ -105,3 +105,17 @@ def seed_list(text: str) -> list[int]:
         return parse_seeds(text)
     except ValueError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
+
+
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")  # what a dask scheduler address may start with
+
+
+def scheduler_address(text: str) -> str:
+    """A Dask scheduler address: [tcp|tls|ws|wss|ucx://]host[:port] (tcp:// when none is given)."""
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme not in DASK_SCHEMES or not rest or "/" in rest or any(c.isspace() for c in rest):
+        raise argparse.ArgumentTypeError(f"must be a dask scheduler address like tcp://10.0.0.5:8786 or "
+                                         f"tls://10.0.0.5:8786, got {text!r}")
+    return text

@@ -93,7 +93,9 @@ def build_parser() -> Parser:
     batch.add_argument("--quiet", action="store_true", help="no progress bar")
     batch.add_argument("--force", action="store_true",
                        help="run every episode again, replacing an earlier batch in --out (of any configuration)")
-    batch.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    from orchestrator.args import scheduler_address
+
+    batch.add_argument("--scheduler", type=scheduler_address, default=None, metavar="ADDRESS",
                        help="run the episodes on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786); "
                             "--jobs is then the cluster's (its workers' threads)")
     batch.add_argument("--view", action="store_true", help="also write each episode's view.mcap (for Foxglove)")

@@ -20,6 +20,8 @@ from orchestrator.cli import _batch, _run, _train, build_parser, main
     (["run", "--dynamics", "legs"], "cosim run: --dynamics invalid choice: 'legs'"),
     (["batch", "--jobs", "0"], "cosim batch: --jobs must be >= 1"),
     (["batch", "--seeds", "3-1"], "cosim batch: --seeds '3-1': "),
+    (["batch", "--scheduler", "foo://10.0.0.5:8786"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://"], "cosim batch: --scheduler must be a dask scheduler address"),
     (["inspect"], "cosim inspect: the following arguments are required: log"),
     (["fly"], "cosim: COMMAND invalid choice: 'fly'"),
 ])
