@@ -37,8 +37,16 @@ def _rows(out: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def _summaries(out: Path) -> dict[str, dict]:
+    return {p.parent.name: json.loads(p.read_text()) for p in sorted(out.glob("0*/summary.json"))}
+
+
 def _run_ids(out: Path) -> dict[str, str]:
-    return {p.parent.name: json.loads(p.read_text())["run_id"] for p in sorted(out.glob("0*/summary.json"))}
+    return {d: s["run_id"] for d, s in _summaries(out).items()}
+
+
+def _results(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k not in ("run_id", "episode")}
 
 
 @pytest.mark.slow
@@ -77,6 +85,7 @@ def test_reports_list_the_failed_seeds_with_commands_and_a_batch_resumes(tmp_pat
         assert mine[key] == theirs[key], key
 
     # everything finished: a resumed batch runs nothing and leaves every episode as it was
+    first = _summaries(out)
     before = _run_ids(out)
     done = cosim(*batch)
     assert done.returncode == 0, done.stderr
@@ -93,7 +102,7 @@ def test_reports_list_the_failed_seeds_with_commands_and_a_batch_resumes(tmp_pat
     after = _run_ids(out)
     assert after[rows[1]["dir"]] == before[rows[1]["dir"]] and after[rows[2]["dir"]] == before[rows[2]["dir"]]
     assert after[rows[0]["dir"]] != before[rows[0]["dir"]] and after[rows[3]["dir"]] != before[rows[3]["dir"]]
-    assert [r["outcome"] for r in _rows(out)] == ["timeout", "timeout", "reached", "reached"]
+    assert {d: _results(x) for d, x in _summaries(out).items()} == {d: _results(x) for d, x in first.items()}
 
     # another configuration is refused, one line, nothing touched; --force replaces the batch
     for other in (["--seeds", "0-2"], ["--controller-options", '{"lookahead_m": 0.9}'], ["--step-timeout", "3"]):

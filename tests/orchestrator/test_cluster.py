@@ -103,6 +103,8 @@ def test_a_cluster_batch_gives_the_local_batchs_metrics_episode_for_episode(clus
     for label in here:
         assert _without_identity(there[label]) == _without_identity(here[label]), label
         assert (remote / label / "run.mcap").stat().st_size > 0
+    # each worker kept its plant and controller pair between its episodes: one run id per worker
+    assert len({s["run_id"] for s in there.values()}) <= 2 and max(s["episode"] for s in there.values()) >= 1
     # the files came back as data: nothing of an episode is left in the workers' directories
     assert not [p for i in range(2) for p in cluster.worker_dir(i).rglob("episodes/*/*")]
     with (remote / "results.csv").open() as f:
