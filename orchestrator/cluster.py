@@ -109,8 +109,9 @@ def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]
                                  pure=False): (index, ep) for index, ep in todo}
         try:
             for future in as_completed(futures, loop=client.loop):
-                index, ep = futures[future]
+                index, ep = futures.pop(future)
                 done(index, _collect(future, out / ep.label(index), ep))
+                future.release()  # the workers drop the episode's files once they are written here
         except KeyboardInterrupt:
             client.cancel(list(futures))
             return True
