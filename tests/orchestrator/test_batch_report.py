@@ -5,10 +5,15 @@ from __future__ import annotations
 import csv
 import json
 import shlex
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
+from bus_schemas.scenario import load
+from orchestrator.batch import Plan, resumable
+from orchestrator.config import DEFAULTS
+from orchestrator.errors import CliError
 from orchestrator.report import percentile, wilson
 from tests.helpers import REPO, cosim
 
@@ -105,10 +110,18 @@ def test_reports_list_the_failed_seeds_with_commands_and_a_batch_resumes(tmp_pat
     assert {d: _results(x) for d, x in _summaries(out).items()} == {d: _results(x) for d, x in first.items()}
 
     # another configuration is refused, one line, nothing touched; --force replaces the batch
-    for other in (["--seeds", "0-2"], ["--controller-options", '{"lookahead_m": 0.9}'], ["--step-timeout", "3"]):
-        done = cosim(*batch, *other)
-        assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
-        assert "another configuration" in done.stderr and "--force" in done.stderr
+    done = cosim(*batch, "--seeds", "0-2")
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "another configuration (seeds differ)" in done.stderr and "--force" in done.stderr
+    plan = Plan(sources=(str(short), "straight"), scenarios=(load(str(short)), load("straight")),
+                controllers=("pure_pursuit",), seeds=(0, 1), controller_options={}, dynamics=None,
+                step_timeout_s=DEFAULTS.step_timeout_s, view=False)
+    assert resumable(out, plan)  # the plan the command line made
+    for other, what in [({"controller_options": {"lookahead_m": 0.9}}, "controller_options"),
+                        ({"step_timeout_s": 3.0}, "step_timeout_s"), ({"view": True}, "view"),
+                        ({"scenarios": (load("straight"), load("straight"))}, "scenarios")]:
+        with pytest.raises(CliError, match=f"another configuration \\({what} differ"):
+            resumable(out, replace(plan, **other))
     assert _run_ids(out) == after
     done = cosim(*batch, "--force")
     assert done.returncode == 0 and "finished before" not in done.stdout, done.stderr
