@@ -131,6 +131,20 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(seeds)
 
 
+def format_seeds(seeds: Iterable[int]) -> str:
+    """Seeds as parse_seeds reads them, runs written as ranges: [0, 1, 2, 5] -> '0-2,5'."""
+    parts: list[str] = []
+    run: list[int] = []
+    for n in sorted(set(seeds)):
+        if run and n != run[-1] + 1:
+            parts.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
+            run = []
+        run.append(n)
+    if run:
+        parts.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
+    return ",".join(parts)
+
+
 # --- the plan: what decides the episodes' results, and resuming a batch by it ---------------------------
 
 
@@ -160,7 +174,7 @@ class Plan:
             "plan_version": PLAN_VERSION,
             "scenarios": [{"source": src, "resolved": sc.to_dict()} for src, sc in zip(self.sources, self.scenarios,
                                                                                      strict=True)],
-            "controllers": list(self.controllers), "seeds": list(self.seeds),
+            "controllers": list(self.controllers), "seeds": format_seeds(self.seeds),
             "controller_options": self.controller_options, "dynamics": self.dynamics,
             "step_timeout_s": self.step_timeout_s, "view": self.view,
         }
@@ -247,11 +261,9 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
         shutil.rmtree(out / ep.label(index), ignore_errors=True)
     interrupted = False
     try:
-        if not todo:
-            pass
-        elif scheduler is None:
+        if todo and scheduler is None:
             interrupted = _run_here(base, todo, out, jobs, done)
-        else:
+        elif todo:
             from orchestrator.cluster import run_on_cluster
 
             interrupted = run_on_cluster(scheduler, base, todo, out, done, quiet)

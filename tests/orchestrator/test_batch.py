@@ -5,12 +5,15 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.batch import parse_seeds
+from orchestrator.batch import format_seeds, parse_seeds
 from tests.helpers import cosim
 
 
 def test_parse_seeds():
     assert parse_seeds("0-3") == [0, 1, 2, 3]
+    for text in ["0-3", "5", "0-2,5,7-9", "1,3,5"]:
+        assert format_seeds(parse_seeds(text)) == text and parse_seeds(format_seeds(parse_seeds(text))) == \
+            parse_seeds(text)
     assert parse_seeds("5,1,1-2") == [1, 2, 5]
     for bad in ["", "a-b", "3-1", "-2"]:
         with pytest.raises(ValueError):
