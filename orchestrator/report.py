@@ -157,7 +157,7 @@ def report_markdown(out: Path, results: list[Result], base: RunConfig, dynamics:
              "reached episodes; cross-track RMS and behaviour switches are means over the episodes with a "
              "summary; clearance is the smallest of them all.", "",
              "| scenario | controller | n | success | collision | timeout | aborted | time to goal mean [s] "
-             "| time to goal p95 [s] | cross-track RMS [m] | min clearance [m] | behaviour switches |",
+             "| time to goal p95 [s] | cross-track RMS mean [m] | min clearance [m] | behaviour switches mean |",
              "| --- | --- | ---: | --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: |"]
     for row in rows:
         n, c = row["episodes"], row["counts"]
