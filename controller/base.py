@@ -79,6 +79,7 @@ REGISTRY: dict[str, str] = {
     "pure_pursuit": "controller.pure_pursuit:PurePursuit",
     "fnn_flc": "controller.fnn_flc:FnnFlc",
     "flc": "controller.fnn_flc:Flc",
+    "dwa": "controller.dwa:Dwa",
 }
 
 
