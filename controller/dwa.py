@@ -28,13 +28,17 @@ Each control step (period ``dt_s`` of the task):
 5. Admissible velocities (section 4.1.2): a sample whose clearance falls below ``margin_m`` at some
    time (below the current clearance, if that is already smaller) is admissible only when it can
    stop before then: v <= sqrt(2 max_acc_v d), d the distance it travels before that time.
-6. The objective (section 4.2, as costs to minimise, each term in [0, 1]):
+6. The objective (section 4.2, as costs to minimise, each term in [0, 1] but the
+   clearance term):
    ``heading_weight`` x |angle from the arc's end heading to the carrot| / pi
    + ``progress_weight`` x (1 - (d_now - d_end) / (max_v ``horizon_s``)) / 2, d the distance to the
    carrot now and from the arc's end (a goal-distance term, not in Fox et al.: without it a robot
    that has slowed down before an obstacle finds stopping cheaper than turning away)
-   + ``clearance_weight`` x (1 - min(clearance, ``comfort_m``) / ``comfort_m``), clearance the
-   smallest over the arc against the points predicted to each time
+   + ``clearance_weight`` x [(1 - min(clearance, ``comfort_m``) / ``comfort_m``) + (1 - t_free /
+   ``horizon_s``)], clearance the smallest over the arc against the points predicted to each time
+   (and over the full-length arc against the static ones), t_free the time before the arc first
+   comes within ``margin_m`` (Fox's dist(v, w), as a fraction of the arc: 0 for an arc that stays
+   clear, so this term lies in [0, 2])
    + ``speed_weight`` x (1 - v / max_v)
    + ``path_weight`` x min(distance from the arc's end to the path, ``path_scale_m``) / ``path_scale_m``.
    While avoiding, samples that turn against the latched turn direction cost ``latch_weight`` more
@@ -296,7 +300,8 @@ class Dwa:
         limit = min(p.margin_m, now - 1e-3)  # already closer than the margin: only closer still collides
         # in time: every point moved to each time of the sample's own arc
         clear_t = clearances(xy, times, points_xy, velocity, task.robot_radius_m)
-        free_t = v * _free_time(clear_t < limit, times)
+        time_t = _free_time(clear_t < limit, times)
+        free_t = v * time_t
         # in space (Fox's dist(v, w)): the arc of the sample's curvature over the full length
         # max_v horizon_s, whatever its speed, against the static points (slowing down hides nothing)
         length = task.max_v_mps * p.horizon_s
@@ -304,7 +309,8 @@ class Dwa:
         w_geo = np.where(v > 1e-9, w / np.maximum(v, 1e-9) * v_geo, 0.0)
         xy_geo, _ = forward_simulate(pose, v_geo, w_geo, times)
         clear_s = clearances(xy_geo, times, points_xy[static], velocity[static], task.robot_radius_m)
-        free_s = v_geo * _free_time(clear_s < limit, times)
+        time_s = _free_time(clear_s < limit, times)
+        free_s = v_geo * time_s
         admissible = v**2 <= 2.0 * task.max_acc_v_mps2 * np.minimum(free_t, free_s) + 1e-12
         min_clear = np.minimum(clear_t.min(axis=1), clear_s.min(axis=1))
         segment = self.progress(pose)
@@ -319,6 +325,7 @@ class Dwa:
         window = self._path[segment : segment + PATH_WINDOW_POINTS]
         path_cost = np.minimum(path_distance(end, window), p.path_scale_m) / p.path_scale_m
         clear_cost = 1.0 - np.clip(min_clear, 0.0, p.comfort_m) / p.comfort_m
+        clear_cost += 1.0 - np.minimum(time_t, time_s) / p.horizon_s  # 0 unless the arc runs into something
         cost_free = (p.heading_weight * heading_cost + p.progress_weight * progress_cost
                      + p.speed_weight * speed_cost + p.path_weight * path_cost)
         return Rollout(v, w, xy, theta, min_clear, admissible, cost_free, cost_free + p.clearance_weight * clear_cost)
