@@ -86,7 +86,6 @@ from controller.geometry import PathTracker
 from controller.obstacle_tracker import ObstacleTracker
 
 STATIC_SPEED_MPS = 0.05  # a hit point whose track is slower than this counts as static for the arcs [m/s]
-PATH_WINDOW_POINTS = 40  # path points ahead of the current segment searched for the distance to the path [-]
 
 
 @dataclass(frozen=True)
@@ -174,9 +173,9 @@ def clearances(xy_m: np.ndarray, times_s: np.ndarray, points_xy: np.ndarray, vel
     if len(points_xy) == 0:
         return np.full(xy_m.shape[:2], np.inf)
     moved = points_xy[None, :, :] + velocity[None, :, :] * times_s[:, None, None]  # (T, N, 2)
-    diff = xy_m[:, :, None, :] - moved[None, :, :, :]  # (S, T, N, 2)
-    dist = np.sqrt(np.einsum("stnk,stnk->stn", diff, diff))
-    return dist.min(axis=2) - robot_radius_m
+    dx = xy_m[:, :, 0, None] - moved[None, :, :, 0]  # (S, T, N)
+    dy = xy_m[:, :, 1, None] - moved[None, :, :, 1]
+    return np.sqrt((dx * dx + dy * dy).min(axis=2)) - robot_radius_m
 
 
 def _free_time(hits: np.ndarray, times_s: np.ndarray) -> np.ndarray:
@@ -322,7 +321,9 @@ class Dwa:
         d_end = np.hypot(target[0] - end[:, 0], target[1] - end[:, 1])
         progress_cost = (1.0 - (d_now - d_end) / (task.max_v_mps * p.horizon_s)) / 2.0
         speed_cost = 1.0 - v / task.max_v_mps
-        window = self._path[segment : segment + PATH_WINDOW_POINTS]
+        # the path from the progress to as far as an arc's end can be from it
+        last = int(np.searchsorted(self._along, self._progress_m + p.carrot_m + length, side="right"))
+        window = self._path[segment : max(last, segment + 1) + 1]
         path_cost = np.minimum(path_distance(end, window), p.path_scale_m) / p.path_scale_m
         clear_cost = 1.0 - np.clip(min_clear, 0.0, p.comfort_m) / p.comfort_m
         clear_cost += 1.0 - np.minimum(time_t, time_s) / p.horizon_s  # 0 unless the arc runs into something
