@@ -9,67 +9,69 @@ Each control step (period ``dt_s`` of the task):
 1. Progress along the path only moves forward: the robot's projection on the nearest segment
    between its progress so far and ``2 carrot_m`` further along (a robot that cut a corner rejoins
    where it is, not at the corner). The carrot is the point ``carrot_m`` along the path beyond the
-   progress (the final point near the end). At the final
-   point (within the task's ``goal_radius_m``) the robot stops (v = w = 0, behaviour ``goal``) and
-   stays stopped.
-2. The dynamic window (Fox et al., section 4.1.2): the velocities reachable within one control
+   progress (the final point near the end). At the final point (within the task's
+   ``goal_radius_m``) the robot stops (v = w = 0, behaviour ``goal``) and stays stopped.
+2. The dynamic window (Fox et al.'s search space): the velocities reachable within one control
    period from the measured ones (odometry ``v_mps``, ``w_radps``) under the task's accelerations,
    v in [v0 - max_acc_v dt, v0 + max_acc_v dt] and w in [w0 - max_acc_w dt, w0 + max_acc_w dt],
    intersected with [0, max_v] x [-max_w, max_w]; ``v_samples`` x ``w_samples`` evenly spaced (v, w)
    samples over it.
 3. Forward simulation: each sample held constant over ``horizon_s`` (a circular arc, eq. (1) of the
    paper integrated exactly), at ``horizon_steps`` equally spaced times, all samples in one numpy
-   array op.
+   array op. Each sample's curvature w / v is also laid out over the full length max_v
+   ``horizon_s`` whatever its speed (Fox's arcs are curvatures), so that slowing down does not hide
+   an obstacle further along the same curve; v = 0 is a turn on the spot.
 4. Obstacles: the range readings' hit points (world frame, odometry pose), clustered and tracked by
    :class:`controller.obstacle_tracker.ObstacleTracker`; each point moves at its track's velocity
-   (0 for static structure and unconfirmed tracks), so the clearance of a sample at time t is its
-   distance to the points predicted to time t, minus the robot's radius. Distances of every rollout
-   point to every hit point within reach are one array op.
-5. Admissible velocities (section 4.1.2): a sample whose clearance falls below ``margin_m`` at some
-   time (below the current clearance, if that is already smaller) is admissible only when it can
-   stop before then: v <= sqrt(2 max_acc_v d), d the distance it travels before that time.
-6. The objective (section 4.2, as costs to minimise, each term in [0, 1] but the
-   clearance term):
-   ``heading_weight`` x |angle from the arc's end heading to the carrot| / pi
+   (0 for static structure and unconfirmed tracks). The clearance of a sample at time t is its
+   distance to the points predicted to time t, minus the robot's radius; the full-length arcs are
+   checked against the points whose track is slower than ``STATIC_SPEED_MPS`` (0.05 m/s). The
+   distances of every rollout point to every hit point within reach are one array op.
+5. Admissible velocities (Fox et al.): a sample whose clearance (either arc) falls below
+   ``margin_m`` (below the current clearance, if that is already smaller) is admissible only when
+   it can stop before then: v <= sqrt(2 max_acc_v d), d the distance it travels before that point.
+6. The objective (Fox et al.'s heading, dist and velocity, and two more; as costs to minimise,
+   each term in [0, 1] but the clearance term):
+   ``heading_weight`` x |angle from the timed arc's end heading to the carrot| / pi
    + ``progress_weight`` x (1 - (d_now - d_end) / (max_v ``horizon_s``)) / 2, d the distance to the
-   carrot now and from the arc's end (a goal-distance term, not in Fox et al.: without it a robot
-   that has slowed down before an obstacle finds stopping cheaper than turning away)
+   carrot now and from the timed arc's end (a goal-distance term, not in Fox et al.: without it a
+   robot that has slowed down before an obstacle finds stopping cheaper than turning away)
    + ``clearance_weight`` x [(1 - min(clearance, ``comfort_m``) / ``comfort_m``) + (1 - t_free /
-   ``horizon_s``)], clearance the smallest over the arc against the points predicted to each time
-   (and over the full-length arc against the static ones), t_free the time before the arc first
-   comes within ``margin_m`` (Fox's dist(v, w), as a fraction of the arc: 0 for an arc that stays
-   clear, so this term lies in [0, 2])
+   ``horizon_s``)], clearance the smallest over both arcs, t_free the time before either first
+   comes within ``margin_m`` (Fox's dist(v, w) as a fraction of the arc: the second part is 0 for
+   an arc that stays clear, so this term lies in [0, 2])
    + ``speed_weight`` x (1 - v / max_v)
-   + ``path_weight`` x min(distance from the arc's end to the path, ``path_scale_m``) / ``path_scale_m``.
+   + ``path_weight`` x min(distance from the timed arc's end to the path, ``path_scale_m``) /
+   ``path_scale_m``.
    While avoiding, samples that turn against the latched turn direction cost ``latch_weight`` more
    (the turn of the first avoiding command, held until the behaviour is ``track`` again: a symmetric
    obstacle dead ahead must not make the choice flip between left and right every step and average
-   to straight ahead, section V of Du & Wang makes the same point for the FLC).
+   to straight ahead; Du & Wang's section V makes the same point for the FLC).
    The admissible sample of least cost is commanded. The DWA's known local minimum, a robot that
    has slowed to a stop before an obstacle dead ahead (turning slowly costs heading, moving closer
-   costs clearance), is left by a rule not in Fox et al.: when the robot is slower than ``stuck_mps``
-   and the chosen sample too, while avoiding, it turns in place as fast as the window allows
-   towards the latched side (else the side whose rays over the front quarter-planes read farther).
-   If none is admissible, the robot brakes as hard
-   as the window allows and turns by the sample (at that speed) with the most clearance: behaviour
-   ``stop``.
+   costs clearance), is left by a rule not in Fox et al.: when the robot and the chosen sample are
+   both slower than ``stuck_mps``, while avoiding, it turns on the spot as fast as the window
+   allows towards the latched side (else the side whose rays over the front quarter-planes read
+   farther). If no sample is admissible, the robot brakes as hard as the window allows and turns
+   by the sample (at that speed) with the most clearance: behaviour ``stop``.
 
 Behaviour labels: ``avoid`` when the chosen sample is not the one the objective without the
 clearance term and without the admissibility test would choose (the obstacles changed the
 command), ``track`` otherwise, ``stop`` and ``goal`` as above. Commands lie in [0, max_v] x
-[-max_w, max_w] and within one period's acceleration of the measured velocity.
+[-max_w, max_w] and within one period's acceleration of the measured velocity. There is no
+approach slow-down: the plant ends the episode when the robot's centre is within the goal radius.
 
-Keyword options (all optional; clearances are from the robot's edge):
+Keyword options (all optional; clearances are from the robot's edge; unknown ones are refused):
 
 - ``v_samples`` (11), ``w_samples`` (21): samples across the window in v and in w [-]
 - ``horizon_s`` (2.0 s) and ``horizon_steps`` (15): the forward simulation [s], [-]
-- ``carrot_m`` (1.0 m): distance from the robot to the carrot on the path [m]
+- ``carrot_m`` (2.0 m): distance along the path from the robot's progress to the carrot [m]
 - ``margin_m`` (0.05 m): clearance below which an arc counts as colliding [m]
-- ``comfort_m`` (0.3 m): clearance beyond which the clearance cost is 0 [m]
+- ``comfort_m`` (0.3 m): clearance beyond which the first part of the clearance cost is 0 [m]
 - ``path_scale_m`` (1.0 m): distance to the path at which the path cost saturates [m]
-- ``stuck_mps`` (0.03 m/s): below this speed, avoiding, the robot turns in place (see 6.) [m/s]
+- ``stuck_mps`` (0.03 m/s): below this speed, avoiding, the robot turns on the spot (see 6.) [m/s]
 - ``heading_weight`` (0.3), ``progress_weight`` (1.0), ``clearance_weight`` (1.0), ``speed_weight``
-  (0.2), ``path_weight`` (0.3), ``latch_weight`` (0.2): the objective's weights [-]
+  (0.6), ``path_weight`` (0.3), ``latch_weight`` (0.2): the objective's weights [-]
 """
 
 from __future__ import annotations
