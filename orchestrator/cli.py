@@ -104,6 +104,13 @@ def build_parser() -> Parser:
     plot.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="where to write the figures (default: beside the log)")
 
+    bench = sub.add_parser("bench", help="measure the cost of a step: bus round trip, in-process, co-simulation, batch")
+    bench.set_defaults(func=_bench)
+    size = bench.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="fewer samples: under a minute")
+    size.add_argument("--tiny", action="store_true", help="a smoke test of seconds (the numbers mean little)")
+    bench.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
+
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_scenarios)
     sub.add_parser("controllers", help="list the registered controllers").set_defaults(func=_controllers)
 
@@ -381,6 +388,17 @@ def _scenarios(_args: argparse.Namespace) -> int:
 
     for name in builtin_names():
         print(f"{name:16s} {describe(name)}")
+    return EXIT_OK
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from orchestrator import bench
+
+    mode = bench.MODES["tiny" if args.tiny else "quick" if args.quick else "full"]
+    result = bench.run_bench(mode, say=lambda text: print(f"cosim bench: {text}", file=sys.stderr, flush=True))
+    print(bench.table(result))
+    if args.json is not None:
+        args.json.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     return EXIT_OK
 
 

@@ -171,12 +171,7 @@ class PlantNode:
                 if outcome is not None:
                     self._end(ep, k, t, outcome, reason)
                     return None
-                s = world.state
-                self._publish("obs", Observation(
-                    run_id=self.keys.run_id, episode=reset.episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
-                    theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, ranges_m=tuple(world.ranges().tolist()),
-                    ray_angles_rad=tuple(world.angles.tolist()),
-                ))
+                self._publish("obs", observation(self.keys.run_id, reset.episode, k, t, world))
                 applied = self._wait_for(ep, k, Command, f"valid command for step {k}")
                 world.apply(applied.v_mps, applied.w_radps, t)
                 k += 1
@@ -187,7 +182,7 @@ class PlantNode:
             return ep.superseding
 
     def _start(self, ep: _Episode, sc: Scenario) -> None:
-        w, r, episode = self.world, sc.robot, ep.reset.episode
+        w, episode = self.world, ep.reset.episode
         self._publish("world", WorldMsg(
             run_id=self.keys.run_id, episode=episode, k=0, arena=tuple(sc.arena.bounds),
             obstacles=tuple(o.as_map() for o in w.obstacles), start=(w.truth.x, w.truth.y, w.truth.theta),
@@ -195,31 +190,16 @@ class PlantNode:
         ))
         if not self.present["controller"]:
             raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")
-        self._publish("task", Task(
-            run_id=self.keys.run_id, episode=episode, k=0, dt_s=sc.sim.control_dt_s,
-            path=tuple((float(x), float(y)) for x, y in w.path), path_spacing_m=sc.path.spacing_m,
-            goal_radius_m=sc.sim.goal_radius_m, time_limit_s=sc.sim.time_limit_s, robot_radius_m=r.radius_m,
-            max_v_mps=r.max_v_mps, max_w_radps=r.max_w_radps, max_acc_v_mps2=r.max_acc_v_mps2,
-            max_acc_w_radps2=r.max_acc_w_radps2, ray_angles_rad=tuple(w.angles.tolist()),
-            max_range_m=sc.sensor.max_range_m,
-        ))
+        self._publish("task", task(self.keys.run_id, episode, w))
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
         self._wait_for(ep, 0, Ready, "ready message", max(ep.reset.step_timeout_s, READY_TIMEOUT_MIN_S))
 
     def _step(self, ep: _Episode, sc: Scenario, k: int, t: float,
               applied: Command | None) -> tuple[str | None, str]:
         """Publish the ground truth of step k, count its collision, and let the referee judge it."""
-        w, s = self.world, self.world.truth  # ground truth for the referee and the log
-        d, heading, seg = w.tracking()
+        w = self.world
         collided = w.collided_last
-        self._publish("step", StepRecord(
-            run_id=self.keys.run_id, episode=ep.reset.episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
-            theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, cross_track_m=d, heading_err_rad=heading,
-            segment=seg, min_clearance_m=w.min_clearance(), collision=collided, movers=tuple(w.movers()),
-            cmd_v_mps=applied.v_mps if applied else None, cmd_w_radps=applied.w_radps if applied else None,
-            cmd_behaviour=applied.behaviour if applied else None,
-            collision_kind=w.collision_kind_last if collided else None,
-        ))
+        self._publish("step", step_record(self.keys.run_id, ep.reset.episode, k, t, w, applied))
         ep.collisions += collided
         return judge(k, t, collided, w.goal_distance(), sc.sim)
 
@@ -284,6 +264,47 @@ class PlantNode:
                   f" while waiting for episode {reset.episode} step {k}", file=self.log)
             return None
         return msg
+
+
+# -- the messages the plant builds from its world (also used in-process by ``cosim bench``) ----------
+
+
+def task(run_id: str, episode: int, w: World) -> Task:
+    """The task of an episode from the world just built."""
+    sc = w.scenario
+    r = sc.robot
+    return Task(
+        run_id=run_id, episode=episode, k=0, dt_s=sc.sim.control_dt_s,
+        path=tuple((float(x), float(y)) for x, y in w.path), path_spacing_m=sc.path.spacing_m,
+        goal_radius_m=sc.sim.goal_radius_m, time_limit_s=sc.sim.time_limit_s, robot_radius_m=r.radius_m,
+        max_v_mps=r.max_v_mps, max_w_radps=r.max_w_radps, max_acc_v_mps2=r.max_acc_v_mps2,
+        max_acc_w_radps2=r.max_acc_w_radps2, ray_angles_rad=tuple(w.angles.tolist()),
+        max_range_m=sc.sensor.max_range_m,
+    )
+
+
+def observation(run_id: str, episode: int, k: int, t: float, w: World) -> Observation:
+    """What the robot senses at step k (odometry and one batch of rays)."""
+    s = w.state
+    return Observation(
+        run_id=run_id, episode=episode, k=k, t_s=t, x_m=s.x, y_m=s.y, theta_rad=wrap_angle(s.theta), v_mps=s.v,
+        w_radps=s.w, ranges_m=tuple(w.ranges().tolist()), ray_angles_rad=tuple(w.angles.tolist()),
+    )
+
+
+def step_record(run_id: str, episode: int, k: int, t: float, w: World, applied: Command | None) -> StepRecord:
+    """The ground truth of step k and the command applied over the period before it."""
+    s = w.truth
+    d, heading, seg = w.tracking()
+    collided = w.collided_last
+    return StepRecord(
+        run_id=run_id, episode=episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
+        theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, cross_track_m=d, heading_err_rad=heading,
+        segment=seg, min_clearance_m=w.min_clearance(), collision=collided, movers=tuple(w.movers()),
+        cmd_v_mps=applied.v_mps if applied else None, cmd_w_radps=applied.w_radps if applied else None,
+        cmd_behaviour=applied.behaviour if applied else None,
+        collision_kind=w.collision_kind_last if collided else None,
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
