@@ -19,6 +19,7 @@ from pathlib import Path
 from bus_schemas.errors import BusError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+RETRY_S = 0.05  # a client's wait between attempts to reach a plant that is still starting
 CLIENT_OPEN_TIMEOUT_MS = 2000  # a zenoh handshake with the plant takes milliseconds, even over TLS
 # Every message of the protocol matters (one per step and kind; a lost end leaves the controller
 # thinking the episode still runs, and it refuses the next run's task), so publications on cosim/**
@@ -27,6 +28,12 @@ CLIENT_OPEN_TIMEOUT_MS = 2000  # a zenoh handshake with the plant takes millisec
 # 2 of 10 trials, with "block" in none of 12. Either way zenoh may deliver a message sent after the
 # link is back before one sent during the outage (5 of 10 with drop, 2 of 7 with block).
 BLOCK_ON_CONGESTION = [{"key_exprs": ["cosim/**"], "config": {"congestion_control": "block"}}]
+# The transport's QoS (a queue per priority) is off unless a config file turns it on: the protocol
+# uses one priority, and the lock-step's round trip (an observation out, a command back) measured
+# between two processes here was faster and far steadier without it (`cosim bench`, 2 cores, loaded:
+# median 99 -> 73 us, 99th percentile 3.6 ms -> 0.2 ms, CPU per round trip 73 -> 45 us on the router's
+# side). QoS is negotiated per link: a peer that keeps it on still connects (without it).
+TRANSPORT_QOS = False
 
 
 class TransportError(BusError):
@@ -126,6 +133,7 @@ def make_config(role: str, options: BusOptions):
 
     A config file is applied as written. Where it is silent, the product's defaults fill in: the
     role's mode, scouting off, publications that block rather than drop (``BLOCK_ON_CONGESTION``),
+    the transport's QoS off (``TRANSPORT_QOS``),
     the plant listening on ``DEFAULT_ENDPOINT`` and the clients connecting to it (and listening
     nowhere). Flags override only what they name.
     """
@@ -148,6 +156,8 @@ def make_config(role: str, options: BusOptions):
             put("mode", "router" if role == "plant" else "client")
         if unset("qos/publication"):
             put("qos/publication", BLOCK_ON_CONGESTION)
+        if unset("transport/unicast/qos/enabled"):
+            put("transport/unicast/qos/enabled", TRANSPORT_QOS)
         listen_unset, connect_unset = unset("listen/endpoints"), unset("connect/endpoints")
         if options.no_listen or options.listen or listen_unset:
             put("listen/endpoints", [] if options.no_listen else list(options.listen) or (
@@ -190,7 +200,7 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0, give_up=No
             return zenoh.open(conf)
         except Exception as err:
             if role != "plant" and time.monotonic() < deadline and not (give_up and give_up()):
-                time.sleep(0.1)
+                time.sleep(RETRY_S)
                 conf = make_config(role, options)
                 continue
             where = ", ".join(endpoints(role, options))
