@@ -28,7 +28,10 @@ def new_run_id() -> str:
     return f"r{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(3)}"
 
 
-SETTLE_S = 0.2  # the liveliness history is read until no token arrives for this long
+# The liveliness history is read until no token arrives for this long. The router sends the history
+# in one batch when the subscriber is declared, long before both participants are seen; the query
+# that follows is the second witness. (0.2 s before: a quarter of the start-up budget.)
+SETTLE_S = 0.05
 
 
 class Host:
