@@ -20,7 +20,7 @@ from bus_schemas.spec import check_problems, field_names, fields_of, plain, shal
 SCHEMA_VERSION = 3  # 2: step records carry the applied command; 3: and the kind of a collision
 MAX_MESSAGE_BYTES = 16 * 1024 * 1024
 
-__all__ = ["MAX_MESSAGE_BYTES", "SCHEMA_VERSION", "SchemaError", "decode", "encode"]
+__all__ = ["MAX_MESSAGE_BYTES", "SCHEMA_VERSION", "SchemaError", "decode", "decode_map", "encode"]
 
 
 def encode(message: Any) -> bytes:
@@ -44,8 +44,15 @@ def decode(payload: bytes, expect: type | None = None) -> Any:
         raw = msgpack.unpackb(payload, raw=False, strict_map_key=True)
     except Exception as err:  # msgpack raises several unrelated types for garbage
         raise SchemaError(f"not a msgpack message ({type(err).__name__}: {err})") from err
+    return decode_map(raw, expect)
+
+
+def decode_map(raw: Any, expect: type | None = None) -> Any:
+    """Validate a message already unpacked from msgpack (what :func:`decode` does after unpacking);
+    ``raw`` is left as it is. For a reader that has unpacked the payload anyway (to route it)."""
     if not isinstance(raw, dict):
         raise SchemaError(f"a message must be a msgpack map, got {type(raw).__name__}")
+    raw = dict(raw)
     version = raw.pop("v", None)
     if type(version) is not int or version != SCHEMA_VERSION:
         raise SchemaError(f"schema version {version!r} is not supported (this build speaks {SCHEMA_VERSION})")

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import msgpack
 
 from bus_schemas import READY_TIMEOUT_MIN_S, Keys, SchemaError, StepRecord, decode
+from bus_schemas.codec import MAX_MESSAGE_BYTES, decode_map
 from bus_schemas.inbox import Event, Inbox
 from bus_schemas.scenario import Scenario
 from orchestrator.metrics import end_contradiction
@@ -80,8 +81,9 @@ class EpisodeLog:
             if raw.get("run_id") != self.run_id or raw.get("episode") != self.episode:
                 return None  # another episode's: never in this log
         self.recorder.write(event.key, event.payload, event.wall_ns)
-        try:
-            msg = decode(event.payload)
+        try:  # validated from the map peeked above: each payload is unpacked once
+            whole = raw is not None and len(event.payload) <= MAX_MESSAGE_BYTES
+            msg = decode_map(raw) if whole else decode(event.payload)
         except SchemaError:
             return None  # logged as sent; the receivers reject it
         self.messages.append(msg)
