@@ -157,12 +157,15 @@ def _array(p: _Policy, item_type: Any, item: Check) -> Check:
     return check
 
 
-def _fixed(p: _Policy, items: list[Check], example: str | None) -> Check:
+def _fixed(p: _Policy, items: list[Check], example: str | None, float_items: bool = False) -> Check:
     def check(name: str, value: Any) -> tuple:
         if not isinstance(value, (list, tuple)):
             raise p.fail(name, f"must be an array, got {type(value).__name__}")
         if len(value) != len(items):
             raise p.fail(name, f"must be {example}" if example else f"must be an array of {len(items)} numbers")
+        # fast path (as for arrays): floats only, and a finite sum means every item is finite
+        if float_items and all(type(v) is float for v in value) and math.isfinite(sum(value)):
+            return tuple(value)
         return tuple(c(f"{name}[{i}]", v) for i, (c, v) in enumerate(zip(items, value, strict=True)))
 
     return check
@@ -206,7 +209,7 @@ def _checker(p: _Policy, tp: Any, meta: Mapping[str, Any]) -> Check:
     if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
         return _array(p, args[0], _checker(p, args[0], {}))
     if origin is tuple:
-        return _fixed(p, [_checker(p, a, {}) for a in args], meta.get("example"))
+        return _fixed(p, [_checker(p, a, {}) for a in args], meta.get("example"), all(a is float for a in args))
     raise TypeError(f"unsupported schema type {tp!r}")
 
 
