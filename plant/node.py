@@ -1,10 +1,11 @@
 """The plant process: owns simulated time (t = k * dt, the one clock) and runs the lock-step protocol
 on the bus.
 
-For every control step k it publishes the ground truth (``step``), asks the referee
-(plant/referee.py) for the outcome, publishes the observation (``obs``), then waits for the command
-for k. It never advances without it: a missing, late or departed controller ends the episode as
-``aborted`` with the robot stopped, never a frozen plant. The episode's collisions are counted
+For every control step k it asks the referee (plant/referee.py) for the outcome, publishes the
+observation (``obs``) unless the episode ended, then the ground truth (``step``; it costs the
+controller nothing there, since it computes meanwhile), then waits for the command for k. It never
+advances without it: a missing, late or departed controller ends the episode as ``aborted`` with
+the robot stopped, never a frozen plant. The episode's collisions are counted
 from its step records, here and nowhere else.
 """
 
@@ -167,11 +168,15 @@ class PlantNode:
                 raise Abort(f"plant cannot describe this world on the bus: {err}") from err
             while True:
                 t = k * dt  # simulated time is k * dt, never accumulated
-                outcome, reason = self._step(ep, scenario, k, t, applied)
+                outcome, reason = judge(k, t, world.collided_last, world.goal_distance(), scenario.sim)
                 if outcome is not None:
+                    self._record(ep, k, t, applied)
                     self._end(ep, k, t, outcome, reason)
                     return None
                 self._publish("obs", observation(self.keys.run_id, reset.episode, k, t, world))
+                # the step record (the ground truth, the referee's measures) goes out after the
+                # observation, while the controller computes: nothing changes the state before the command
+                self._record(ep, k, t, applied)
                 applied = self._wait_for(ep, k, Command, f"valid command for step {k}")
                 world.apply(applied.v_mps, applied.w_radps, t)
                 k += 1
@@ -194,14 +199,11 @@ class PlantNode:
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
         self._wait_for(ep, 0, Ready, "ready message", max(ep.reset.step_timeout_s, READY_TIMEOUT_MIN_S))
 
-    def _step(self, ep: _Episode, sc: Scenario, k: int, t: float,
-              applied: Command | None) -> tuple[str | None, str]:
-        """Publish the ground truth of step k, count its collision, and let the referee judge it."""
+    def _record(self, ep: _Episode, k: int, t: float, applied: Command | None) -> None:
+        """Publish the ground truth of step k and count its collision."""
         w = self.world
-        collided = w.collided_last
         self._publish("step", step_record(self.keys.run_id, ep.reset.episode, k, t, w, applied))
-        ep.collisions += collided
-        return judge(k, t, collided, w.goal_distance(), sc.sim)
+        ep.collisions += w.collided_last
 
     def _end(self, ep: _Episode, k: int, t: float, outcome: str, reason: str) -> None:
         self._publish("end", End(
@@ -278,7 +280,7 @@ def task(run_id: str, episode: int, w: World) -> Task:
         path=tuple((float(x), float(y)) for x, y in w.path), path_spacing_m=sc.path.spacing_m,
         goal_radius_m=sc.sim.goal_radius_m, time_limit_s=sc.sim.time_limit_s, robot_radius_m=r.radius_m,
         max_v_mps=r.max_v_mps, max_w_radps=r.max_w_radps, max_acc_v_mps2=r.max_acc_v_mps2,
-        max_acc_w_radps2=r.max_acc_w_radps2, ray_angles_rad=tuple(w.angles.tolist()),
+        max_acc_w_radps2=r.max_acc_w_radps2, ray_angles_rad=w.angles_tuple,
         max_range_m=sc.sensor.max_range_m,
     )
 
@@ -288,7 +290,7 @@ def observation(run_id: str, episode: int, k: int, t: float, w: World) -> Observ
     s = w.state
     return Observation(
         run_id=run_id, episode=episode, k=k, t_s=t, x_m=s.x, y_m=s.y, theta_rad=wrap_angle(s.theta), v_mps=s.v,
-        w_radps=s.w, ranges_m=tuple(w.ranges().tolist()), ray_angles_rad=tuple(w.angles.tolist()),
+        w_radps=s.w, ranges_m=tuple(w.ranges().tolist()), ray_angles_rad=w.angles_tuple,
     )
 
 

@@ -67,6 +67,7 @@ class _Episode:
     odom: RobotState
     collided_last: bool
     collision_kind_last: str | None = None
+    angles_tuple: tuple[float, ...] = ()  # ``sensor.angles`` as the messages carry them (built once)
 
 
 class World:
@@ -129,6 +130,7 @@ class World:
             rng_motion=rng_motion, truth=truth, odom=odometry.read(truth),
             collided_last=_clearance(sc, field, truth) < 0.0,  # at k = 0: it starts overlapping something
             collision_kind_last=_kind(sc, field, truth, truth.v) if _clearance(sc, field, truth) < 0.0 else None,
+            angles_tuple=tuple(sensor.angles.tolist()),
         )
 
     def _build_arena(self, spec: ArenaSpec) -> Arena:
@@ -221,6 +223,11 @@ class World:
     def angles(self) -> np.ndarray:
         """Ray directions in the robot frame [rad] (plant/sensor.py)."""
         return self._episode("angles").sensor.angles
+
+    @property
+    def angles_tuple(self) -> tuple[float, ...]:
+        """``angles`` as a tuple of floats, as the messages carry them (built once per episode)."""
+        return self._episode("angles_tuple").angles_tuple
 
     @property
     def arena(self) -> Arena:
