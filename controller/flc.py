@@ -160,14 +160,13 @@ def scan_groups(
             f"got {r.size} ranges and {a.size} ray angles for {masks.shape[1]} rays: "
             "the observation does not match the task's ray layout"
         )
-    r = np.where(np.isfinite(r), np.clip(r, 0.0, max_range_m), max_range_m)
-    clearance = np.full(N_GROUPS, float(max_range_m))
-    for g in range(N_GROUPS):
-        if masks[g].any():
-            clearance[g] = r[masks[g]].min()
+    r = np.where(np.isfinite(r), np.minimum(np.maximum(r, 0.0), max_range_m), max_range_m)  # np.clip, faster
+    # each group's nearest range (max_range_m for a group without rays): one masked min for all four
+    clearance = np.where(masks, r[None, :], float(max_range_m)).min(axis=1, initial=float(max_range_m))
     x, y, theta = pose
     hit = r < max_range_m
-    hits = np.column_stack([x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])])
+    hits = np.empty((int(hit.sum()), 2))
+    hits[:, 0], hits[:, 1] = x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])
     wrapped = wrap_angles(a)
     front_left, front_right = masks[FRONT] & (wrapped > 0.0), masks[FRONT] & (wrapped < 0.0)
     balance = 0.0
@@ -208,16 +207,20 @@ class RangePredictor:
         else:
             self.margin_rad = 0.0
         self._history: deque[np.ndarray] = deque(maxlen=self.lag_steps)
-        self._rate = np.zeros(N_GROUPS)
+        self._set_rate(np.zeros(N_GROUPS))
+
+    def _set_rate(self, rate: np.ndarray) -> None:
+        self._rate = rate
+        self._closing = np.minimum(np.maximum(rate, 0.0), self.max_obstacle_mps)  # clipped once per update
 
     def reset(self) -> None:
         self._history.clear()
-        self._rate = np.zeros(N_GROUPS)
+        self._set_rate(np.zeros(N_GROUPS))
 
     @property
     def closing_mps(self) -> np.ndarray:
         """Current estimate of each group's obstacle closing speed (>= 0)."""
-        return np.clip(self._rate, 0.0, self.max_obstacle_mps)
+        return self._closing
 
     def update(self, scan: GroupScan, pose: tuple[float, float, float], max_range_m: float) -> np.ndarray:
         """Take this step's scan at ``pose``; return the predicted clearances (never above the current)."""
@@ -231,16 +234,15 @@ class RangePredictor:
                 dx, dy = earlier[:, 0] - x, earlier[:, 1] - y
                 dist = np.hypot(dx, dy) - self.robot_radius_m
                 masks = group_masks(np.arctan2(dy, dx) - theta, self.config, self.margin_rad)
-                for g in range(N_GROUPS):
-                    if masks[g].any():
-                        before[g] = dist[masks[g]].min()
+                nearest = np.where(masks, dist[None, :], np.inf).min(axis=1)
+                before = np.where(masks.any(axis=1), nearest, np.nan)
             change = before - c  # > 0: the obstacle came nearer
             valid = np.isfinite(before) & (c < max_range_m - self.robot_radius_m)
             jump = ~valid | (np.abs(change) > 2.0 * self.max_obstacle_mps * age_s + 0.05)
             tau = self.config.rate_time_constant_s
             s = math.exp(-self.dt_s / tau) if tau > 0.0 else 0.0
             sample = np.where(jump, 0.0, change / age_s)
-            self._rate = np.where(jump, 0.0, s * self._rate + (1.0 - s) * sample)
+            self._set_rate(np.where(jump, 0.0, s * self._rate + (1.0 - s) * sample))
         self._history.append(scan.hits_xy.copy())
         return np.maximum(c - self.closing_mps * self.config.horizon_s, 0.0)
 

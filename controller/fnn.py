@@ -195,8 +195,10 @@ def _membership(x: np.ndarray, c: np.ndarray, delta: np.ndarray) -> np.ndarray:
 
 def forward_pass(params: FnnParams, err_d_m: Any, err_theta_rad: Any) -> ForwardPass:
     """Layers 1-5 for a batch of inputs D [m] and Theta [rad] (any matching shapes, flattened)."""
-    x_d = np.clip(np.ravel(np.asarray(err_d_m, dtype=float)), -params.d_max_m, params.d_max_m)
-    x_t = np.clip(np.ravel(np.asarray(err_theta_rad, dtype=float)), -params.theta_max_rad, params.theta_max_rad)
+    # np.clip, written as minimum(maximum()): the same values, without np.clip's overhead per call
+    x_d = np.minimum(np.maximum(np.ravel(np.asarray(err_d_m, dtype=float)), -params.d_max_m), params.d_max_m)
+    x_t = np.minimum(np.maximum(np.ravel(np.asarray(err_theta_rad, dtype=float)), -params.theta_max_rad),
+                     params.theta_max_rad)
     if x_d.shape != x_t.shape:
         raise FnnParamsError(f"D and Theta must have the same size, got {x_d.shape} and {x_t.shape}")
     delta_d = np.maximum(params.delta_d, params.delta_floor_d_m)

@@ -139,22 +139,22 @@ class ObstacleTracker:
         index = np.flatnonzero(hit)
         x, y, theta = pose
         a = theta + self.angles[hit]
-        pts = np.column_stack([x + r[hit] * np.cos(a), y + r[hit] * np.sin(a)])
+        pts = _pairs(x + r[hit] * np.cos(a), y + r[hit] * np.sin(a))
         labels = cluster(pts, index, r[hit], self.spacing_rad, cfg, self.wraps)
         n_clusters = int(labels.max()) + 1 if len(labels) else 0
         counts = np.bincount(labels, minlength=n_clusters)
-        centroids = np.column_stack([np.bincount(labels, pts[:, 0], n_clusters),
-                                     np.bincount(labels, pts[:, 1], n_clusters)]) / np.maximum(counts, 1)[:, None]
+        centroids = _pairs(np.bincount(labels, pts[:, 0], n_clusters),
+                           np.bincount(labels, pts[:, 1], n_clusters)) / np.maximum(counts, 1)[:, None]
         extents = _extents(pts, labels, n_clusters)
         gates = np.maximum(cfg.gate_m, cfg.gate_rays * self.spacing_rad * np.hypot(centroids[:, 0] - x,
                                                                                     centroids[:, 1] - y))
         owner = self._associate(centroids, extents, gates)
-        velocity = np.zeros((len(pts), 2))
-        seen = []
+        per_cluster = np.zeros((n_clusters, 2))  # the velocity each cluster's points get
         for c, track in enumerate(owner):
             if track.hits >= cfg.confirm_hits and track.extent_m <= cfg.static_extent_m:
-                velocity[labels == c] = (track.vx_mps, track.vy_mps)
-            seen.append(track)
+                per_cluster[c] = (track.vx_mps, track.vy_mps)
+        velocity = per_cluster[labels] if n_clusters else np.zeros((0, 2))
+        seen = list(owner)
         # the original ray order, as the caller gave the rays
         back = np.argsort(self.order[hit], kind="stable")
         return Tracks(pts[back], velocity[back], seen)
@@ -169,12 +169,19 @@ class ObstacleTracker:
         if len(predicted) and len(centroids):
             diff = centroids[:, None, :] - predicted[None, :, :]
             dist = np.hypot(diff[..., 0], diff[..., 1])
-            for flat in np.argsort(dist, axis=None):
-                c, t = divmod(int(flat), len(predicted))
-                if owner[c] is not None or t in used or dist[c, t] > gates[c]:
+            order = np.argsort(dist, axis=None)
+            # the pairs within their cluster's gate, nearest first (the others are never taken)
+            order = order[(dist.ravel()[order] <= np.repeat(gates, len(predicted))[order])]
+            left = min(len(centroids), len(predicted))  # pairs that can still be made
+            for flat in order.tolist():
+                c, t = divmod(flat, len(predicted))
+                if owner[c] is not None or t in used:
                     continue
                 owner[c] = self._correct(self.tracks[t], predicted[t], centroids[c], float(extents[c]))
                 used.add(t)
+                left -= 1
+                if left == 0:
+                    break
         kept = []
         for t, track in enumerate(self.tracks):
             if t not in used:
@@ -217,3 +224,10 @@ def _extents(points: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
     np.minimum.at(lo, labels, points)
     np.maximum.at(hi, labels, points)
     return np.hypot(*(hi - lo).T) if n else np.zeros(0)
+
+
+def _pairs(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(n, 2) from two (n,) arrays (``np.column_stack`` without its generality)."""
+    out = np.empty((len(x), 2))
+    out[:, 0], out[:, 1] = x, y
+    return out
