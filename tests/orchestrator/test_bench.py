@@ -1,0 +1,80 @@
+"""cosim bench: its scenarios, its parts, and (slow) the whole --tiny run with its JSON keys.
+
+No timing is asserted: the numbers only have to be there, positive and finite."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from bus_schemas.scenario import load
+from orchestrator import bench
+
+KEYS = ("zenoh_rtt_us", "zenoh_rtt_p99_us", "tcp_rtt_us", "inproc_step_us", "plant_step_us", "act_us", "codec_us",
+        "ray_batch_us", "cosim_step_us", "cosim_over_inproc", "bus_overhead_ratio", "startup_s",
+        "episode_overhead_ms", "batch_speedup_2")
+PARTS = ("plant_step_us", "act_us", "codec_us", "ray_batch_us", "rays_us", "physics_us", "movers_us", "clearance_us",
+         "referee_us", "inproc_step_us")
+
+
+def test_reference_scenario_is_the_one_the_issue_names():
+    sc = bench.scenario()
+    assert sc.name == "bench"
+    assert (sc.random_static.count + sc.random_moving.count, sc.random_moving.count, sc.sensor.rays) == (30, 5, 32)
+    assert sc.sim.control_dt_s == load("straight").sim.control_dt_s  # the default control period
+
+
+@pytest.mark.parametrize("obstacles", bench.OBSTACLE_COUNTS)
+def test_obstacle_points_have_a_sixth_moving(obstacles):
+    sc = bench.scenario(obstacles=obstacles)
+    assert sc.random_static.count + sc.random_moving.count == obstacles
+    assert sc.random_moving.count == obstacles // 6
+
+
+def test_scenario_toml_reads_back_equal(tmp_path):
+    sc = bench.scenario(obstacles=96, rays=128)
+    path = tmp_path / "s.toml"
+    path.write_text(bench.scenario_toml(sc))
+    assert load(str(path)) == sc
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"obstacles": 96}, {"rays": 512}])
+def test_inproc_parts_are_positive_and_finite(kwargs):
+    out = bench.inproc(bench.scenario(**kwargs), steps=12)
+    for key in PARTS:
+        assert math.isfinite(out[key]) and out[key] > 0.0, key
+    assert out["ray_batch_us"] <= out["rays_us"]  # the batch alone is part of the sensor's read
+
+
+def test_payloads_are_an_observation_and_a_command_of_the_scenario():
+    from bus_schemas import Command, Observation, decode
+
+    obs, cmd = bench.payloads(bench.scenario())
+    assert len(decode(obs, expect=Observation).ranges_m) == 32
+    assert decode(cmd, expect=Command).behaviour == "track"
+
+
+def test_round_trips_are_measured_against_a_child():
+    obs, cmd = bench.payloads(bench.scenario())
+    for times in (bench.zenoh_rtt(20, obs, cmd), bench.tcp_rtt(20, obs, cmd)):
+        assert len(times) == 20 and all(t > 0.0 for t in times)
+
+
+@pytest.mark.slow
+def test_tiny_bench_writes_every_key(tmp_path):
+    out = tmp_path / "bench.json"
+    done = subprocess.run([sys.executable, "-m", "orchestrator", "bench", "--tiny", "--json", str(out)],
+                          capture_output=True, text=True, timeout=280, stdin=subprocess.DEVNULL)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(out.read_text())
+    assert result["scenario"] == "bench"
+    for key in KEYS:
+        assert isinstance(result[key], float) and math.isfinite(result[key]), key
+        assert result[key] > 0.0 or key == "bus_overhead_ratio", key  # a difference: noise can make it <= 0
+    axes = {(row["axis"], row["n"]) for row in result["scaling"]}
+    assert axes == {("obstacles", n) for n in bench.OBSTACLE_COUNTS} | {("rays", n) for n in bench.RAY_COUNTS}
+    assert "| bus overhead / zenoh round trip |" in done.stdout
