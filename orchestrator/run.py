@@ -6,6 +6,7 @@ follower's (``orchestrator.follow``), the numbers are the metrics' (``orchestrat
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -30,6 +31,11 @@ from orchestrator.summary import Summary
 
 def versions() -> dict[str, str]:
     """The installed versions of the product and what it runs on, for the summary."""
+    return dict(_versions())
+
+
+@functools.cache  # looked up once per process (about 8 ms), not once per episode of a batch
+def _versions() -> dict[str, str]:
     out = {}
     for name, dist in [("cosim", "cosim-pathtrack"), ("zenoh", "eclipse-zenoh"), ("pybullet", "pybullet"),
                        ("msgpack", "msgpack"), ("mcap", "mcap"), ("numpy", "numpy")]:
