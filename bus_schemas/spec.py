@@ -51,6 +51,7 @@ class _Policy:
         return SchemaError(f"{self.noun} {name!r} {text}")
 
 
+@functools.cache
 def _policy(cls: type) -> _Policy:
     return _Policy(getattr(cls, "NOUN", "field"), getattr(cls, "LENIENT_INTS", False))
 
@@ -269,9 +270,58 @@ def _required(cls: type) -> tuple[str, ...]:
                  if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING)
 
 
+_SLOW = object()  # a quick check's answer: take the full check
+
+
+def _quick(tp: Any, meta: Mapping[str, Any], lenient_ints: bool) -> Callable[[Any], Any] | None:
+    """A check of the common, valid case of one field, without names or messages: the value the full
+    check returns, or ``_SLOW`` (then the full check decides, and words the error). None: no quick check."""
+    ge, gt, le = meta.get("ge"), meta.get("gt"), meta.get("le")
+    min_len, max_len, choices = meta.get("min_len"), meta.get("max_len"), meta.get("choices")
+
+    def within(v: Any) -> bool:
+        return not ((ge is not None and v < ge) or (gt is not None and v <= gt) or (le is not None and v > le)
+                    or (choices is not None and v not in choices))
+
+    def sized(v: Any) -> bool:
+        return (max_len is None or len(v) <= max_len) and (min_len is None or len(v) >= min_len)
+
+    args = typing.get_args(tp)
+    if isinstance(tp, types.UnionType) and len(args) == 2 and type(None) in args:
+        inner = _quick(next(a for a in args if a is not type(None)), meta, lenient_ints)
+        return None if inner is None else (lambda v: None if v is None else inner(v))
+    if tp is float:
+        return lambda v: v if type(v) is float and math.isfinite(v) and within(v) else _SLOW
+    if tp is int and not lenient_ints:
+        return lambda v: v if type(v) is int and within(v) else _SLOW
+    if tp is str:
+        return lambda v: v if type(v) is str and sized(v) and within(v) else _SLOW
+    if tp is bool:
+        return lambda v: v if type(v) is bool and within(v) else _SLOW
+    if typing.get_origin(tp) is tuple and args == (float, Ellipsis) and not (ge or gt or le or choices):
+        return lambda v: (tuple(v) if isinstance(v, (list, tuple)) and sized(v) and all(type(x) is float for x in v)
+                          and math.isfinite(sum(v)) else _SLOW)
+    return None
+
+
+@functools.cache
+def _plan(cls: type) -> tuple[tuple[str, Callable[[Any], Any] | None, Check], ...]:
+    """(name, quick check or None, full check) of every field of cls."""
+    p, hints, full = _policy(cls), typing.get_type_hints(cls), checks(cls)
+    return tuple((f.name, _quick(hints[f.name], f.metadata, p.lenient_ints), full[f.name])
+                 for f in dataclasses.fields(cls))
+
+
 def fields_of(cls: type, data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """The validated field values of ``cls`` from a plain map (``prefix`` names where it sits, for errors)."""
     p, fields = _policy(cls), checks(cls)
+    if data.keys() == fields.keys():  # every field given, none unknown: the common case, quick checks first
+        out = {}
+        for name, quick, check in _plan(cls):
+            value = data[name]
+            got = _SLOW if quick is None else quick(value)
+            out[name] = check(prefix + name, value) if got is _SLOW else got
+        return out
     unknown = [str(k) for k in data if k not in fields]
     if unknown:
         raise p.fail(prefix + unknown[0], f"is not known here; known {p.noun}s: {', '.join(sorted(fields))}")
