@@ -92,9 +92,10 @@ def cluster(points_xy: np.ndarray, ray_index: np.ndarray, ranges_m: np.ndarray, 
     labels = np.zeros(n, dtype=int)
     if n == 0:
         return labels
-    gaps = np.hypot(*np.diff(points_xy, axis=0).T)
+    step = points_xy[1:] - points_xy[:-1]  # np.diff, without its overhead
+    gaps = np.hypot(step[:, 0], step[:, 1])
     reach = np.maximum(config.join_m, config.join_rays * spacing_rad * np.minimum(ranges_m[1:], ranges_m[:-1]))
-    joined = (gaps < reach) & (np.diff(ray_index) <= 2)
+    joined = (gaps < reach) & (ray_index[1:] - ray_index[:-1] <= 2)
     labels[1:] = np.cumsum(~joined)
     if wraps and n > 1 and labels[-1] > 0:
         total = int(ray_index[-1] - ray_index[0])

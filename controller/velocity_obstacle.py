@@ -81,7 +81,10 @@ def rollout(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, time
     dx = np.where(small, vv * tt * np.cos(theta), vv / wsafe * (np.sin(heading) - np.sin(theta)))
     dy = np.where(small, vv * tt * np.sin(theta), -vv / wsafe * (np.cos(heading) - np.cos(theta)))
     rest = vv * (t - tt)  # straight on after the turn
-    return np.stack([x + dx + rest * np.cos(heading), y + dy + rest * np.sin(heading)], axis=-1)
+    out = np.empty(heading.shape + (2,))  # np.stack(..., axis=-1) without its checks
+    out[..., 0] = x + dx + rest * np.cos(heading)
+    out[..., 1] = y + dy + rest * np.sin(heading)
+    return out
 
 
 def arc_safety(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, points_xy: np.ndarray,
