@@ -176,8 +176,10 @@ class MoverField:
         heading = np.array([m.heading for m in self.movers])
         step = self.speeds * (dt_s / n_sub)
         touched = False
+        direction = np.empty((len(self.movers), 2))  # np.stack([cos, sin], axis=1) without its checks
         for i in range(1, n_sub + 1):
-            cand = pos + step[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+            direction[:, 0], direction[:, 1] = np.cos(heading), np.sin(heading)
+            cand = pos + step[:, None] * direction
             for j in self.scripted:
                 cand[j] = self.movers[j].motion.position_at(self.movers[j], t_s + dt_s * i / n_sub)
             touched |= self._resolve(pos, cand, heading, robot, robot_radius_m)
@@ -194,7 +196,9 @@ class MoverField:
         """Undo and mirror the candidate moves that make contact (in place); True if one touched the robot."""
         r = self.radii
         xmin, ymin, xmax, ymax = self.bounds
-        walls = np.stack([cand[:, 0] - xmin, xmax - cand[:, 0], cand[:, 1] - ymin, ymax - cand[:, 1]], axis=1)
+        walls = np.empty((len(cand), 4))  # the gap to each wall, left, right, bottom, top
+        walls[:, 0], walls[:, 1], walls[:, 2], walls[:, 3] = (cand[:, 0] - xmin, xmax - cand[:, 0], cand[:, 1] - ymin,
+                                                              ymax - cand[:, 1])
         walls -= r[:, None]
         to_robot = cand - robot
         centre = np.hypot(to_robot[:, 0], to_robot[:, 1])

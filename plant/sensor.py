@@ -55,10 +55,10 @@ class RangeSensor:
         oy = s.y + s0 * self._mount[0] + c0 * self._mount[1]
         dirs = s.theta + self.angles
         c, si = np.cos(dirs), np.sin(dirs)
-        z = np.full_like(c, sen.height_m)
         t0 = self._ray_start_m
-        starts = np.stack([ox + t0 * c, oy + t0 * si, z], axis=1)
-        ends = np.stack([ox + sen.max_range_m * c, oy + sen.max_range_m * si, z], axis=1)
+        starts, ends = np.empty((len(c), 3)), np.empty((len(c), 3))  # np.stack without its checks
+        starts[:, 0], starts[:, 1], starts[:, 2] = ox + t0 * c, oy + t0 * si, sen.height_m
+        ends[:, 0], ends[:, 1], ends[:, 2] = ox + sen.max_range_m * c, oy + sen.max_range_m * si, sen.height_m
         hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self._client)
         frac = np.array([hit[2] if hit[0] >= 0 else 1.0 for hit in hits])
         out = t0 + frac * (sen.max_range_m - t0)
