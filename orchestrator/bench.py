@@ -35,6 +35,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from orchestrator.errors import RunError
+
 REFERENCE = "bench"
 OBSTACLE_COUNTS = (12, 30, 96)  # a sixth of them move
 RAY_COUNTS = (16, 32, 128, 512)
@@ -281,12 +283,12 @@ def zenoh_rtt(n: int, obs: bytes, cmd: bytes) -> list[float]:
     try:
         event = inbox.get(30.0)
         if event is None or event.kind != "alive":
-            raise RuntimeError("the echo process did not come up")
+            raise RunError("the echo process did not come up")
         for i in range(n + 50):
             t0 = time.perf_counter()
             pub.put(obs)
             if inbox.get(10.0) is None:
-                raise RuntimeError("the echo process stopped answering")
+                raise RunError("the echo process stopped answering")
             if i >= 50:
                 times.append(time.perf_counter() - t0)
         pub.put(b"q")
@@ -384,8 +386,9 @@ def _cosim(args: list[str]) -> float:
     done = subprocess.run([sys.executable, "-m", "orchestrator", *args], stdin=subprocess.DEVNULL,
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
-    if done.returncode not in (0,):
-        raise RuntimeError(f"cosim {' '.join(args[:3])} exited {done.returncode}: {done.stderr.strip()[-400:]}")
+    if done.returncode != 0:
+        tail = done.stderr.strip().splitlines()[-1:] or [""]
+        raise RunError(f"cosim {' '.join(args[:3])} exited {done.returncode}: {tail[0]}")
     return wall
 
 
