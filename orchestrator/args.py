@@ -115,7 +115,22 @@ def scheduler_address(text: str) -> str:
     scheme, sep, rest = text.partition("://")
     if not sep:
         scheme, rest = "tcp", text
-    if scheme not in DASK_SCHEMES or not rest or "/" in rest or any(c.isspace() for c in rest):
+    if scheme not in DASK_SCHEMES or not _host_port(rest):
         raise argparse.ArgumentTypeError(f"must be a dask scheduler address like tcp://10.0.0.5:8786 or "
                                          f"tls://10.0.0.5:8786, got {text!r}")
     return text
+
+
+def _host_port(text: str) -> bool:
+    """True for host, host:port or [ipv6]:port, the port (when given) in 1..65535."""
+    if text.startswith("["):
+        host, sep, port = text[1:].partition("]")
+        if not sep or (port and not port.startswith(":")):
+            return False
+        port = port[1:] if port else None
+    else:
+        host, sep, port = text.partition(":")
+        port = port if sep else None
+    if not host or "/" in host or any(c.isspace() or c in "[]" for c in host):
+        return False
+    return port is None or (port.isascii() and port.isdigit() and 1 <= int(port) <= 65535)

@@ -22,6 +22,11 @@ from orchestrator.cli import _batch, _run, _train, build_parser, main
     (["batch", "--seeds", "3-1"], "cosim batch: --seeds '3-1': "),
     (["batch", "--scheduler", "foo://10.0.0.5:8786"], "cosim batch: --scheduler must be a dask scheduler address"),
     (["batch", "--scheduler", "tcp://"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "127.0.0.1:abc"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://127.0.0.1:99999"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://[::1"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://10.0.0.5:"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://a:b:c"], "cosim batch: --scheduler must be a dask scheduler address"),
     (["inspect"], "cosim inspect: the following arguments are required: log"),
     (["fly"], "cosim: COMMAND invalid choice: 'fly'"),
 ])
