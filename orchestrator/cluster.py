@@ -80,11 +80,27 @@ def run_episode_task(base: RunConfig, index: int, ep: Episode) -> dict[str, Any]
 
 
 def _connect(address: str) -> Client:
+    """A client of the scheduler at address; RunError (one line) if it cannot be reached.
+
+    The scheduler is reached once without a Client first: a Client that fails in its constructor
+    (no TLS configuration for tls://, a transport that is not installed) hangs for 20 s on its way
+    out and prints a traceback."""
+    import asyncio
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def probe() -> None:
+        comm = await connect(address, timeout=CONNECT_TIMEOUT_S, **Security().get_connection_args("client"))
+        await comm.close()
+
     try:
+        asyncio.run(probe())
         return Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as err:
-        raise RunError(f"cannot reach the dask scheduler at {address}: {err} (is `dask scheduler` running there, "
-                       "and the address reachable from here?)") from err
+    except Exception as err:  # OSError, TimeoutError; TypeError for tls:// without a TLS configuration
+        raise RunError(f"cannot reach the dask scheduler at {address}: {type(err).__name__}: {err} (is `dask "
+                       "scheduler` running there, the address reachable from here, and for tls:// Dask's TLS "
+                       "configuration set?)") from err
 
 
 def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]], out: Path,

@@ -56,3 +56,13 @@ def test_train_forwards_its_arguments_to_the_trainers_parser(capsys):
     assert exit.value.code == 2
     assert capsys.readouterr().err.strip().splitlines() == [
         "python -m controller.train: error: argument --epochs: must be >= 1"]
+
+
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_1(tmp_path):
+    from tests.helpers import cosim
+
+    done = cosim("batch", "--scenario", "straight", "--seeds", "0", "--quiet", "--out", str(tmp_path / "b"),
+                 "--scheduler", "tls://127.0.0.1:1")
+    assert done.returncode == 1, done.stderr
+    assert done.stderr.startswith("cosim batch: cannot reach the dask scheduler at tls://127.0.0.1:1: "), done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr, done.stderr
