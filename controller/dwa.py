@@ -10,7 +10,8 @@ Each control step (period ``dt_s`` of the task):
    between its progress so far and ``2 carrot_m`` further along (a robot that cut a corner rejoins
    where it is, not at the corner). The carrot is the point ``carrot_m`` along the path beyond the
    progress (the final point near the end). At the final point (within the task's
-   ``goal_radius_m``) the robot stops (v = w = 0, behaviour ``goal``) and stays stopped.
+   ``goal_radius_m``) the robot brakes to a stop as hard as the window (2.) allows (behaviour
+   ``goal``) and stays stopped.
 2. The dynamic window (Fox et al.'s search space): the velocities reachable within one control
    period from the measured ones (odometry ``v_mps``, ``w_radps``) under the task's accelerations,
    v in [v0 - max_acc_v dt, v0 + max_acc_v dt] and w in [w0 - max_acc_w dt, w0 + max_acc_w dt],
@@ -229,8 +230,11 @@ class Dwa:
         state = self._path_tracker.update(*pose)
         tracks = self._obstacles.update(obs.ranges_m, pose)
         self._at_goal = self._at_goal or state.at_goal
-        if self._at_goal:
-            return Action(0.0, 0.0, "goal")
+        if self._at_goal:  # brake to a stop as hard as the window allows, and stay stopped
+            dv, dw = task.max_acc_v_mps2 * task.dt_s, task.max_acc_w_radps2 * task.dt_s
+            v = min(max(obs.v_mps - dv, 0.0), task.max_v_mps)
+            w = obs.w_radps - min(max(obs.w_radps, -dw), dw)  # towards 0 by at most dw
+            return Action(v, min(max(w, -task.max_w_radps), task.max_w_radps), "goal")
         roll = self.evaluate(obs, pose, tracks.points_xy, tracks.point_velocity)
         if not roll.admissible.any():
             slowest = roll.v_mps == roll.v_mps.min()

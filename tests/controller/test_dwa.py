@@ -76,7 +76,14 @@ def test_it_stops_at_the_goal_and_stays_stopped():
     ctrl.reset(TASK)
     goal = TASK.path[-1]
     at = ctrl.act(observation(TASK, 0, (goal[0] - 0.1, goal[1], 0.0, 0.3, 0.0), ranges_for(TASK, (0, 0, 0), [])))
-    assert (at.v_mps, at.w_radps, at.behaviour) == (0.0, 0.0, "goal")
+    assert (at.v_mps, at.w_radps, at.behaviour) == (pytest.approx(0.2), 0.0, "goal")  # braking: 1 m/s2 at 10 Hz
+    # moving fast at the goal: it brakes within one period's acceleration, not at once
+    dv, dw = TASK.max_acc_v_mps2 * TASK.dt_s, TASK.max_acc_w_radps2 * TASK.dt_s
+    ctrl.reset(TASK)
+    fast = ctrl.act(observation(TASK, 0, (goal[0] - 0.1, goal[1], 0.0, TASK.max_v_mps, 2 * dw),
+                                ranges_for(TASK, (0, 0, 0), [])))
+    assert fast.behaviour == "goal"
+    assert fast.v_mps == pytest.approx(TASK.max_v_mps - dv) and fast.w_radps == pytest.approx(dw)
     # drifted back out of the goal radius: still stopped
     out = ctrl.act(observation(TASK, 1, (goal[0] - 0.5, goal[1], 0.0, 0.0, 0.0), ranges_for(TASK, (0, 0, 0), [])))
     assert (out.v_mps, out.w_radps, out.behaviour) == (0.0, 0.0, "goal")
