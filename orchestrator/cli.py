@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from orchestrator.summary import Summary
 
 DYNAMICS = ("kinematic", "wheeled")
-BATCH_EPISODE_DIR = re.compile(r"^\d{4}_")  # batch.Episode.label
+BATCH_EPISODE_DIR = re.compile(r"^\d{4,}_.+__seed\d+$")  # batch.Episode.label: NNNN_<scenario>__<controller>__seed<N>
 BATCH_FILES = ("batch.json", "hosts", "batch-plan.json", "results.csv", "report.md", "success.png",
                "distributions.png")
 RUN_FILES = ("run.mcap", "view.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
