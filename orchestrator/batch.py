@@ -133,16 +133,13 @@ def parse_seeds(text: str) -> list[int]:
 
 def format_seeds(seeds: Iterable[int]) -> str:
     """Seeds as parse_seeds reads them, runs written as ranges: [0, 1, 2, 5] -> '0-2,5'."""
-    parts: list[str] = []
-    run: list[int] = []
+    runs: list[list[int]] = []  # [first, last] of each run of consecutive seeds
     for n in sorted(set(seeds)):
-        if run and n != run[-1] + 1:
-            parts.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
-            run = []
-        run.append(n)
-    if run:
-        parts.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
-    return ",".join(parts)
+        if runs and n == runs[-1][1] + 1:
+            runs[-1][1] = n
+        else:
+            runs.append([n, n])
+    return ",".join(f"{a}-{b}" if b > a else str(a) for a, b in runs)
 
 
 # --- the plan: what decides the episodes' results, and resuming a batch by it ---------------------------
@@ -371,11 +368,13 @@ class Hosts:
         self.hosts.clear()
 
 
-def groups(results: Iterable[Result]) -> dict[tuple[str, str], list[Result]]:
-    """The results by (scenario, controller) as the summaries name them, in order of first appearance."""
+def groups(results: Iterable[Result], key: Callable[[Result], tuple[str, str]] = lambda r: r.group
+           ) -> dict[tuple[str, str], list[Result]]:
+    """The results by (scenario, controller), as the summaries name them unless ``key`` says otherwise,
+    in order of first appearance."""
     out: dict[tuple[str, str], list[Result]] = {}
     for r in results:
-        out.setdefault(r.group, []).append(r)
+        out.setdefault(key(r), []).append(r)
     return out
 
 

@@ -126,11 +126,11 @@ def _rate(k: int, n: int) -> str:
 
 def group_rows(results: list[Result]) -> list[dict[str, Any]]:
     """Per (scenario, controller as given to the batch): counts, rates with intervals and the statistics."""
-    by: dict[tuple[str, str], list[Result]] = {}
-    for r in results:
-        by.setdefault((r.episode.scenario.name, r.episode.controller), []).append(r)
+    from orchestrator.batch import groups
+
     rows = []
-    for (scenario, controller), rs in by.items():
+    for (scenario, controller), rs in groups(results, key=lambda r: (r.episode.scenario.name,
+                                                                      r.episode.controller)).items():
         n = len(rs)
         counts = {o: sum(r.outcome == o for r in rs) for o in OUTCOMES}
         goal = [r.metric("time_to_goal_s") for r in rs if r.outcome == "reached" and r.metric("time_to_goal_s")
