@@ -60,7 +60,7 @@ def rerun_command(result: Result, base: RunConfig, dynamics: str | None = None) 
     if dynamics:
         argv += ["--dynamics", dynamics]
     if base.step_timeout_s != DEFAULTS.step_timeout_s:
-        argv += ["--step-timeout", f"{base.step_timeout_s:g}"]
+        argv += ["--step-timeout", repr(float(base.step_timeout_s))]  # every digit: summary.json records it
     return shlex.join(argv)
 
 

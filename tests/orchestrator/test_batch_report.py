@@ -37,6 +37,17 @@ def test_wilson_interval_and_percentile():
     assert percentile([], 95) is None
 
 
+def test_the_rerun_command_gives_the_step_timeout_to_the_last_digit():
+    from orchestrator.batch import Episode, Result
+    from orchestrator.config import RunConfig
+    from orchestrator.report import rerun_command
+
+    ep = Episode(load("straight"), "pure_pursuit", 7)
+    base = RunConfig(scenario=ep.scenario, step_timeout_s=1.2345678)
+    argv = shlex.split(rerun_command(Result(ep, Path("0000_x"), None, "why"), base))
+    assert argv[argv.index("--step-timeout") + 1] == "1.2345678" and argv[argv.index("--seed") + 1] == "7"
+
+
 def _rows(out: Path) -> list[dict[str, str]]:
     with (out / "results.csv").open() as f:
         return list(csv.DictReader(f))
