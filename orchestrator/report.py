@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from bus_schemas.messages import COLLISION_KINDS
+from bus_schemas.scenario import builtin_names
 from orchestrator.config import DEFAULTS, RunConfig
 from orchestrator.summary import Metrics
 
@@ -52,7 +53,7 @@ def rerun_command(result: Result, base: RunConfig, dynamics: str | None = None) 
     """The ``cosim run`` command that runs this episode alone (same results)."""
     ep = result.episode
     source = ep.source or ep.scenario.name
-    if Path(source).is_file():
+    if source not in builtin_names() and Path(source).is_file():  # a built-in name wins over a file, as in load
         source = str(Path(source).resolve())
     argv = ["cosim", "run", "--scenario", source, "--seed", str(ep.seed), "--controller", ep.controller]
     if base.controller_options:

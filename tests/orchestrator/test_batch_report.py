@@ -48,6 +48,19 @@ def test_the_rerun_command_gives_the_step_timeout_to_the_last_digit():
     assert argv[argv.index("--step-timeout") + 1] == "1.2345678" and argv[argv.index("--seed") + 1] == "7"
 
 
+
+def test_the_rerun_command_names_a_built_in_scenario_even_beside_a_file_of_that_name(tmp_path, monkeypatch):
+    from orchestrator.batch import Episode, Result
+    from orchestrator.config import RunConfig
+    from orchestrator.report import rerun_command
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "straight").write_text(SHORT)  # load("straight") is still the built-in
+    ep = Episode(load("straight"), "pure_pursuit", 0, "straight")
+    argv = shlex.split(rerun_command(Result(ep, Path("0000_x"), None, "why"), RunConfig(scenario=ep.scenario)))
+    assert argv[argv.index("--scenario") + 1] == "straight"
+
+
 def _rows(out: Path) -> list[dict[str, str]]:
     with (out / "results.csv").open() as f:
         return list(csv.DictReader(f))
