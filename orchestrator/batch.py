@@ -284,23 +284,34 @@ def _run_here(base: RunConfig, todo: list[tuple[int, Episode]], out: Path, jobs:
         items.put(item)
     cancel = threading.Event()
     workers = [_Worker(base, out, cancel) for _ in range(max(1, min(jobs, len(todo))))]
-    threads = [threading.Thread(target=w.run, args=(items, done), daemon=True) for w in workers]
-    _run_all(threads, cancel)
+    _run_all([lambda w=w: w.run(items, done) for w in workers], cancel)
     return cancel.is_set()
 
 
-def _run_all(threads: list[threading.Thread], cancel: threading.Event) -> None:
-    """Start the threads and wait for them; on Ctrl-C every running episode ends as interrupted."""
-    for t in threads:
-        t.start()
+def _run_all(targets: list[Callable[[], None]], cancel: threading.Event) -> None:
+    """Run each target in a thread of its own and wait for them all; on Ctrl-C every running episode
+    ends as interrupted, and is waited for.
+
+    The wait is on events the threads set as they end, not on Thread.join: on Python 3.11 a Ctrl-C
+    that lands inside join marks a thread that is still running as ended (its bpo-45274 handling),
+    so the batch went on to exit under a running episode, without its summary."""
+    ended = [threading.Event() for _ in targets]
+
+    def run(target: Callable[[], None], event: threading.Event) -> None:
+        try:
+            target()
+        finally:
+            event.set()
+
+    for target, event in zip(targets, ended, strict=True):
+        threading.Thread(target=run, args=(target, event), daemon=True).start()
     try:
-        for t in threads:
-            while t.is_alive():
-                t.join(0.2)
+        for event in ended:
+            event.wait()
     except KeyboardInterrupt:
         cancel.set()  # every running episode ends as interrupted and stops its processes
-        for t in threads:
-            t.join()
+        for event in ended:
+            event.wait()
 
 
 class _Worker:

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -64,3 +65,29 @@ def test_batch_reuses_processes_and_matches_single_runs(tmp_path):
     recomputed = inspect_log(tmp_path / "batch" / eps[2]["dir"].rsplit("/", 1)[1] / "run.mcap").summary.to_dict()
     for key in RESULT_KEYS:
         assert last[key] == alone[key] == recomputed[key], key
+
+
+def test_ctrl_c_waits_for_the_running_episodes_to_end():
+    """Ctrl-C while the batch waits: every thread's running episode ends (as interrupted) before the
+    batch writes its results, however the signal lands in the wait."""
+    import signal
+    import threading
+
+    from orchestrator.batch import _run_all
+
+    cancel, started, ended = threading.Event(), threading.Event(), threading.Event()
+
+    def episode() -> None:  # ends only once cancelled, and takes a while to wrap up
+        started.set()
+        cancel.wait(30)
+        time.sleep(0.5)
+        ended.set()
+
+    def ctrl_c() -> None:
+        started.wait(30)
+        time.sleep(0.3)
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+
+    threading.Thread(target=ctrl_c, daemon=True).start()
+    _run_all([episode], cancel)
+    assert cancel.is_set() and ended.is_set()
