@@ -254,8 +254,6 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
             if bar is not None:
                 bar.update(1)
 
-    for index, ep in todo:  # what an earlier, unfinished attempt left there goes first
-        shutil.rmtree(out / ep.label(index), ignore_errors=True)
     interrupted = False
     try:
         if todo and scheduler is None:
@@ -329,7 +327,9 @@ class _Worker:
                     index, ep = todo.get_nowait()
                 except queue.Empty:
                     return
-                done(index, self.hosts.episode(self.base, index, ep, self.out / ep.label(index)))
+                out_dir = self.out / ep.label(index)
+                shutil.rmtree(out_dir, ignore_errors=True)  # what an earlier, unfinished attempt left there
+                done(index, self.hosts.episode(self.base, index, ep, out_dir))
         finally:
             self.hosts.close()
 

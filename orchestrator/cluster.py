@@ -138,6 +138,7 @@ def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]
 
 def _collect(future: Any, out_dir: Path, ep: Episode) -> Result:
     """The task's result, its files written into out_dir; a task that failed is an aborted episode."""
+    shutil.rmtree(out_dir, ignore_errors=True)  # what an earlier, unfinished attempt left there
     try:
         payload = future.result()
     except KilledWorker as err:

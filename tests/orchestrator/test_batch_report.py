@@ -167,3 +167,18 @@ def test_a_directory_of_other_files_is_still_refused(tmp_path):
     done = cosim("batch", "--scenario", "straight", "--seeds", "0", "--out", str(out), "--quiet", cwd=REPO)
     assert done.returncode == 2 and "is not empty" in done.stderr
     assert (out / "notes.txt").read_text() == "mine" and not (out / "batch-plan.json").exists()
+
+
+@pytest.mark.slow
+def test_a_resume_that_cannot_start_leaves_the_unfinished_episodes_as_they_were(tmp_path):
+    out = tmp_path / "batch"
+    batch = ["batch", "--scenario", "straight", "--controller", "pure_pursuit", "--seeds", "0", "--out", str(out),
+             "--quiet"]
+    assert cosim(*batch).returncode == 0
+    (episode,) = [p.parent for p in out.glob("0*/summary.json")]
+    summary = episode / "summary.json"
+    summary.write_text(json.dumps({**json.loads(summary.read_text()), "outcome": "aborted"}))
+    kept = {p.name: p.read_bytes() for p in episode.iterdir()}
+    done = cosim(*batch, "--scheduler", "tls://127.0.0.1:1")  # no TLS configuration: it cannot connect
+    assert done.returncode == 1 and "cannot reach the dask scheduler" in done.stderr, done.stderr
+    assert {p.name: p.read_bytes() for p in episode.iterdir()} == kept  # the aborted episode's record is kept
