@@ -133,16 +133,13 @@ def parse_seeds(text: str) -> list[int]:
 
 def format_seeds(seeds: Iterable[int]) -> str:
     """Seeds as parse_seeds reads them, runs written as ranges: [0, 1, 2, 5] -> '0-2,5'."""
-    parts: list[str] = []
-    run: list[int] = []
+    runs: list[list[int]] = []  # [first, last] of each run of consecutive seeds
     for n in sorted(set(seeds)):
-        if run and n != run[-1] + 1:
-            parts.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
-            run = []
-        run.append(n)
-    if run:
-        parts.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
-    return ",".join(parts)
+        if runs and n == runs[-1][1] + 1:
+            runs[-1][1] = n
+        else:
+            runs.append([n, n])
+    return ",".join(f"{a}-{b}" if b > a else str(a) for a, b in runs)
 
 
 # --- the plan: what decides the episodes' results, and resuming a batch by it ---------------------------
@@ -257,8 +254,6 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
             if bar is not None:
                 bar.update(1)
 
-    for index, ep in todo:  # what an earlier, unfinished attempt left there goes first
-        shutil.rmtree(out / ep.label(index), ignore_errors=True)
     interrupted = False
     try:
         if todo and scheduler is None:
@@ -287,23 +282,34 @@ def _run_here(base: RunConfig, todo: list[tuple[int, Episode]], out: Path, jobs:
         items.put(item)
     cancel = threading.Event()
     workers = [_Worker(base, out, cancel) for _ in range(max(1, min(jobs, len(todo))))]
-    threads = [threading.Thread(target=w.run, args=(items, done), daemon=True) for w in workers]
-    _run_all(threads, cancel)
+    _run_all([lambda w=w: w.run(items, done) for w in workers], cancel)
     return cancel.is_set()
 
 
-def _run_all(threads: list[threading.Thread], cancel: threading.Event) -> None:
-    """Start the threads and wait for them; on Ctrl-C every running episode ends as interrupted."""
-    for t in threads:
-        t.start()
+def _run_all(targets: list[Callable[[], None]], cancel: threading.Event) -> None:
+    """Run each target in a thread of its own and wait for them all; on Ctrl-C every running episode
+    ends as interrupted, and is waited for.
+
+    The wait is on events the threads set as they end, not on Thread.join: on Python 3.11 a Ctrl-C
+    that lands inside join marks a thread that is still running as ended (its bpo-45274 handling),
+    so the batch went on to exit under a running episode, without its summary."""
+    ended = [threading.Event() for _ in targets]
+
+    def run(target: Callable[[], None], event: threading.Event) -> None:
+        try:
+            target()
+        finally:
+            event.set()
+
+    for target, event in zip(targets, ended, strict=True):
+        threading.Thread(target=run, args=(target, event), daemon=True).start()
     try:
-        for t in threads:
-            while t.is_alive():
-                t.join(0.2)
+        for event in ended:
+            event.wait()
     except KeyboardInterrupt:
         cancel.set()  # every running episode ends as interrupted and stops its processes
-        for t in threads:
-            t.join()
+        for event in ended:
+            event.wait()
 
 
 class _Worker:
@@ -321,7 +327,9 @@ class _Worker:
                     index, ep = todo.get_nowait()
                 except queue.Empty:
                     return
-                done(index, self.hosts.episode(self.base, index, ep, self.out / ep.label(index)))
+                out_dir = self.out / ep.label(index)
+                shutil.rmtree(out_dir, ignore_errors=True)  # what an earlier, unfinished attempt left there
+                done(index, self.hosts.episode(self.base, index, ep, out_dir))
         finally:
             self.hosts.close()
 
@@ -371,11 +379,13 @@ class Hosts:
         self.hosts.clear()
 
 
-def groups(results: Iterable[Result]) -> dict[tuple[str, str], list[Result]]:
-    """The results by (scenario, controller) as the summaries name them, in order of first appearance."""
+def groups(results: Iterable[Result], key: Callable[[Result], tuple[str, str]] = lambda r: r.group
+           ) -> dict[tuple[str, str], list[Result]]:
+    """The results by (scenario, controller), as the summaries name them unless ``key`` says otherwise,
+    in order of first appearance."""
     out: dict[tuple[str, str], list[Result]] = {}
     for r in results:
-        out.setdefault(r.group, []).append(r)
+        out.setdefault(key(r), []).append(r)
     return out
 
 

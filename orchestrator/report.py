@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from bus_schemas.messages import COLLISION_KINDS
+from bus_schemas.scenario import builtin_names
 from orchestrator.config import DEFAULTS, RunConfig
 from orchestrator.summary import Metrics
 
@@ -52,7 +53,7 @@ def rerun_command(result: Result, base: RunConfig, dynamics: str | None = None) 
     """The ``cosim run`` command that runs this episode alone (same results)."""
     ep = result.episode
     source = ep.source or ep.scenario.name
-    if Path(source).is_file():
+    if source not in builtin_names() and Path(source).is_file():  # a built-in name wins over a file, as in load
         source = str(Path(source).resolve())
     argv = ["cosim", "run", "--scenario", source, "--seed", str(ep.seed), "--controller", ep.controller]
     if base.controller_options:
@@ -60,7 +61,7 @@ def rerun_command(result: Result, base: RunConfig, dynamics: str | None = None) 
     if dynamics:
         argv += ["--dynamics", dynamics]
     if base.step_timeout_s != DEFAULTS.step_timeout_s:
-        argv += ["--step-timeout", f"{base.step_timeout_s:g}"]
+        argv += ["--step-timeout", repr(float(base.step_timeout_s))]  # every digit: summary.json records it
     return shlex.join(argv)
 
 
@@ -126,11 +127,11 @@ def _rate(k: int, n: int) -> str:
 
 def group_rows(results: list[Result]) -> list[dict[str, Any]]:
     """Per (scenario, controller as given to the batch): counts, rates with intervals and the statistics."""
-    by: dict[tuple[str, str], list[Result]] = {}
-    for r in results:
-        by.setdefault((r.episode.scenario.name, r.episode.controller), []).append(r)
+    from orchestrator.batch import groups
+
     rows = []
-    for (scenario, controller), rs in by.items():
+    for (scenario, controller), rs in groups(results, key=lambda r: (r.episode.scenario.name,
+                                                                      r.episode.controller)).items():
         n = len(rs)
         counts = {o: sum(r.outcome == o for r in rs) for o in OUTCOMES}
         goal = [r.metric("time_to_goal_s") for r in rs if r.outcome == "reached" and r.metric("time_to_goal_s")

@@ -37,6 +37,30 @@ def test_wilson_interval_and_percentile():
     assert percentile([], 95) is None
 
 
+def test_the_rerun_command_gives_the_step_timeout_to_the_last_digit():
+    from orchestrator.batch import Episode, Result
+    from orchestrator.config import RunConfig
+    from orchestrator.report import rerun_command
+
+    ep = Episode(load("straight"), "pure_pursuit", 7)
+    base = RunConfig(scenario=ep.scenario, step_timeout_s=1.2345678)
+    argv = shlex.split(rerun_command(Result(ep, Path("0000_x"), None, "why"), base))
+    assert argv[argv.index("--step-timeout") + 1] == "1.2345678" and argv[argv.index("--seed") + 1] == "7"
+
+
+
+def test_the_rerun_command_names_a_built_in_scenario_even_beside_a_file_of_that_name(tmp_path, monkeypatch):
+    from orchestrator.batch import Episode, Result
+    from orchestrator.config import RunConfig
+    from orchestrator.report import rerun_command
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "straight").write_text(SHORT)  # load("straight") is still the built-in
+    ep = Episode(load("straight"), "pure_pursuit", 0, "straight")
+    argv = shlex.split(rerun_command(Result(ep, Path("0000_x"), None, "why"), RunConfig(scenario=ep.scenario)))
+    assert argv[argv.index("--scenario") + 1] == "straight"
+
+
 def _rows(out: Path) -> list[dict[str, str]]:
     with (out / "results.csv").open() as f:
         return list(csv.DictReader(f))
@@ -143,3 +167,18 @@ def test_a_directory_of_other_files_is_still_refused(tmp_path):
     done = cosim("batch", "--scenario", "straight", "--seeds", "0", "--out", str(out), "--quiet", cwd=REPO)
     assert done.returncode == 2 and "is not empty" in done.stderr
     assert (out / "notes.txt").read_text() == "mine" and not (out / "batch-plan.json").exists()
+
+
+@pytest.mark.slow
+def test_a_resume_that_cannot_start_leaves_the_unfinished_episodes_as_they_were(tmp_path):
+    out = tmp_path / "batch"
+    batch = ["batch", "--scenario", "straight", "--controller", "pure_pursuit", "--seeds", "0", "--out", str(out),
+             "--quiet"]
+    assert cosim(*batch).returncode == 0
+    (episode,) = [p.parent for p in out.glob("0*/summary.json")]
+    summary = episode / "summary.json"
+    summary.write_text(json.dumps({**json.loads(summary.read_text()), "outcome": "aborted"}))
+    kept = {p.name: p.read_bytes() for p in episode.iterdir()}
+    done = cosim(*batch, "--scheduler", "tls://127.0.0.1:1")  # no TLS configuration: it cannot connect
+    assert done.returncode == 1 and "cannot reach the dask scheduler" in done.stderr, done.stderr
+    assert {p.name: p.read_bytes() for p in episode.iterdir()} == kept  # the aborted episode's record is kept

@@ -22,6 +22,11 @@ from orchestrator.cli import _batch, _run, _train, build_parser, main
     (["batch", "--seeds", "3-1"], "cosim batch: --seeds '3-1': "),
     (["batch", "--scheduler", "foo://10.0.0.5:8786"], "cosim batch: --scheduler must be a dask scheduler address"),
     (["batch", "--scheduler", "tcp://"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "127.0.0.1:abc"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://127.0.0.1:99999"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://[::1"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://10.0.0.5:"], "cosim batch: --scheduler must be a dask scheduler address"),
+    (["batch", "--scheduler", "tcp://a:b:c"], "cosim batch: --scheduler must be a dask scheduler address"),
     (["inspect"], "cosim inspect: the following arguments are required: log"),
     (["fly"], "cosim: COMMAND invalid choice: 'fly'"),
 ])
@@ -51,3 +56,26 @@ def test_train_forwards_its_arguments_to_the_trainers_parser(capsys):
     assert exit.value.code == 2
     assert capsys.readouterr().err.strip().splitlines() == [
         "python -m controller.train: error: argument --epochs: must be >= 1"]
+
+
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_1(tmp_path):
+    from tests.helpers import cosim
+
+    done = cosim("batch", "--scenario", "straight", "--seeds", "0", "--quiet", "--out", str(tmp_path / "b"),
+                 "--scheduler", "tls://127.0.0.1:1")
+    assert done.returncode == 1, done.stderr
+    assert done.stderr.startswith("cosim batch: cannot reach the dask scheduler at tls://127.0.0.1:1: "), done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr, done.stderr
+
+
+def test_force_on_a_batch_directory_replaces_the_episode_directories_only(tmp_path):
+    from bus_schemas.scenario import load
+    from orchestrator.batch import Episode
+    from orchestrator.cli import _earlier_output
+
+    ep = Episode(load("straight"), "controller.faults:Delayed", 3)
+    ours = [ep.label(0), ep.label(12345), "batch.json", "hosts"]
+    theirs = ["2024_notes", "0001_draft", "notes.txt"]
+    for name in ours + theirs:
+        (tmp_path / name).mkdir()
+    assert sorted(p.name for p in _earlier_output(tmp_path, "batch")) == sorted(ours)
