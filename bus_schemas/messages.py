@@ -23,7 +23,7 @@ from bus_schemas.spec import Problem, spec
 
 OUTCOMES = ("reached", "collision", "timeout", "aborted")
 READY_TIMEOUT_MIN_S = 10.0  # the plant waits at least this long for ``ready`` (a reset may take a while)
-BEHAVIOURS = ("track", "avoid", "stop", "goal")
+BEHAVIOURS = ("track", "avoid", "follow", "stop", "goal")
 # who hit whom (plant/referee.py): the robot into a wall or static obstacle, the robot into a mover
 # (moving towards it), a mover into a robot that was stopped or moving away from it
 COLLISION_KINDS = ("static", "into_mover", "by_mover")
@@ -64,6 +64,7 @@ class Task:
     max_acc_w_radps2: float = spec(gt=0.0)
     ray_angles_rad: tuple[float, ...] = spec(max_len=MAX_RAYS)
     max_range_m: float = spec(gt=0.0)
+    arena: tuple[float, ...] = spec((), max_len=4)  # [xmin, ymin, xmax, ymax] of the arena walls, or () unknown
 
 
 @dataclass(frozen=True)

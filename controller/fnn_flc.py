@@ -60,18 +60,23 @@ from controller import fnn
 from controller import velocity_obstacle as vo
 from controller.arbiter import Arbiter, ArbiterConfig
 from controller.base import Action, ControllerError, LifecycleError
-from controller.geometry import PathTracker, heading_error
+from controller.boundary import BoundaryFollower, FollowConfig, StallDetector, choose_side
+from controller.corners import CornerPlanner
+from controller.geometry import PathTracker, TrackState, heading_error
 from controller.obstacle_tracker import ObstacleTracker
 
 DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent / "params" / "fnn_trained.json"
 REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
-ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit")
+ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit",
+             "corner_lookahead", "corner_speed", "boundary_follow")
+CROWD = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
 ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
 PRESETS: dict[str, dict[str, bool]] = {
     "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
-    "crowd": {**dict.fromkeys(ADDITIONS, True), "escape_arcs": False},  # escape_arcs: opt-in, measured less
+    "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
+    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False},  # crowd + corners + boundary following
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
@@ -144,6 +149,11 @@ class _Cooperative:
         self._predictor: flc_mod.RangePredictor | None = None
         self._masks: np.ndarray | None = None
         self._obstacles: ObstacleTracker | None = None
+        self.follow_config = FollowConfig()
+        self._follower: BoundaryFollower | None = None
+        self._stall: StallDetector | None = None
+        self._corners: CornerPlanner | None = None
+        self._angles = np.zeros(0)
         self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
         self._turn = flc_mod.TURN_RIGHT
         self._latched_k = 0
@@ -163,6 +173,14 @@ class _Cooperative:
             task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
         )
         self._masks = flc_mod.group_masks(task.ray_angles_rad, self.flc_config)
+        self._angles = np.asarray(task.ray_angles_rad, dtype=float)
+        self._follower = self._stall = None
+        if self.additions["boundary_follow"]:
+            self._follower = BoundaryFollower(task.path, task.robot_radius_m, task.dt_s, task.arena, self.follow_config)
+            self._stall = StallDetector(task.dt_s, self.follow_config)
+        self._corners = None
+        if self.additions["corner_lookahead"] or self.additions["corner_speed"]:
+            self._corners = CornerPlanner(task.path)
         self._obstacles = None
         if self.additions["obstacle_tracking"]:
             self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
@@ -205,11 +223,48 @@ class _Cooperative:
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and len(points):
             self._turn_against_all(pose, points, velocity, decision.started)
+        follow = self._follow_step(obs, state, decision.behaviour == "avoid", points, velocity)
+        if follow is not None:
+            v, w = follow
+            behaviour = "follow"
+            # the follower keeps its own clearance from the static boundary; the filter sees the movers only
+            moving = np.hypot(velocity[:, 0], velocity[:, 1]) > self.follow_config.moving_mps
+            points, velocity = points[moving], velocity[moving]
+        else:
+            v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
+            behaviour = decision.behaviour
+            if self.additions["side_speed_limit"]:
+                side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
+                v = min(v, task.max_v_mps * side_speed_fraction(side))
+        if self.additions["vo_filter"]:
+            choice = vo.choose(pose, (v, w), points, velocity, task.robot_radius_m, task.max_v_mps, task.max_w_radps,
+                               self.additions["back_off"], self.vo_config)
+            if choice.changed:
+                v, w = choice.v_mps, choice.w_radps
+                behaviour = "avoid"
+        return Action(float(v), float(w), behaviour)
+
+    def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
+                             predicted: np.ndarray) -> tuple[float, float]:
+        """The paper's command: the FLC's while avoiding, else the FNN's (with the corner additions)."""
+        task, tracker = self._task, self._tracker
+        assert task is not None and tracker is not None
+        pose = (obs.x_m, obs.y_m, obs.theta_rad)
+        v_cap = task.max_v_mps  # the corner speed limit lowers it while tracking
         w_unit = task.max_w_radps  # the FLC, the guard and the rule table command fractions of max_w
-        if decision.behaviour == "avoid":
+        if behaviour == "avoid":
             w_n, v_n = flc_mod.infer(predicted, self._turn, self.flc_config)
         else:
             d_m, err_rad = state.d_m, state.heading_err_rad
+            if self._corners is not None:
+                advice = self._corners.advise(state.segment, state.fraction, pose, state.heading_err_rad,
+                                              obs.v_mps, task.max_v_mps, task.max_acc_v_mps2, task.dt_s)
+                if self.additions["corner_lookahead"] and advice.use_next_leg:
+                    d_m, err_rad = advice.d_m, advice.heading_err_rad
+                    if advice.passed_to is not None:
+                        tracker.advance_to(advice.passed_to)
+                if self.additions["corner_speed"]:
+                    v_cap = advice.v_cap_mps
             if state.final_segment and state.fraction >= 1.0:
                 gx, gy = task.path[-1]
                 d_m = 0.0
@@ -218,20 +273,38 @@ class _Cooperative:
             w_n, v_n = float(w_arr[0]), float(v_arr[0])
             if self.network.w_scale_radps is not None and not guarded[0]:
                 w_unit = self.network.w_scale_radps
-        v = min(max(v_n, 0.0) * task.max_v_mps, task.max_v_mps)
+        v = min(max(v_n, 0.0) * task.max_v_mps, v_cap)
         v = min(v, math.sqrt(2.0 * task.max_acc_v_mps2 * state.goal_dist_m))
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
-        behaviour = decision.behaviour
-        if self.additions["side_speed_limit"]:
-            side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
-            v = min(v, task.max_v_mps * side_speed_fraction(side))
-        if self.additions["vo_filter"]:
-            choice = vo.choose(pose, (v, w), points, velocity, task.robot_radius_m, task.max_v_mps, task.max_w_radps,
-                               self.additions["back_off"], self.vo_config)
-            if choice.changed:
-                v, w = choice.v_mps, choice.w_radps
-                behaviour = "avoid"
-        return Action(float(v), float(w), behaviour)
+        return v, w
+
+    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool, points: np.ndarray,
+                     velocity: np.ndarray) -> tuple[float, float] | None:
+        """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
+        when progress stalls (no mover near), stops it by Bug2's leave rule
+        (:mod:`controller.boundary`)."""
+        follower, stall, task = self._follower, self._stall, self._task
+        if follower is None or stall is None or task is None:
+            return None
+        progress = follower.progress_m(state.segment, state.fraction)
+        ranges = np.asarray(obs.ranges_m, dtype=float)
+        angles = self._angles
+        if follower.active:
+            if follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):
+                follower.stop()
+                stall.reset(progress)
+                self.arbiter.reset()
+                return None
+            return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
+        if not stall.update(progress, avoiding):
+            return None
+        cfg = self.follow_config
+        near = np.hypot(points[:, 0] - obs.x_m, points[:, 1] - obs.y_m) < 2.0
+        if np.any(np.hypot(velocity[near, 0], velocity[near, 1]) > cfg.moving_mps):
+            stall.reset(progress)  # a mover is near: not a trap of static obstacles
+            return None
+        follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m)
+        return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
 
     def _moving_points(self, obs: Observation, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
         """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""

@@ -99,6 +99,10 @@ class PathTracker:
         """Back to the first segment (a new episode)."""
         self.segment = 0
 
+    def advance_to(self, segment: int) -> None:
+        """Move progress on to ``segment`` (never backwards, never past the last segment)."""
+        self.segment = min(max(self.segment, int(segment)), self.last_segment)
+
     @property
     def last_segment(self) -> int:
         return len(self.points) - 2

@@ -70,6 +70,7 @@ def make_task(
     max_range_m: float = 3.0,
     run_id: str = "kinematic",
     episode: int = 0,
+    arena: Sequence[float] = (),
 ) -> Task:
     """A Task for the kinematic simulator (defaults: the plant's default robot, sensor and 10 Hz step)."""
     points = tuple((float(x), float(y)) for x, y in path)
@@ -90,6 +91,7 @@ def make_task(
         max_acc_w_radps2=max_acc_w_radps2,
         ray_angles_rad=tuple(default_ray_angles() if ray_angles_rad is None else ray_angles_rad),
         max_range_m=max_range_m,
+        arena=tuple(float(a) for a in arena),
     )
 
 

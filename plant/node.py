@@ -201,7 +201,7 @@ class PlantNode:
             goal_radius_m=sc.sim.goal_radius_m, time_limit_s=sc.sim.time_limit_s, robot_radius_m=r.radius_m,
             max_v_mps=r.max_v_mps, max_w_radps=r.max_w_radps, max_acc_v_mps2=r.max_acc_v_mps2,
             max_acc_w_radps2=r.max_acc_w_radps2, ray_angles_rad=tuple(w.angles.tolist()),
-            max_range_m=sc.sensor.max_range_m,
+            max_range_m=sc.sensor.max_range_m, arena=tuple(sc.arena.bounds),
         ))
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
         self._wait_for(ep, 0, Ready, "ready message", max(ep.reset.step_timeout_s, READY_TIMEOUT_MIN_S))

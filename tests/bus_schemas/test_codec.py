@@ -44,7 +44,7 @@ EXAMPLES = [
 
 def test_every_message_type_has_an_example():
     assert {type(m) for m in EXAMPLES} == set(MESSAGE_TYPES.values())
-    assert SCHEMA_VERSION == 3
+    assert SCHEMA_VERSION == 4
 
 
 @pytest.mark.parametrize(("collision", "kind"), [(True, None), (False, "static"), (True, "sideways")])
