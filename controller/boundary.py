@@ -19,7 +19,10 @@ than the hit point.
   boundary is lost. It leaves (:meth:`BoundaryFollower.met_path`) where the path is within
   ``meet_tol_m`` at least ``leave_margin_m`` further along it than the hit point and the way
   along the path is clear; it switches side at the arena wall (Bug2's bounded workspace) or after
-  ``max_follow_s`` without leaving.
+  ``max_follow_s`` without leaving. (In :class:`controller.fnn_flc.FnnFlc` following also ends, and
+  does not start, while a tracked object moving faster than ``moving_mps`` is within
+  ``mover_near_m``: Bug2 is complete only among static obstacles, and the cooperative system with
+  its velocity-obstacle filter is the one that handles movers.)
 """
 
 from __future__ import annotations
@@ -54,7 +57,8 @@ class FollowConfig:
     leave_free_m: float = 0.6  # ... and this much free (edge to hit) along the path's direction [m]
     wall_margin_m: float = 0.45  # robot edge this close to the arena wall (more than clearance_m): switch side [m]
     max_follow_s: float = 60.0  # following this long without leaving: switch side [s]
-    moving_mps: float = 0.15  # a tracked point this fast near the robot: no following (Bug2 is for static worlds)
+    moving_mps: float = 0.15  # a tracked point this fast ... [m/s]
+    mover_near_m: float = 2.0  # ... this near: following ends or does not start (Bug2 is for static worlds) [m]
 
 
 class StallDetector:

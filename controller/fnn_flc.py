@@ -281,16 +281,20 @@ class _Cooperative:
     def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool, points: np.ndarray,
                      velocity: np.ndarray) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
-        when progress stalls (no mover near), stops it by Bug2's leave rule
-        (:mod:`controller.boundary`)."""
+        when progress stalls (no mover near), stops it by Bug2's leave rule or when a mover comes
+        near (:mod:`controller.boundary`)."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None
         progress = follower.progress_m(state.segment, state.fraction)
         ranges = np.asarray(obs.ranges_m, dtype=float)
         angles = self._angles
+        cfg = self.follow_config
+        near = np.hypot(points[:, 0] - obs.x_m, points[:, 1] - obs.y_m) < cfg.mover_near_m
+        mover_near = bool(np.any(np.hypot(velocity[near, 0], velocity[near, 1]) > cfg.moving_mps))
         if follower.active:
-            if follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):
+            # Bug2's leave rule, or a mover near (the cooperative system, not the follower, handles movers)
+            if mover_near or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):
                 follower.stop()
                 stall.reset(progress)
                 self.arbiter.reset()
@@ -298,10 +302,8 @@ class _Cooperative:
             return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
         if not stall.update(progress, avoiding):
             return None
-        cfg = self.follow_config
-        near = np.hypot(points[:, 0] - obs.x_m, points[:, 1] - obs.y_m) < 2.0
-        if np.any(np.hypot(velocity[near, 0], velocity[near, 1]) > cfg.moving_mps):
-            stall.reset(progress)  # a mover is near: not a trap of static obstacles
+        if mover_near:
+            stall.reset(progress)  # not a trap of static obstacles
             return None
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)

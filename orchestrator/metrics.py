@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 
 DANGER_DISTANCE_M = 0.1  # time closer than this to an obstacle is reported
 REJOIN_TOL_M = 0.1  # back on the path after a detour: |cross-track| within this
+DETOUR_BEHAVIOURS = ("avoid", "follow")  # a detour: a stretch of avoiding and boundary following
 
 
 def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None = None) -> Metrics:
@@ -158,13 +159,14 @@ def episode_summary(cfg: RunConfig, run_id: str, messages: Iterable[Any], overri
 
 
 def _rejoin_times(abs_d: list[float], behaviour: list[str | None], dt: float) -> list[float]:
-    """For each stretch of avoidance: time from its end to the first step back within REJOIN_TOL_M
-    of the path (stretches never followed by a rejoin are left out)."""
+    """For each detour (a stretch of avoiding or boundary following, or both): time from its end
+    to the first step back within REJOIN_TOL_M of the path (stretches never followed by a rejoin
+    are left out)."""
     out, k = [], 0
     while k < len(behaviour):
-        if behaviour[k] == "avoid":
+        if behaviour[k] in DETOUR_BEHAVIOURS:
             end = k
-            while end < len(behaviour) and behaviour[end] == "avoid":
+            while end < len(behaviour) and behaviour[end] in DETOUR_BEHAVIOURS:
                 end += 1
             back = next((j for j in range(end, len(abs_d)) if abs_d[j] < REJOIN_TOL_M), None)
             if back is not None and end < len(behaviour):

@@ -1,10 +1,11 @@
 """Figures of a run, drawn from run.mcap alone, after the paper's Figs. 4 to 7.
 
 - ``trajectory.png``: the reference path, the robot's trajectory (coloured where avoidance drove
-  it), static obstacles, moving obstacles' tracks, start and goal (Figs. 4 and 6), and every
-  collision marked with its kind (``static``, ``into_mover``, ``by_mover``; plant/referee.py).
+  it, and where boundary following did), static obstacles, moving obstacles' tracks, start and goal
+  (Figs. 4 and 6), and every collision marked with its kind (``static``, ``into_mover``,
+  ``by_mover``; plant/referee.py).
 - ``errors.png``: cross-track error d and heading error against simulated time, with the steps
-  where avoidance drove shaded (Figs. 5 and 7).
+  where avoidance drove shaded (Figs. 5 and 7), and those where boundary following drove.
 """
 
 from __future__ import annotations
@@ -60,8 +61,12 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
     xs, ys = [s.x_m for s in steps], [s.y_m for s in steps]
     ax.plot(xs, ys, "--", color="tab:blue", lw=1.5, label="robot")
     avoid = [s for s in steps if applied.get(s.k) == "avoid"]
+    follow = [s for s in steps if applied.get(s.k) == "follow"]
     if avoid:
         ax.plot([s.x_m for s in avoid], [s.y_m for s in avoid], ".", color="tab:orange", ms=3, label="avoiding")
+    if follow:
+        ax.plot([s.x_m for s in follow], [s.y_m for s in follow], ".", color="tab:purple", ms=3,
+                label="following the boundary")
     for s in steps:
         if s.collision:
             ax.plot(s.x_m, s.y_m, "x", color="black", ms=10, mew=2)
@@ -89,10 +94,11 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
     a2.set_xlabel("simulated time [s]")
     for a in (a1, a2):
         a.axhline(0.0, color="0.6", lw=0.8)
-        for s in avoid:
-            a.axvspan(s.t_s, s.t_s + (t[1] - t[0] if len(t) > 1 else 0.1), color="tab:orange", alpha=0.15, lw=0)
+        for shaded, colour in ((avoid, "tab:orange"), (follow, "tab:purple")):
+            for s in shaded:
+                a.axvspan(s.t_s, s.t_s + (t[1] - t[0] if len(t) > 1 else 0.1), color=colour, alpha=0.15, lw=0)
         a.grid(alpha=0.3)
-    a1.set_title(f"tracking errors ({title}); shaded: avoidance active")
+    a1.set_title(f"tracking errors ({title}); shaded: avoidance{', boundary following' if follow else ''} active")
     fig.tight_layout()
     fig.savefig(paths[1], dpi=120)
     plt.close(fig)

@@ -82,7 +82,7 @@ COMMAND_SCHEMA = {
         "t_s": {"type": "number", "description": "k * dt [s]"},
         "v_mps": {"type": "number", "description": "commanded linear velocity [m/s]"},
         "w_radps": {"type": "number", "description": "commanded angular velocity [rad/s]"},
-        "behaviour": {"type": "string", "description": "track, avoid, stop or goal"},
+        "behaviour": {"type": "string", "description": "track, avoid, follow, stop or goal"},
     },
 }
 JSON_SCHEMAS = {TRACKING: TRACKING_SCHEMA, COMMAND: COMMAND_SCHEMA}
@@ -94,7 +94,8 @@ MOVER, HIT, FREE_RAY = (Color(r=0.85, g=0.2, b=0.2, a=0.8), Color(r=1.0, g=0.1, 
 HIT_RAY, COLLIDED = Color(r=1.0, g=0.4, b=0.1, a=0.7), Color(r=1.0, g=0.0, b=0.0, a=1.0)
 BEHAVIOUR_COLOURS = {
     None: Color(r=0.4, g=0.4, b=0.9, a=1.0), "track": Color(r=0.12, g=0.47, b=0.71, a=1.0),
-    "avoid": Color(r=1.0, g=0.5, b=0.05, a=1.0), "stop": Color(r=0.8, g=0.1, b=0.1, a=1.0),
+    "avoid": Color(r=1.0, g=0.5, b=0.05, a=1.0), "follow": Color(r=0.58, g=0.4, b=0.74, a=1.0),
+    "stop": Color(r=0.8, g=0.1, b=0.1, a=1.0),
     "goal": Color(r=0.17, g=0.63, b=0.17, a=1.0),
 }
 
