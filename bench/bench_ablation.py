@@ -8,8 +8,12 @@ root:
 
     python bench/bench_ablation.py --scenario crowd --seeds 100-149 --dynamics kinematic --jobs 2 --out runs/ablation
 
-Variants: the presets ``paper`` (the system before the additions) and ``crowd`` (all on, the default),
-each addition alone on top of ``paper``, and ``crowd`` without each addition.
+Variants (``--group crowd``, the default): the presets ``paper`` (the system before the additions)
+and ``crowd``, each crowd addition alone on top of ``paper``, and ``crowd`` without each addition.
+``--group traps``: the preset ``crowd``, each traps-and-corners addition alone on top of it, the
+preset ``traps`` (``crowd`` with all three) and ``traps`` without each:
+
+    python bench/bench_ablation.py --group traps --scenario trap_u --scenario corners_100 --seeds 100-149
 """
 
 from __future__ import annotations
@@ -21,11 +25,17 @@ import sys
 from pathlib import Path
 
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit")
+TRAPS_ADDITIONS = ("corner_lookahead", "corner_speed", "boundary_follow")
 # an addition that does nothing alone comes with what it needs
 NEEDS = {"back_off": ("vo_filter",), "escape_arcs": ("vo_filter",)}
 
 
-def variants() -> list[tuple[str, dict]]:
+def variants(group: str = "crowd") -> list[tuple[str, dict]]:
+    if group == "traps":
+        out = [("crowd", {"preset": "crowd"})]
+        out += [(f"crowd + {a}", {"preset": "crowd", a: True}) for a in TRAPS_ADDITIONS]
+        out += [(f"traps - {a}", {"preset": "traps", a: False}) for a in TRAPS_ADDITIONS]
+        return [*out, ("traps", {"preset": "traps"})]
     out: list[tuple[str, dict]] = [("paper", {"preset": "paper"})]
     for a in ADDITIONS:
         extra = dict.fromkeys((a, *NEEDS.get(a, ())), True)
@@ -75,10 +85,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/ablation"))
     parser.add_argument("--only", action="append", default=[], help="run only the variants with this label")
+    parser.add_argument("--group", choices=("crowd", "traps"), default="crowd", help="which additions to vary")
     args = parser.parse_args(argv)
     args.scenario = args.scenario or ["crowd"]
     rows = []
-    for i, (label, options) in enumerate(variants()):
+    for i, (label, options) in enumerate(variants(args.group)):
         if args.only and label not in args.only:
             continue
         for r in run(label, options, args, args.out / f"{i:02d}"):

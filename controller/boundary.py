@@ -19,10 +19,10 @@ than the hit point.
   boundary is lost. It leaves (:meth:`BoundaryFollower.met_path`) where the path is within
   ``meet_tol_m`` at least ``leave_margin_m`` further along it than the hit point and the way
   along the path is clear; it switches side at the arena wall (Bug2's bounded workspace) or after
-  ``max_follow_s`` without leaving. (In :class:`controller.fnn_flc.FnnFlc` following also ends, and
-  does not start, while a tracked object moving faster than ``moving_mps`` is within
-  ``mover_near_m``: Bug2 is complete only among static obstacles, and the cooperative system with
-  its velocity-obstacle filter is the one that handles movers.)
+  ``max_follow_s`` without leaving. In :class:`controller.fnn_flc.FnnFlc` a stall starts following
+  only within ``hit_offset_m`` of the path (Bug2's hit point lies on the M-line; a robot stalled
+  far from the path, pushed there by movers, is left to the cooperative system), and while
+  following the velocity-obstacle filter sees the tracked points moving faster than ``moving_mps``.
 """
 
 from __future__ import annotations
@@ -57,8 +57,8 @@ class FollowConfig:
     leave_free_m: float = 0.6  # ... and this much free (edge to hit) along the path's direction [m]
     wall_margin_m: float = 0.45  # robot edge this close to the arena wall (more than clearance_m): switch side [m]
     max_follow_s: float = 60.0  # following this long without leaving: switch side [s]
-    moving_mps: float = 0.15  # a tracked point this fast ... [m/s]
-    mover_near_m: float = 2.0  # ... this near: following ends or does not start (Bug2 is for static worlds) [m]
+    hit_offset_m: float = 1.2  # a stall counts as a hit only this near the path (Bug2 hits on the M-line) [m]
+    moving_mps: float = 0.15  # while following, the velocity-obstacle filter sees the points this fast [m/s]
 
 
 class StallDetector:

@@ -223,7 +223,7 @@ class _Cooperative:
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and len(points):
             self._turn_against_all(pose, points, velocity, decision.started)
-        follow = self._follow_step(obs, state, decision.behaviour == "avoid", points, velocity)
+        follow = self._follow_step(obs, state, decision.behaviour == "avoid")
         if follow is not None:
             v, w = follow
             behaviour = "follow"
@@ -278,23 +278,17 @@ class _Cooperative:
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
         return v, w
 
-    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool, points: np.ndarray,
-                     velocity: np.ndarray) -> tuple[float, float] | None:
+    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
-        when progress stalls (no mover near), stops it by Bug2's leave rule or when a mover comes
-        near (:mod:`controller.boundary`)."""
+        when progress stalls near the path, stops it by Bug2's leave rule (:mod:`controller.boundary`)."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None
         progress = follower.progress_m(state.segment, state.fraction)
         ranges = np.asarray(obs.ranges_m, dtype=float)
         angles = self._angles
-        cfg = self.follow_config
-        near = np.hypot(points[:, 0] - obs.x_m, points[:, 1] - obs.y_m) < cfg.mover_near_m
-        mover_near = bool(np.any(np.hypot(velocity[near, 0], velocity[near, 1]) > cfg.moving_mps))
         if follower.active:
-            # Bug2's leave rule, or a mover near (the cooperative system, not the follower, handles movers)
-            if mover_near or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):
+            if follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
                 follower.stop()
                 stall.reset(progress)
                 self.arbiter.reset()
@@ -302,8 +296,8 @@ class _Cooperative:
             return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
         if not stall.update(progress, avoiding):
             return None
-        if mover_near:
-            stall.reset(progress)  # not a trap of static obstacles
+        if abs(state.d_m) > self.follow_config.hit_offset_m:
+            stall.reset(progress)  # stalled far from the path (among movers, say): not a hit on the path
             return None
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
