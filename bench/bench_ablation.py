@@ -42,7 +42,7 @@ def variants(group: str = "crowd") -> list[tuple[str, dict]]:
         out.append((f"paper + {' + '.join(extra)}", {"preset": "paper", **extra}))
     for a in ADDITIONS:
         out.append((f"crowd - {a}", {"preset": "crowd", a: False}))
-    out.append(("crowd (default)", {"preset": "crowd"}))
+    out.append(("crowd", {"preset": "crowd"}))
     return out
 
 

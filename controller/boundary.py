@@ -56,6 +56,7 @@ class FollowConfig:
     leave_margin_m: float = 0.5  # ... and this much further along it than the hit point [m]
     leave_free_m: float = 0.6  # ... and this much free (edge to hit) along the path's direction [m]
     wall_margin_m: float = 0.45  # robot edge this close to the arena wall (more than clearance_m): switch side [m]
+    wall_leave_m: float = 0.5  # ... once per visit; a visit ends this much further from the wall [m]
     max_follow_s: float = 60.0  # following this long without leaving: switch side [s]
     hit_offset_m: float = 1.2  # a stall counts as a hit only this near the path (Bug2 hits on the M-line) [m]
     moving_mps: float = 0.15  # while following, the velocity-obstacle filter sees the points this fast [m/s]
@@ -158,20 +159,25 @@ class BoundaryFollower:
         j = int(np.argmin(np.abs(np.angle(np.exp(1j * (angles - bearing))))))
         return float(ranges[j]) - self.robot_radius_m >= cfg.leave_free_m
 
-    def _near_arena_wall(self, x_m: float, y_m: float) -> bool:
+    def _arena_edge_m(self, x_m: float, y_m: float) -> float:
+        """Distance from the robot's edge to the nearest arena wall (inf when the arena is unknown)."""
         if self.arena is None:
-            return False
+            return math.inf
         xmin, ymin, xmax, ymax = self.arena
-        edge = min(x_m - xmin, xmax - x_m, y_m - ymin, ymax - y_m) - self.robot_radius_m
-        return edge < self.config.wall_margin_m
+        return min(x_m - xmin, xmax - x_m, y_m - ymin, ymax - y_m) - self.robot_radius_m
 
     def _maybe_switch(self, x_m: float, y_m: float) -> None:
-        """Switch side on reaching the arena wall (once per visit) or after max_follow_s."""
-        at_wall = self._near_arena_wall(x_m, y_m)
-        timed_out = self.steps * self.dt_s >= self.config.max_follow_s
-        if (at_wall and not self._at_wall) or timed_out:
+        """Switch side on reaching the arena wall (once per visit: a visit ends only wall_leave_m
+        further out) or after max_follow_s."""
+        cfg = self.config
+        edge = self._arena_edge_m(x_m, y_m)
+        timed_out = self.steps * self.dt_s >= cfg.max_follow_s
+        if (edge < cfg.wall_margin_m and not self._at_wall) or timed_out:
             self.side, self.switches, self.steps = -self.side, self.switches + 1, 0
-        self._at_wall = at_wall
+        if edge < cfg.wall_margin_m:
+            self._at_wall = True
+        elif edge > cfg.wall_margin_m + cfg.wall_leave_m:
+            self._at_wall = False
 
     def command(self, x_m: float, y_m: float, ranges: np.ndarray, angles: np.ndarray, max_v_mps: float,
                 max_w_radps: float) -> tuple[float, float]:

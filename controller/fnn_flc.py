@@ -28,8 +28,9 @@ this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m
 ``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
 
 Additions for crowds (not in the paper; each switchable, ``preset`` sets them all at once):
-``preset`` = ``"crowd"`` (default: all on but ``escape_arcs``, which is opt-in) or ``"paper"`` (all
-off: the system as it was before them);
+``preset`` = ``"traps"`` (default: all on but ``escape_arcs``, which is opt-in), ``"crowd"`` (the
+crowd additions below without the three for traps and corners: the default before them) or
+``"paper"`` (all off: the system as it was before any addition);
 ``obstacle_tracking`` (ray hits clustered into tracked objects with velocities,
 :mod:`controller.obstacle_tracker`; without it the filter below sees every hit as static),
 ``vo_filter`` (every command, tracking or avoiding, passes the velocity-obstacle filter of
@@ -43,6 +44,13 @@ re-chosen at most once a second, by the time to collision of a left and a right 
 tracked point, not by the ray groups of the first obstacle alone), ``side_speed_limit`` (v at most
 max_v x clip((side clearance - 0.03 m) / 0.27 m, 0.3, 1): never full speed beside an obstacle).
 With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
+
+Additions for traps and corners (not in the paper; each switchable): ``corner_lookahead`` (near a
+corner the tracking errors are measured against the next leg, and progress moves on to it once
+past the corner, :mod:`controller.corners`), ``corner_speed`` (v capped by the coming heading
+change and the distance to the corner, and just past a corner by the heading error),
+``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
+``follow``, until the path is met closer to the goal, :mod:`controller.boundary`).
 """
 
 from __future__ import annotations
@@ -104,7 +112,7 @@ class _Cooperative:
         reach_radius_m: float | None = None,
         min_dwell_steps: int | None = None,
         min_dwell_s: float = 0.5,
-        preset: str = "crowd",
+        preset: str = "traps",
         **gains: Any,
     ) -> None:
         if preset not in PRESETS:

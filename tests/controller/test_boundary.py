@@ -94,6 +94,9 @@ def test_follower_switches_side_at_the_arena_wall_once_per_visit():
     assert f.side == RIGHT and f.switches == 1
     f.command(4.1, -0.8, free, ANGLES, 0.5, 1.5)
     assert f.side == RIGHT and f.switches == 1, "still at the same wall: no second switch"
+    f.command(4.1, -0.6, free, ANGLES, 0.5, 1.5)  # just outside the margin: the same visit
+    f.command(4.1, -0.8, free, ANGLES, 0.5, 1.5)
+    assert f.switches == 1, "hovering at the margin is one visit"
     f.command(4.1, 0.5, free, ANGLES, 0.5, 1.5)
     f.command(4.1, -0.8, free, ANGLES, 0.5, 1.5)
     assert f.switches == 2, "a new visit switches again"

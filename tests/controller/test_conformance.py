@@ -73,6 +73,8 @@ def test_unknown_names_say_what_to_use():
 @pytest.mark.parametrize("options", [
     {"preset": "paper"}, {"preset": "paper", "vo_filter": True}, {"preset": "paper", "turn_against_all": True},
     {"obstacle_tracking": False}, {"back_off": False, "side_speed_limit": False},
+    {"preset": "crowd"}, {"preset": "paper", "boundary_follow": True}, {"preset": "paper", "corner_lookahead": True},
+    {"corner_speed": False, "boundary_follow": False},
 ])
 def test_every_preset_and_addition_conforms(options):
     check_controller(lambda: make("fnn_flc", options))
