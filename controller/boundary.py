@@ -10,7 +10,8 @@ than the hit point.
 
 - :class:`StallDetector`: the robot is stalled when its progress along the path (the forward-only
   projection) has not grown by ``progress_m`` for ``stall_s`` while avoidance drove for at least
-  ``stall_avoid_s`` of it (avoid and track alternating, or avoiding, without progress).
+  ``stall_avoid_s`` of it and was released at least ``stall_releases`` times (avoid and track
+  alternating without progress: a robot that only avoids, waiting among movers, is not trapped).
 - :func:`choose_side`: the robot turns towards the freer side (mean range of the front-left and
   front-right sectors), so the obstacle is kept on the other one.
 - :class:`BoundaryFollower`: a wall-following law on the rays of the followed side: steer along
@@ -19,10 +20,12 @@ than the hit point.
   boundary is lost. It leaves (:meth:`BoundaryFollower.met_path`) where the path is within
   ``meet_tol_m`` at least ``leave_margin_m`` further along it than the hit point and the way
   along the path is clear; it switches side at the arena wall (Bug2's bounded workspace) or after
-  ``max_follow_s`` without leaving. In :class:`controller.fnn_flc.FnnFlc` a stall starts following
+  ``max_follow_s`` without leaving; it ends (:meth:`BoundaryFollower.circled`) when it comes back
+  to where it started (a closed boundary that never meets the path ahead: Bug2's "unreachable";
+  here the cooperative system takes over again). In :class:`controller.fnn_flc.FnnFlc` a stall starts following
   only within ``hit_offset_m`` of the path (Bug2's hit point lies on the M-line; a robot stalled
-  far from the path, pushed there by movers, is left to the cooperative system), and while
-  following the velocity-obstacle filter sees the tracked points moving faster than ``moving_mps``.
+  far from the path, pushed there by movers, is left to the cooperative system), and the
+  velocity-obstacle filter checks the follower's commands like every other.
 """
 
 from __future__ import annotations
@@ -43,7 +46,8 @@ class FollowConfig:
     """When to follow a boundary, how, and when to leave it."""
 
     stall_s: float = 5.0  # no progress along the path for this long ... [s]
-    stall_avoid_s: float = 1.0  # ... with avoidance driving at least this long of it: stalled [s]
+    stall_avoid_s: float = 1.0  # ... with avoidance driving at least this long of it ... [s]
+    stall_releases: int = 1  # ... and released at least this often (avoid and track alternating): stalled
     progress_m: float = 0.3  # progress along the path that counts [m]
     clearance_m: float = 0.3  # held between the robot's edge and the followed boundary [m]
     speed_frac: float = 0.8  # top following speed, a fraction of max_v
@@ -58,8 +62,9 @@ class FollowConfig:
     wall_margin_m: float = 0.45  # robot edge this close to the arena wall (more than clearance_m): switch side [m]
     wall_leave_m: float = 0.5  # ... once per visit; a visit ends this much further from the wall [m]
     max_follow_s: float = 60.0  # following this long without leaving: switch side [s]
+    circle_away_m: float = 1.5  # back within circle_back_m of where following started after this far away ... [m]
+    circle_back_m: float = 0.4  # ... : the boundary is closed, following ends [m]
     hit_offset_m: float = 1.2  # a stall counts as a hit only this near the path (Bug2 hits on the M-line) [m]
-    moving_mps: float = 0.15  # while following, the velocity-obstacle filter sees the points this fast [m/s]
 
 
 class StallDetector:
@@ -76,17 +81,22 @@ class StallDetector:
         self.best_m = progress_m
         self.steps = 0
         self.avoid_steps = 0
+        self.releases = 0
+        self._avoiding = False
 
     def update(self, progress_m: float, avoiding: bool) -> bool:
         """One step; True when stalled (the window is then kept until :meth:`reset`)."""
         cfg = self.config
         self.best_m = max(self.best_m, progress_m)
+        released, self._avoiding = self._avoiding and not avoiding, avoiding
         if progress_m > self.anchor_m + cfg.progress_m or not math.isfinite(self.anchor_m):
-            self.anchor_m, self.steps, self.avoid_steps = progress_m, 0, 0
+            self.anchor_m, self.steps, self.avoid_steps, self.releases = progress_m, 0, 0, 0
             return False
         self.steps += 1
         self.avoid_steps += int(avoiding)
-        return self.steps * self.dt_s >= cfg.stall_s and self.avoid_steps * self.dt_s >= cfg.stall_avoid_s
+        self.releases += int(released)
+        return (self.steps * self.dt_s >= cfg.stall_s and self.avoid_steps * self.dt_s >= cfg.stall_avoid_s
+                and self.releases >= cfg.stall_releases)
 
 
 def sector_mean(ranges: np.ndarray, angles: np.ndarray, lo_rad: float, hi_rad: float, max_range_m: float) -> float:
@@ -122,6 +132,8 @@ class BoundaryFollower:
         self.active = False
         self.side = RIGHT
         self.hit_m = 0.0
+        self._start_xy = (math.nan, math.nan)
+        self._away_m = 0.0
         self.steps = 0
         self.switches = 0
         self._at_wall = False
@@ -131,10 +143,22 @@ class BoundaryFollower:
         """Distance along the path of a projection (segment, fraction) [m]."""
         return float(self._cum[segment] + min(max(fraction, 0.0), 1.0) * self._len[segment])
 
-    def start(self, side: int, hit_m: float) -> None:
+    def start(self, side: int, hit_m: float, x_m: float = math.nan, y_m: float = math.nan) -> None:
+        """Start following on ``side``; ``hit_m`` is the progress of the hit point, (x, y) where the
+        robot is (for :meth:`circled`)."""
         self.active, self.side, self.hit_m, self.steps, self.switches = True, side, float(hit_m), 0, 0
         self._at_wall = False
         self._turning = False
+        self._start_xy = (float(x_m), float(y_m))
+        self._away_m = 0.0
+
+    def circled(self, x_m: float, y_m: float) -> bool:
+        """Back where following started after having been ``circle_away_m`` from it: the boundary
+        is closed and never meets the path ahead (Bug2: the goal is not reachable along it)."""
+        cfg = self.config
+        dist = math.dist((x_m, y_m), self._start_xy)
+        self._away_m = max(self._away_m, dist)
+        return self._away_m >= cfg.circle_away_m and dist <= cfg.circle_back_m
 
     def stop(self) -> None:
         self.active = False

@@ -89,6 +89,7 @@ PRESETS: dict[str, dict[str, bool]] = {
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
 RELATCH_S, RELATCH_MARGIN = 1.0, 1.0  # re-choose the turn at most this often, when the other side is this much better
+FOLLOW_VO_HORIZON_S, FOLLOW_VO_COMFORT_M = 1.0, 0.12  # the filter's horizon [s] and comfort [m] while following
 _FLC_KEYS = ("near_m", "medium_m", "far_m", "horizon_s", "front_half_angle_rad", "side_max_angle_rad")
 
 
@@ -163,6 +164,8 @@ class _Cooperative:
         self._corners: CornerPlanner | None = None
         self._angles = np.zeros(0)
         self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
+        self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
+                                                    comfort_m=FOLLOW_VO_COMFORT_M)
         self._turn = flc_mod.TURN_RIGHT
         self._latched_k = 0
         self._k = 0
@@ -235,9 +238,6 @@ class _Cooperative:
         if follow is not None:
             v, w = follow
             behaviour = "follow"
-            # the follower keeps its own clearance from the static boundary; the filter sees the movers only
-            moving = np.hypot(velocity[:, 0], velocity[:, 1]) > self.follow_config.moving_mps
-            points, velocity = points[moving], velocity[moving]
         else:
             v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
             behaviour = decision.behaviour
@@ -245,8 +245,11 @@ class _Cooperative:
                 side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
                 v = min(v, task.max_v_mps * side_speed_fraction(side))
         if self.additions["vo_filter"]:
+            # the follower holds its own clearance from the boundary: its commands are checked over a
+            # shorter horizon with a smaller comfort margin (still against every point)
+            vo_config = self.follow_vo_config if behaviour == "follow" else self.vo_config
             choice = vo.choose(pose, (v, w), points, velocity, task.robot_radius_m, task.max_v_mps, task.max_w_radps,
-                               self.additions["back_off"], self.vo_config)
+                               self.additions["back_off"], vo_config)
             if choice.changed:
                 v, w = choice.v_mps, choice.w_radps
                 behaviour = "avoid"
@@ -288,7 +291,8 @@ class _Cooperative:
 
     def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
-        when progress stalls near the path, stops it by Bug2's leave rule (:mod:`controller.boundary`)."""
+        when progress stalls near the path, stops it by Bug2's leave rule or when it has gone round a
+        closed boundary (:mod:`controller.boundary`)."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None
@@ -296,7 +300,8 @@ class _Cooperative:
         ranges = np.asarray(obs.ranges_m, dtype=float)
         angles = self._angles
         if follower.active:
-            if follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
+            if (follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles)  # Bug2's leave rule
+                    or follower.circled(obs.x_m, obs.y_m)):
                 follower.stop()
                 stall.reset(progress)
                 self.arbiter.reset()
@@ -307,7 +312,7 @@ class _Cooperative:
         if abs(state.d_m) > self.follow_config.hit_offset_m:
             stall.reset(progress)  # stalled far from the path (among movers, say): not a hit on the path
             return None
-        follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m)
+        follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
 
     def _moving_points(self, obs: Observation, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:

@@ -45,6 +45,11 @@ def test_no_progress_without_avoidance_is_no_stall():
     assert not any(stall.update(4.0, avoiding=False) for _ in range(100))  # turning in place towards the path
 
 
+def test_avoiding_throughout_without_a_release_is_no_stall():
+    stall = StallDetector(DT, FollowConfig(stall_s=2.0, stall_avoid_s=0.5))
+    assert not any(stall.update(4.0, avoiding=True) for _ in range(100))  # waiting for movers to pass
+
+
 def test_side_choice_keeps_the_obstacle_on_the_side_away_from_free_space():
     blocked_left = np.where((ANGLES > 0.2) & (ANGLES < 2.0), 0.6, FREE)
     assert choose_side(blocked_left, ANGLES, FREE) == LEFT  # turn right, the obstacle stays on the left
@@ -118,3 +123,12 @@ def test_closed_loop_escapes_a_pocket_by_following_its_boundary():
     assert traj.outcome == "reached"
     assert traj.collisions == 0
     assert "follow" in traj.behaviour
+
+
+def test_going_round_a_closed_boundary_ends_following():
+    f = BoundaryFollower(PATH, 0.2, DT)
+    f.start(RIGHT, 5.0, 4.0, 0.5)
+    loop = [(4.0 + math.sin(a), 0.5 + 1.0 - math.cos(a)) for a in np.linspace(0.0, 2 * math.pi, 40)]
+    ends = [f.circled(x, y) for x, y in loop]
+    assert not any(ends[:30]), "not while still going round"
+    assert ends[-1], "back where it started, after going 2 m away"
