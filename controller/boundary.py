@@ -22,7 +22,9 @@ than the hit point.
   along the path is clear; it switches side at the arena wall (Bug2's bounded workspace) or after
   ``max_follow_s`` without leaving; it ends (:meth:`BoundaryFollower.circled`) when it comes back
   to where it started (a closed boundary that never meets the path ahead: Bug2's "unreachable";
-  here the cooperative system takes over again). In :class:`controller.fnn_flc.FnnFlc` a stall starts following
+  here the cooperative system takes over again), and it gives up after ``give_up_s`` in all (in
+  a crowd a stall is seldom a trap, and following there wanders; after giving up, following does
+  not start again until progress passes the hit point). In :class:`controller.fnn_flc.FnnFlc` a stall starts following
   only within ``hit_offset_m`` of the path (Bug2's hit point lies on the M-line; a robot stalled
   far from the path, pushed there by movers, is left to the cooperative system), and the
   velocity-obstacle filter checks the follower's commands like every other.
@@ -62,6 +64,7 @@ class FollowConfig:
     wall_margin_m: float = 0.45  # robot edge this close to the arena wall (more than clearance_m): switch side [m]
     wall_leave_m: float = 0.5  # ... once per visit; a visit ends this much further from the wall [m]
     max_follow_s: float = 60.0  # following this long without leaving: switch side [s]
+    give_up_s: float = 45.0  # following this long in all without leaving: it ends (a crowd, not a trap) [s]
     circle_away_m: float = 1.5  # back within circle_back_m of where following started after this far away ... [m]
     circle_back_m: float = 0.4  # ... : the boundary is closed, following ends [m]
     hit_offset_m: float = 1.2  # a stall counts as a hit only this near the path (Bug2 hits on the M-line) [m]
@@ -132,6 +135,7 @@ class BoundaryFollower:
         self.active = False
         self.side = RIGHT
         self.hit_m = 0.0
+        self.total_steps = 0
         self._start_xy = (math.nan, math.nan)
         self._away_m = 0.0
         self.steps = 0
@@ -147,10 +151,15 @@ class BoundaryFollower:
         """Start following on ``side``; ``hit_m`` is the progress of the hit point, (x, y) where the
         robot is (for :meth:`circled`)."""
         self.active, self.side, self.hit_m, self.steps, self.switches = True, side, float(hit_m), 0, 0
+        self.total_steps = 0
         self._at_wall = False
         self._turning = False
         self._start_xy = (float(x_m), float(y_m))
         self._away_m = 0.0
+
+    def gave_up(self) -> bool:
+        """Following for ``give_up_s`` in all (side switches included) without leaving."""
+        return self.total_steps * self.dt_s >= self.config.give_up_s
 
     def circled(self, x_m: float, y_m: float) -> bool:
         """Back where following started after having been ``circle_away_m`` from it: the boundary
@@ -208,6 +217,7 @@ class BoundaryFollower:
         """(v, w) that keep the boundary on ``side`` at ``clearance_m``."""
         cfg, s = self.config, self.side
         self.steps += 1
+        self.total_steps += 1
         self._maybe_switch(x_m, y_m)
         clear = ranges - self.robot_radius_m
         front = np.abs(angles) <= cfg.front_half_rad

@@ -163,6 +163,7 @@ class _Cooperative:
         self._stall: StallDetector | None = None
         self._corners: CornerPlanner | None = None
         self._angles = np.zeros(0)
+        self._follow_after_m = -math.inf
         self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
         self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
                                                     comfort_m=FOLLOW_VO_COMFORT_M)
@@ -189,6 +190,7 @@ class _Cooperative:
         if self.additions["boundary_follow"]:
             self._follower = BoundaryFollower(task.path, task.robot_radius_m, task.dt_s, task.arena, self.follow_config)
             self._stall = StallDetector(task.dt_s, self.follow_config)
+        self._follow_after_m = -math.inf  # after giving up, following starts again only past this progress
         self._corners = None
         if self.additions["corner_lookahead"] or self.additions["corner_speed"]:
             self._corners = CornerPlanner(task.path)
@@ -291,8 +293,8 @@ class _Cooperative:
 
     def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
-        when progress stalls near the path, stops it by Bug2's leave rule or when it has gone round a
-        closed boundary (:mod:`controller.boundary`)."""
+        when progress stalls near the path, stops it by Bug2's leave rule, or gives up when it has
+        gone round a closed boundary or followed for give_up_s (:mod:`controller.boundary`)."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None
@@ -300,8 +302,10 @@ class _Cooperative:
         ranges = np.asarray(obs.ranges_m, dtype=float)
         angles = self._angles
         if follower.active:
-            if (follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles)  # Bug2's leave rule
-                    or follower.circled(obs.x_m, obs.y_m)):
+            gave_up = follower.gave_up() or follower.circled(obs.x_m, obs.y_m)
+            if gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
+                if gave_up:  # no new following before progress passes the hit point
+                    self._follow_after_m = follower.hit_m + self.follow_config.leave_margin_m
                 follower.stop()
                 stall.reset(progress)
                 self.arbiter.reset()
@@ -309,7 +313,7 @@ class _Cooperative:
             return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
         if not stall.update(progress, avoiding):
             return None
-        if abs(state.d_m) > self.follow_config.hit_offset_m:
+        if abs(state.d_m) > self.follow_config.hit_offset_m or progress < self._follow_after_m:
             stall.reset(progress)  # stalled far from the path (among movers, say): not a hit on the path
             return None
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)

@@ -132,3 +132,15 @@ def test_going_round_a_closed_boundary_ends_following():
     ends = [f.circled(x, y) for x, y in loop]
     assert not any(ends[:30]), "not while still going round"
     assert ends[-1], "back where it started, after going 2 m away"
+
+
+def test_following_gives_up_after_give_up_s_in_all():
+    f = BoundaryFollower(PATH, 0.2, DT, config=FollowConfig(give_up_s=1.0, max_follow_s=0.5))
+    f.start(RIGHT, 5.0, 4.0, 0.5)
+    free = np.full(ANGLES.shape, FREE)
+    flags = []
+    for _ in range(12):
+        f.command(4.0, 0.5, free, ANGLES, 0.5, 1.5)
+        flags.append(f.gave_up())
+    assert f.switches >= 1, "the side switched after max_follow_s"
+    assert flags.index(True) == 9, "gives up after give_up_s in all, side switches included"
