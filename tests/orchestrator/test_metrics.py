@@ -60,6 +60,15 @@ def test_errors_rejoin_and_effort_from_the_plants_record():
     assert s.controller == "ctl" and s.controller_params == {"gain": 1.0}
 
 
+def test_a_stretch_of_avoiding_and_boundary_following_is_one_detour():
+    s = summarize(_episode(DS, ["track", "avoid", "follow", "track", "track", "track", "track"]))
+    assert s.detours == 1
+    assert s.rejoin_time_s == pytest.approx(0.3)  # the detour ends at k=3, |d| < 0.1 first at k=6
+    assert s.behaviour_steps == {"avoid": 1, "follow": 1, "track": 5}
+    follow_only = summarize(_episode(DS, ["track", "follow", "follow", "track", "track", "track", "track"]))
+    assert follow_only.detours == 1 and follow_only.rejoin_time_s == pytest.approx(0.3)
+
+
 def test_the_controllers_messages_do_not_change_the_metrics_in_any_order():
     """Commands may overtake observations, arrive late, be missing or be forged: only the plant's
     step records count."""
