@@ -423,11 +423,27 @@ def _bench(args: argparse.Namespace) -> int:
     from orchestrator import bench
 
     mode = bench.MODES["tiny" if args.tiny else "quick" if args.quick else "full"]
+    if args.json is not None:  # before minutes of measuring, not after
+        _check_writable_file(args.json, "--json")
     result = bench.run_bench(mode, say=lambda text: print(f"cosim bench: {text}", file=sys.stderr, flush=True))
     print(bench.table(result))
     if args.json is not None:
-        args.json.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+        try:
+            args.json.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+        except OSError as err:
+            raise CliError(f"cannot write {args.json}: {err.strerror}") from err
     return EXIT_OK
+
+
+def _check_writable_file(path: Path, option: str) -> None:
+    """A file that can be written where path names it (its directory exists and is writable)."""
+    if path.is_dir():
+        raise CliError(f"{option} {path} is a directory; name the file, e.g. {path / 'bench.json'}")
+    parent = path.parent
+    if not parent.is_dir():
+        raise CliError(f"{option} {path}: the directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise CliError(f"{option} {path}: not writable")
 
 
 def _train(args: argparse.Namespace) -> int:

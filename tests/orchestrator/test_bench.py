@@ -78,3 +78,16 @@ def test_tiny_bench_writes_every_key(tmp_path):
     axes = {(row["axis"], row["n"]) for row in result["scaling"]}
     assert axes == {("obstacles", n) for n in bench.OBSTACLE_COUNTS} | {("rays", n) for n in bench.RAY_COUNTS}
     assert "| bus overhead / zenoh round trip |" in done.stdout
+
+
+@pytest.mark.parametrize("where", ["missing/x.json", "."])
+def test_an_unusable_json_path_is_one_line_before_anything_is_measured(tmp_path, monkeypatch, capsys, where):
+    from orchestrator.cli import main
+
+    def measured(*args, **kwargs):
+        raise AssertionError("measured before the --json path was checked")
+
+    monkeypatch.setattr(bench, "run_bench", measured)
+    assert main(["bench", "--tiny", "--json", str(tmp_path / where)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cosim bench: --json ") and err.count("\n") == 1 and "Traceback" not in err
