@@ -66,6 +66,11 @@ class Task:
     max_range_m: float = spec(gt=0.0)
     arena: tuple[float, ...] = spec((), max_len=4)  # [xmin, ymin, xmax, ymax] of the arena walls, or () unknown
 
+    def problems(self) -> Iterator[Problem]:
+        """What is wrong across fields (the decoder rejects the message)."""
+        if self.arena and not (len(self.arena) == 4 and self.arena[0] < self.arena[2] and self.arena[1] < self.arena[3]):
+            yield "arena", f"must be [] or [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax, got {list(self.arena)}"
+
 
 @dataclass(frozen=True)
 class World:

@@ -116,6 +116,9 @@ STEP, STEP0 = EXAMPLES[6], EXAMPLES[7]
          "key 'scenario.robot.start' (99.0, 0.0) lies outside arena.bounds"),
         (_pack({**_raw(EXAMPLES[0]), "step_timeout_s": 0.0}), "'step_timeout_s' must be > 0"),
         (_pack({**_raw(EXAMPLES[1]), "path": [[0.0, 0.0]]}), "'path' needs at least 2 items"),
+        (_pack({**_raw(EXAMPLES[1]), "arena": [0.0, 0.0]}), "'arena' must be [] or [xmin, ymin, xmax, ymax]"),
+        (_pack({**_raw(EXAMPLES[1]), "arena": [0.0, 0.0, -1.0, 5.0]}), "'arena' must be [] or [xmin, ymin, xmax"),
+        (_pack({**_raw(EXAMPLES[1]), "v": 3}), "schema version 3 is not supported (this build speaks 4)"),
         (_pack({**_raw(EXAMPLES[1]), "path": [[0.0, 0.0], [1.0]]}), "'path[1]' must be an array of 2 numbers"),
     ],
 )

@@ -72,6 +72,8 @@ def _fix(cls: type, fields: dict) -> dict:
         fields["ray_angles_rad"] = tuple(fields["ranges_m"])
     if "theta_rad" in fields and cls.TYPE == "obs":
         fields["theta_rad"] = math.remainder(fields["theta_rad"], 2 * math.pi)
+    if cls.TYPE == "task" and fields["arena"]:
+        fields["arena"] = (-1.0, -1.0, 1.0, 1.0)
     if cls.TYPE == "step":
         if fields["k"] == 0:
             fields.update(cmd_v_mps=None, cmd_w_radps=None, cmd_behaviour=None)
