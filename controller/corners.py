@@ -118,6 +118,9 @@ def find_corners(pts: np.ndarray, config: CornerConfig) -> list[Corner]:
     length = np.hypot(seg[:, 0], seg[:, 1])
     cum = np.concatenate([[0.0], np.cumsum(length)])
     angle = np.arctan2(seg[:, 1], seg[:, 0])
+    moving = np.flatnonzero(length > 1e-12)
+    if len(moving):  # a repeated point has no direction: its segment keeps the one before (or after) it
+        angle = angle[moving[np.clip(np.searchsorted(moving, np.arange(len(angle)), side="right") - 1, 0, None)]]
     bend = wrap_angles(np.diff(angle))  # bend[j] at point j + 1, between segment j and j + 1
     out: list[Corner] = []
     j = 0

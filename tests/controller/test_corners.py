@@ -69,3 +69,14 @@ def test_corner_anticipation_lowers_the_cross_track_error_and_keeps_the_trained_
     assert after < 0.5 * before
     assert t_after < 1.15 * t_before
     assert after < 0.8 * untrained
+
+
+def test_a_repeated_point_at_a_corner_keeps_the_corner_angle():
+    """A point given twice has no direction of its own: a 20 degree turn there stays 20 degrees (it
+    was taken as heading +x, and the two bends around it summed to -340 degrees)."""
+    a, b = math.radians(170.0), math.radians(-170.0)
+    pts = np.array([(0.0, 0.0), (math.cos(a), math.sin(a)), (math.cos(a), math.sin(a)),
+                    (math.cos(a) + math.cos(b), math.sin(a) + math.sin(b))])
+    corners = find_corners(pts, CornerConfig())
+    assert len(corners) == 1 and math.isclose(corners[0].phi_rad, math.radians(20.0), abs_tol=1e-9)
+    assert find_corners(np.array([(0.0, 0.0), (0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (2.0, 0.0)]), CornerConfig()) == []
