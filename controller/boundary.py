@@ -177,7 +177,8 @@ class BoundaryFollower:
         leave_margin_m, and free along its direction there."""
         cfg = self.config
         p = np.array([x_m, y_m])
-        t = np.clip(np.einsum("ij,ij->i", p - self._a, self._ab) / self._len2, 0.0, 1.0)
+        dot = np.einsum("ij,ij->i", p - self._a, self._ab)
+        t = np.clip(np.divide(dot, self._len2, out=np.zeros_like(dot), where=self._len2 > 0.0), 0.0, 1.0)
         s = self._cum[:-1] + t * self._len
         ahead = s >= self.hit_m + cfg.leave_margin_m
         if not ahead.any():

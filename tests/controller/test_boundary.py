@@ -144,3 +144,13 @@ def test_following_gives_up_after_give_up_s_in_all():
         flags.append(f.gave_up())
     assert f.switches >= 1, "the side switched after max_follow_s"
     assert flags.index(True) == 9, "gives up after give_up_s in all, side switches included"
+
+
+def test_the_leave_rule_takes_a_repeated_path_point_without_dividing_by_zero():
+    import warnings
+
+    f = BoundaryFollower([(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (2.0, 0.0)], 0.2, DT)
+    f.start(RIGHT, 0.0, 0.0, 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # 0 / 0 for the repeated point's segment was a RuntimeWarning and a NaN
+        assert f.met_path(1.6, 0.05, 0.0, np.full(ANGLES.shape, FREE), ANGLES)
