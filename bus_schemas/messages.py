@@ -6,8 +6,8 @@ SI unless the name says otherwise; angles in radians, counter-clockwise positive
 
 Flow of one episode (docs/protocol.md has the full story):
 orchestrator -> ``reset`` -> plant -> ``task`` + ``world`` -> controller -> ``ready`` -> plant,
-then for k = 0, 1, ...: plant -> ``step`` (ground truth) + ``obs`` -> controller -> ``cmd`` -> plant,
-until the plant publishes ``end``.
+then for k = 0, 1, ...: plant -> ``obs`` -> controller, plant -> ``step`` (ground truth, sent after the
+observation), controller -> ``cmd`` -> plant, until the plant publishes the last ``step`` and ``end``.
 """
 
 from __future__ import annotations
