@@ -154,3 +154,18 @@ def test_the_leave_rule_takes_a_repeated_path_point_without_dividing_by_zero():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # 0 / 0 for the repeated point's segment was a RuntimeWarning and a NaN
         assert f.met_path(1.6, 0.05, 0.0, np.full(ANGLES.shape, FREE), ANGLES)
+
+
+def test_an_episode_cut_short_while_following_leaves_nothing_behind():
+    """reset() clears the follower, the stall window and the no-restart mark: the second episode on
+    one object commands exactly what a fresh object commands."""
+    task = km.make_task(km.polyline_path([(0.0, 0.0), (10.0, 0.0)], 0.25), time_limit_s=90.0,
+                        arena=(-2.0, -4.0, 12.0, 4.0))
+    pocket = _pocket(5.5, 0.9, 1.3)
+    used = make("fnn_flc", {"preset": "traps"})
+    first = km.simulate(used, task, (0.0, 0.0, 0.0), pocket, max_steps=150)
+    assert first.behaviour[-2] == "follow", "the first episode ends while following"
+    again = km.simulate(used, task, (0.0, 0.0, 0.0), pocket)
+    fresh = km.simulate(make("fnn_flc", {"preset": "traps"}), task, (0.0, 0.0, 0.0), pocket)
+    assert again.behaviour == fresh.behaviour
+    assert np.array_equal(again.cmd_v_mps, fresh.cmd_v_mps) and np.array_equal(again.cmd_w_radps, fresh.cmd_w_radps)
