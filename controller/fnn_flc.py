@@ -116,7 +116,7 @@ class _Cooperative:
         preset: str = "traps",
         **gains: Any,
     ) -> None:
-        if preset not in PRESETS:
+        if not isinstance(preset, str) or preset not in PRESETS:
             raise ControllerError(f"unknown preset {preset!r} for {self.name}: use one of {', '.join(PRESETS)}")
         self.preset = preset
         self.additions = dict(PRESETS[preset])

@@ -10,7 +10,7 @@ import math
 import pytest
 
 from controller import kinematic as km
-from controller.base import REGISTRY, LifecycleError, UnknownControllerError, make
+from controller.base import REGISTRY, ControllerError, LifecycleError, UnknownControllerError, make
 from controller.testing import CHECKS, check_controller, default_task, scripted_observations
 
 # a second task: an L-shaped path, 8 rays over the front half, 20 Hz
@@ -68,6 +68,12 @@ def test_unknown_names_say_what_to_use():
         make("no_such_controller")
     with pytest.raises(UnknownControllerError, match="cannot import"):
         make("no_such_module:Thing")
+
+
+@pytest.mark.parametrize("preset", ["trapz", None, 3, ["traps"], {"traps": True}])
+def test_an_unknown_preset_names_the_presets(preset):
+    with pytest.raises(ControllerError, match=r"unknown preset .* use one of paper, crowd, traps"):
+        make("fnn_flc", {"preset": preset})
 
 
 @pytest.mark.parametrize("options", [
