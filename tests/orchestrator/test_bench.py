@@ -21,7 +21,7 @@ PARTS = ("plant_step_us", "act_us", "codec_us", "ray_batch_us", "rays_us", "phys
          "referee_us", "inproc_step_us")
 
 
-def test_reference_scenario_is_the_one_the_issue_names():
+def test_reference_scenario_has_30_obstacles_5_moving_and_32_rays():
     sc = bench.scenario()
     assert sc.name == "bench"
     assert (sc.random_static.count + sc.random_moving.count, sc.random_moving.count, sc.sensor.rays) == (30, 5, 32)
