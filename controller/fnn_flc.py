@@ -304,7 +304,7 @@ class _Cooperative:
         if follower.active:
             gave_up = follower.gave_up() or follower.circled(obs.x_m, obs.y_m)
             if gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
-                if gave_up:  # no new following before progress passes the hit point
+                if gave_up:  # no new following before progress passes the hit point by leave_margin_m
                     self._follow_after_m = follower.hit_m + self.follow_config.leave_margin_m
                 follower.stop()
                 stall.reset(progress)
