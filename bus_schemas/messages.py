@@ -68,8 +68,9 @@ class Task:
 
     def problems(self) -> Iterator[Problem]:
         """What is wrong across fields (the decoder rejects the message)."""
-        if self.arena and not (len(self.arena) == 4 and self.arena[0] < self.arena[2] and self.arena[1] < self.arena[3]):
-            yield "arena", f"must be [] or [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax, got {list(self.arena)}"
+        a = self.arena
+        if a and not (len(a) == 4 and a[0] < a[2] and a[1] < a[3]):
+            yield "arena", f"must be [] or [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax, got {list(a)}"
 
 
 @dataclass(frozen=True)
