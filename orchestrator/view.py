@@ -227,8 +227,10 @@ class ViewBuilder:
     """One episode's messages in, view messages out (``feed`` each as it comes, then ``finish``).
 
     Takes the first ``world``, then only messages of its run and episode: the plant's step records
-    in order (k = 0, 1, ...; any other is left out, as the orchestrator leaves it out), the first
-    observation for the pending step, and the first ``end``. Everything else is ignored.
+    in order (k = 0, 1, ...; any other is left out, as the orchestrator leaves it out), the
+    observation of each step (the plant sends it just before the step record; one that comes after
+    it, as in logs of earlier plants, is taken as well), and the first ``end``. Everything else is
+    ignored.
     """
 
     def __init__(self, trajectory_period_s: float = TRAJECTORY_PERIOD_S) -> None:
@@ -238,6 +240,7 @@ class ViewBuilder:
         self.dt_s = 0.0
         self.period_steps = 1
         self.pending: StepRecord | None = None  # the step whose scene waits for its observation
+        self.early: Observation | None = None  # an observation that came before its step record
         self.last: StepRecord | None = None
         self.trajectory: list[Pose] = []
         self.trajectory_k = -1  # step of the last trajectory message
@@ -255,8 +258,12 @@ class ViewBuilder:
             return []
         if isinstance(msg, StepRecord):
             return self._step(msg)
-        if isinstance(msg, Observation) and self.pending is not None and msg.k == self.pending.k:
-            return self._flush(msg)
+        if isinstance(msg, Observation):
+            if self.pending is not None and msg.k == self.pending.k:
+                return self._flush(msg)
+            if self.early is None or self.early.k != msg.k:  # the first for its k
+                self.early = msg  # the plant sends obs k before step k: the scene is drawn when step k comes
+            return []
         if isinstance(msg, End):
             return self.finish()
         return []
@@ -293,6 +300,9 @@ class ViewBuilder:
         if step.k % self.period_steps == 0:
             out.append(self._trajectory(step.k))
         self.pending = self.last = step
+        if self.early is not None and self.early.k == step.k:
+            out += self._flush(self.early)
+        self.early = None
         return out
 
     def _flush(self, obs: Observation | None) -> list[Out]:

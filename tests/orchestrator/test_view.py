@@ -144,8 +144,38 @@ def test_trajectory_once_a_simulated_second_and_at_the_end(viewed):
         assert len(m["value"]["poses"]) == k + 1, "every pose up to its step"
 
 
+def _plant_order(messages: list) -> list:
+    """The plant's order on the wire: each observation before the step record of its k."""
+    out = []
+    for m in messages:
+        if isinstance(m, Observation) and out and isinstance(out[-1], StepRecord) and out[-1].k == m.k \
+                and m.episode == out[-1].episode:
+            out.insert(len(out) - 1, m)
+        else:
+            out.append(m)
+    return out
+
+
+def test_observations_sent_before_their_step_records_are_drawn_live(run_log):
+    """Live, the plant's order (obs k, then step k) gives the file's view: every scene with its rays."""
+    from_file = view.build(episode_order(load_log(run_log).messages))
+    messages = _plant_order(load_log(run_log).messages)
+    first = [type(m).__name__ for m in messages if getattr(m, "k", None) == 0 and m.episode == 0]
+    assert first.index("Observation") < first.index("StepRecord")
+    arrival = view.ViewBuilder()
+    live = [o for m in messages for o in arrival.feed(m)] + arrival.finish()
+    assert sum(1 for o in live if o.topic == "/scene") == N + 1
+
+    def scenes(outs):
+        return [o.message.encode() for o in outs if o.topic == "/scene"]
+
+    assert scenes(live) == scenes(from_file)
+    assert sorted((o.topic, o.t_ns) for o in live) == sorted((o.topic, o.t_ns) for o in from_file)
+
+
 def test_the_live_order_gives_the_same_view_as_the_file(run_log):
-    """The live view is fed in arrival order (step k, obs k, cmd k, ...); the file in the plant's order."""
+    """The live view is fed in arrival order (here step k, obs k, cmd k, ..., as earlier plants sent
+    them); the file in episode order."""
     from_file = view.build(episode_order(load_log(run_log).messages))
     arrival = view.ViewBuilder()
     live = [o for m in load_log(run_log).messages for o in arrival.feed(m)] + arrival.finish()
