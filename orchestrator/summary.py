@@ -33,7 +33,7 @@ class Metrics:
     path_length_m: float
     path_length_ratio: float | None  # to the reference path's length
     cross_track_ise_m2s: float | None
-    detours: int  # stretches of avoidance followed by a rejoin
+    detours: int  # stretches of avoiding or boundary following (or both) followed by a rejoin
     rejoin_time_s: float | None  # mean time from the end of a detour back onto the path
     behaviour_switches: int
     behaviour_steps: dict[str, int]  # steps driven by each behaviour
