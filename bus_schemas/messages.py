@@ -6,8 +6,8 @@ SI unless the name says otherwise; angles in radians, counter-clockwise positive
 
 Flow of one episode (docs/protocol.md has the full story):
 orchestrator -> ``reset`` -> plant -> ``task`` + ``world`` -> controller -> ``ready`` -> plant,
-then for k = 0, 1, ...: plant -> ``step`` (ground truth) + ``obs`` -> controller -> ``cmd`` -> plant,
-until the plant publishes ``end``.
+then for k = 0, 1, ...: plant -> ``obs`` -> controller, plant -> ``step`` (ground truth, sent after the
+observation), controller -> ``cmd`` -> plant, until the plant publishes the last ``step`` and ``end``.
 """
 
 from __future__ import annotations
@@ -65,6 +65,12 @@ class Task:
     ray_angles_rad: tuple[float, ...] = spec(max_len=MAX_RAYS)
     max_range_m: float = spec(gt=0.0)
     arena: tuple[float, ...] = spec((), max_len=4)  # [xmin, ymin, xmax, ymax] of the arena walls, or () unknown
+
+    def problems(self) -> Iterator[Problem]:
+        """What is wrong across fields (the decoder rejects the message)."""
+        a = self.arena
+        if a and not (len(a) == 4 and a[0] < a[2] and a[1] < a[3]):
+            yield "arena", f"must be [] or [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax, got {list(a)}"
 
 
 @dataclass(frozen=True)
