@@ -234,8 +234,7 @@ def _fresh_dir(path: Path, force: bool, what: str) -> Path:
 
 def _run(args: argparse.Namespace) -> int:
     from bus_schemas.transport import TransportError, bus_options, make_config
-    from orchestrator.host import new_run_id
-    from orchestrator.run import INTERRUPTED_REASON, run
+    from orchestrator.host import Host, new_run_id
 
     if args.attach and not args.run_id:
         raise CliError("--attach needs --run-id, the id the plant and the controller were started with")
@@ -244,23 +243,66 @@ def _run(args: argparse.Namespace) -> int:
     if not args.live and (args.live_port is not None or args.live_host is not None):
         raise CliError("--live-port and --live-host go with --live")
     scenario = _load_scenario(args.scenario, args.dynamics)
-    if not args.attach:
-        _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
     bus = bus_options(args)
     try:
         make_config("orchestrator", bus)  # a bad --zenoh-config fails here, once
     except TransportError as err:
         raise CliError(str(err)) from err
     run_id = args.run_id or new_run_id()
-    out = _fresh_dir(args.out or DEFAULTS.runs_dir / run_id, args.force, "run")
+    out_path = args.out or DEFAULTS.runs_dir / run_id
+    made = _first_missing(out_path)  # what _fresh_dir creates (the directory and maybe its parents)
+    out = _fresh_dir(out_path, args.force, "run")
     cfg = RunConfig(
         scenario=scenario, controller=args.controller, controller_options=args.controller_options, seed=args.seed,
         out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach, bus=bus,
         wait_s=args.wait, quiet=args.quiet,
     )
-    live = _live(args, run_id) if args.live else None
+    host = Host(cfg, out)
+    host.launch()  # the participants start (about a second) while the orchestrator sets itself up
     try:
-        summary = run(cfg, on_message=live.feed if live else None)
+        if not args.attach:
+            _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
+        live = _live(args, run_id) if args.live else None
+        import orchestrator.run  # noqa: F401  (the follower, the recorder: loaded while the participants start)
+    except BaseException:
+        _abandon(host, out, made)
+        raise
+    return _run_with(args, cfg, host, live, out)
+
+
+def _first_missing(path: Path) -> Path | None:
+    """The outermost directory of path that does not exist yet (None if path exists)."""
+    missing = None
+    for p in (path, *path.parents):
+        if p.exists():
+            break
+        missing = p
+    return missing
+
+
+def _abandon(host, out: Path, made: Path | None) -> None:
+    """Undo a launch when the input turned out bad: stop the participants, remove their logs and the
+    directories this run made, as if nothing had started."""
+    host.close()
+    for name in ("plant.log", "controller.log"):
+        (out / name).unlink(missing_ok=True)
+    if made is None:
+        return
+    for d in (out, *out.parents):
+        try:
+            d.rmdir()
+        except OSError:
+            return  # not empty after all: leave it
+        if d == made:
+            return
+
+
+def _run_with(args: argparse.Namespace, cfg: RunConfig, host, live, out: Path) -> int:
+    from bus_schemas.transport import TransportError
+    from orchestrator.run import INTERRUPTED_REASON, run
+
+    try:
+        summary = run(cfg, on_message=live.feed if live else None, host=host)
     except TransportError as err:
         raise RunError(str(err)) from err
     finally:

@@ -73,23 +73,35 @@ class Host:
         """Put a bus message on its key of this run."""
         self.session.put(self.keys.msg(message.TYPE), encode(message))
 
-    def _spawn(self, attempts: int = 3) -> None:
-        """Start the plant and the controller: on the endpoints a --zenoh-config file names, or else on a
-        free loopback port (a port taken in between is retried)."""
+    def launch(self) -> None:
+        """Start the plant and the controller processes, without waiting for them: on the endpoint a
+        --zenoh-config file names, or else on a free loopback port. ``cosim run`` calls this as early
+        as it can, so that the orchestrator's own set-up overlaps the participants' start; ``start``
+        calls it if nobody did. Nothing happens when attaching or when they are already started."""
         cfg = self.cfg
+        if cfg.attach or self.children.items:
+            return
         common = ["--run-id", self.run_id, "--parent-pid", str(os.getpid()),
                   *_flag("--zenoh-config", cfg.bus.config_file)]
         self.log_dir.mkdir(parents=True, exist_ok=True)
         named = file_endpoints(cfg.bus.config_file, "listen")  # the file says where the plant listens
+        self._endpoint = named[0] if named else f"tcp/127.0.0.1:{free_loopback_port()}"
+        self.children.start("plant", [*common, *([] if named else ["--listen", self._endpoint])],
+                            self.log_dir / "plant.log")
+        self.children.start("controller", [
+            *common, "--connect", self._endpoint, "--no-listen", "--controller", cfg.controller,
+            "--options", json.dumps(cfg.controller_options),
+        ], self.log_dir / "controller.log")
+
+    def _spawn(self, attempts: int = 3) -> None:
+        """Start the plant and the controller (unless ``launch`` did) and open the session to the plant;
+        a port taken in between is retried on another."""
+        cfg = self.cfg
+        named = file_endpoints(cfg.bus.config_file, "listen")
         for attempt in range(1 if named else attempts):
-            endpoint = named[0] if named else f"tcp/127.0.0.1:{free_loopback_port()}"
-            plant = self.children.start("plant", [*common, *([] if named else ["--listen", endpoint])],
-                                        self.log_dir / "plant.log")
-            self.children.start("controller", [
-                *common, "--connect", endpoint, "--no-listen", "--controller", cfg.controller,
-                "--options", json.dumps(cfg.controller_options),
-            ], self.log_dir / "controller.log")
-            bus = BusOptions(connect=(endpoint,), config_file=cfg.bus.config_file, no_listen=True)
+            self.launch()
+            plant = self.children.items[0]
+            bus = BusOptions(connect=(self._endpoint,), config_file=cfg.bus.config_file, no_listen=True)
             try:
                 self.session = open_session("orchestrator", bus, wait_s=cfg.wait_s,
                                             give_up=lambda p=plant: p.exited() is not None)

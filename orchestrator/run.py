@@ -135,15 +135,16 @@ def _write_summary(out_dir: Path, summary: Summary) -> None:
 
 
 def run(cfg: RunConfig, cancel: threading.Event | None = None,
-        on_message: Callable[[Event], None] | None = None) -> Summary:
+        on_message: Callable[[Event], None] | None = None, host: Host | None = None) -> Summary:
     """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
 
     Both files are written however the run ends, also when it could not start (then RunError is
     raised after writing them). Setting ``cancel`` (from another thread) ends the run as an
-    interrupted one.
+    interrupted one. ``host`` is one made for cfg whose participants may already be launched
+    (``Host.launch``); the run closes it.
     """
     out = Path(cfg.out_dir)
-    host = Host(cfg, out, cancel)
+    host = host or Host(cfg, out, cancel)
     summary, error = None, None
     try:
         host.start()
