@@ -172,8 +172,9 @@ class Host:
         return {c.role: ParticipantFailure(exit_code=c.exited(), log_tail=c.log_tail(1))
                 for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop
 
-    def close(self) -> dict[str, ParticipantFailure]:
-        """Stop what was started here; returns the participants that failed. Safe to call twice."""
+    def release(self) -> None:
+        """Leave the bus and ask the participants started here to end, without waiting for them (``close``
+        waits); the orchestrator's remaining work overlaps their shutdown. Safe to call twice."""
         for sub in self.subs:
             sub.undeclare()
         self.subs = []
@@ -183,6 +184,11 @@ class Host:
         if self.session is not None:
             self.session.close()
             self.session = None
+        self.children.terminate_all()
+
+    def close(self) -> dict[str, ParticipantFailure]:
+        """Stop what was started here; returns the participants that failed. Safe to call twice."""
+        self.release()
         self.children.stop_all()
         return self.failed()
 

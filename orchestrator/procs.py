@@ -28,6 +28,7 @@ class Child:
     role: str
     proc: subprocess.Popen
     log_path: Path
+    asked_to_stop: bool = False  # SIGTERM sent
 
     def exited(self) -> int | None:
         return self.proc.poll()
@@ -55,12 +56,17 @@ class Children:
         self.items.append(child)
         return child
 
-    def stop_all(self, grace_s: float = 5.0) -> None:
-        """End every child still running: SIGTERM, then SIGKILL after the grace period."""
+    def terminate_all(self) -> None:
+        """Ask every child still running to end (SIGTERM), without waiting; once per child."""
         for child in reversed(self.items):
-            if child.proc.poll() is None:
+            if child.proc.poll() is None and not child.asked_to_stop:
                 child.proc.terminate()
                 child.proc.send_signal(signal.SIGCONT)  # a stopped (paused) child acts on the SIGTERM now
+                child.asked_to_stop = True
+
+    def stop_all(self, grace_s: float = 5.0) -> None:
+        """End every child still running: SIGTERM, then SIGKILL after the grace period."""
+        self.terminate_all()
         for child in reversed(self.items):
             try:
                 child.proc.wait(timeout=grace_s)

@@ -71,10 +71,10 @@ class Progress:
 
 
 def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True,
-                on_message: Callable[[Event], None] | None = None) -> Summary:
+                on_message: Callable[[Event], None] | None = None, view: bool = True) -> Summary:
     """Run one episode through host to its end; writes out_dir/run.mcap and out_dir/summary.json,
-    and with ``cfg.view`` then out_dir/view.mcap from run.mcap. ``on_message`` sees each message of
-    the episode as it is logged (the live view).
+    and with ``cfg.view`` (unless ``view`` is false: the caller writes it) then out_dir/view.mcap
+    from run.mcap. ``on_message`` sees each message of the episode as it is logged (the live view).
 
     A participant that failed, or an aborted episode, marks the host broken: it serves no further one.
     """
@@ -108,7 +108,7 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     recorder.add_metadata("summary", summary.to_dict())
     recorder.close()
     _write_summary(out_dir, summary)
-    if cfg.view:
+    if cfg.view and view:
         write_view_beside(out_dir / "run.mcap")
     return summary
 
@@ -148,9 +148,12 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None,
     summary, error = None, None
     try:
         host.start()
-        summary = run_episode(host, cfg.scenario, cfg.seed, out, quiet=cfg.quiet, on_message=on_message)
+        summary = run_episode(host, cfg.scenario, cfg.seed, out, quiet=cfg.quiet, on_message=on_message, view=False)
+        if cfg.view:
+            host.release()  # the participants shut down while the view is written
+            write_view_beside(out / "run.mcap")
     except KeyboardInterrupt:
-        summary = _unstarted(cfg, host.run_id, out, INTERRUPTED_REASON)
+        summary = summary or _unstarted(cfg, host.run_id, out, INTERRUPTED_REASON)
     except RunError as err:
         summary, error = _unstarted(cfg, host.run_id, out, f"could not start: {err}"), err
     finally:
