@@ -258,8 +258,8 @@ def _run(args: argparse.Namespace) -> int:
         wait_s=args.wait, quiet=args.quiet,
     )
     host = Host(cfg, out)
-    host.launch()  # the participants start (about a second) while the orchestrator sets itself up
     try:
+        host.launch()  # the participants start (about a second) while the orchestrator sets itself up
         if not args.attach:
             _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
         live = _live(args, run_id) if args.live else None
