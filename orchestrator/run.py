@@ -71,10 +71,10 @@ class Progress:
 
 
 def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True,
-                on_message: Callable[[Event], None] | None = None) -> Summary:
+                on_message: Callable[[Event], None] | None = None, view: bool = True) -> Summary:
     """Run one episode through host to its end; writes out_dir/run.mcap and out_dir/summary.json,
-    and with ``cfg.view`` then out_dir/view.mcap from run.mcap. ``on_message`` sees each message of
-    the episode as it is logged (the live view).
+    and with ``cfg.view`` (unless ``view`` is false: the caller writes it) then out_dir/view.mcap
+    from run.mcap. ``on_message`` sees each message of the episode as it is logged (the live view).
 
     A participant that failed, or an aborted episode, marks the host broken: it serves no further one.
     """
@@ -108,7 +108,7 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     recorder.add_metadata("summary", summary.to_dict())
     recorder.close()
     _write_summary(out_dir, summary)
-    if cfg.view:
+    if cfg.view and view:
         write_view_beside(out_dir / "run.mcap")
     return summary
 
@@ -135,21 +135,25 @@ def _write_summary(out_dir: Path, summary: Summary) -> None:
 
 
 def run(cfg: RunConfig, cancel: threading.Event | None = None,
-        on_message: Callable[[Event], None] | None = None) -> Summary:
+        on_message: Callable[[Event], None] | None = None, host: Host | None = None) -> Summary:
     """Run one episode and write run.mcap and summary.json into cfg.out_dir; returns the summary.
 
     Both files are written however the run ends, also when it could not start (then RunError is
     raised after writing them). Setting ``cancel`` (from another thread) ends the run as an
-    interrupted one.
+    interrupted one. ``host`` is one made for cfg whose participants may already be launched
+    (``Host.launch``); the run closes it.
     """
     out = Path(cfg.out_dir)
-    host = Host(cfg, out, cancel)
+    host = host or Host(cfg, out, cancel)
     summary, error = None, None
     try:
         host.start()
-        summary = run_episode(host, cfg.scenario, cfg.seed, out, quiet=cfg.quiet, on_message=on_message)
+        summary = run_episode(host, cfg.scenario, cfg.seed, out, quiet=cfg.quiet, on_message=on_message, view=False)
+        if cfg.view:
+            host.release()  # the participants shut down while the view is written
+            write_view_beside(out / "run.mcap")
     except KeyboardInterrupt:
-        summary = _unstarted(cfg, host.run_id, out, INTERRUPTED_REASON)
+        summary = summary or _unstarted(cfg, host.run_id, out, INTERRUPTED_REASON)
     except RunError as err:
         summary, error = _unstarted(cfg, host.run_id, out, f"could not start: {err}"), err
     finally:
