@@ -73,7 +73,7 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
             ax.annotate(f"collision ({s.collision_kind})", (s.x_m, s.y_m), textcoords="offset points",
                         xytext=(6, 6), fontsize=8)
     ax.plot(xs[0], ys[0], "o", color="tab:green", label="start")
-    ax.plot(path[-1][0], path[-1][1], "*", color="tab:purple", ms=12, label="goal")
+    ax.plot(path[-1][0], path[-1][1], "*", color="tab:red", ms=12, label="goal")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
