@@ -55,6 +55,13 @@ def free_port() -> int:
     return free_loopback_port()
 
 
+def assert_figures(figs: Path, *names: str) -> None:
+    """Each named figure in figs is a PNG with something drawn in it (more than an empty canvas)."""
+    for name in names:
+        data = (figs / name).read_bytes()
+        assert data.startswith(b"\x89PNG") and len(data) > 10_000, name
+
+
 def read_summary(out: Path) -> dict:
     return json.loads((out / "summary.json").read_text())
 

@@ -15,7 +15,7 @@ from orchestrator.batch import Plan, resumable
 from orchestrator.config import DEFAULTS
 from orchestrator.errors import CliError
 from orchestrator.report import percentile, wilson
-from tests.helpers import REPO, cosim
+from tests.helpers import REPO, assert_figures, cosim
 
 SHORT = """description = "straight, with too little time to reach the goal (every episode times out)"
 [path]
@@ -155,9 +155,7 @@ def test_reports_list_the_failed_seeds_with_commands_and_a_batch_resumes(tmp_pat
     figs = tmp_path / "figs"
     done = cosim("plot", str(out), "--out", str(figs))
     assert done.returncode == 0, done.stderr
-    for name in ("success.png", "distributions.png"):
-        data = (figs / name).read_bytes()
-        assert data.startswith(b"\x89PNG") and len(data) > 10_000
+    assert_figures(figs, "success.png", "distributions.png")
 
 
 def test_a_directory_of_other_files_is_still_refused(tmp_path):

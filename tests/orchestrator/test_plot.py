@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.helpers import cosim
+from tests.helpers import assert_figures, cosim
 
 pytestmark = pytest.mark.slow  # real processes, whole episodes
 
@@ -13,9 +13,7 @@ def test_plot_draws_both_figures_from_the_log_alone(tmp_path):
     figs = tmp_path / "figs"
     done = cosim("plot", str(out / "run.mcap"), "--out", str(figs))
     assert done.returncode == 0, done.stderr
-    for name in ("trajectory.png", "errors.png"):
-        data = (figs / name).read_bytes()
-        assert data.startswith(b"\x89PNG") and len(data) > 10_000
+    assert_figures(figs, "trajectory.png", "errors.png")
 
 
 def test_plot_of_a_damaged_log_is_one_line_and_exit_2(tmp_path):
