@@ -37,6 +37,7 @@ from plant.obstacles import Shapes
 __all__ = ["MOTIONS", "CrossPath", "Motion", "Mover", "MoverField", "Straight", "Waypoints", "Wander"]
 
 SUBMOVE_M = 0.025  # longest straight move between two contact checks
+NEAR_MARGIN_M = 1e-6  # the broad phase's allowance for rounding (plane geometry in metres)
 
 
 @dataclass
@@ -163,7 +164,10 @@ class MoverField:
 
     def advance(self, t_s: float, dt_s: float, rng: np.random.Generator, robot_xy: tuple[float, float],
                 robot_radius_m: float) -> bool:
-        """Move every mover from time t_s to t_s + dt_s; True if one of them touched the robot."""
+        """Move every mover from time t_s to t_s + dt_s; True if one of them touched the robot.
+
+        A broad phase first bounds what each mover can touch within the period (:meth:`_near`), so
+        the substeps test only those: the same contacts, bounces and positions as testing all."""
         if not self.movers:
             return False
         kicks = iter(rng.standard_normal(self.kicks).tolist()) if self.kicks else iter(())
@@ -175,14 +179,24 @@ class MoverField:
         pos = self.positions()
         heading = np.array([m.heading for m in self.movers])
         step = self.speeds * (dt_s / n_sub)
+        reach = self.speeds * dt_s  # the farthest a bouncing mover gets from pos within the period
+        script = {}  # where each scripted mover is at each substep
+        for j in self.scripted:
+            m = self.movers[j]
+            script[j] = [m.motion.position_at(m, t_s + dt_s * i / n_sub) for i in range(1, n_sub + 1)]
+            reach[j] = max(math.hypot(x - pos[j, 0], y - pos[j, 1]) for x, y in script[j])
+        rows, static_rows, pairs = self._near(pos, reach, robot, robot_radius_m)
         touched = False
         direction = np.empty((len(self.movers), 2))  # np.stack([cos, sin], axis=1) without its checks
         for i in range(1, n_sub + 1):
             direction[:, 0], direction[:, 1] = np.cos(heading), np.sin(heading)
             cand = pos + step[:, None] * direction
             for j in self.scripted:
-                cand[j] = self.movers[j].motion.position_at(self.movers[j], t_s + dt_s * i / n_sub)
-            touched |= self._resolve(pos, cand, heading, robot, robot_radius_m)
+                cand[j] = script[j][i - 1]
+            if len(rows):
+                touched |= self._resolve(pos, cand, heading, robot, robot_radius_m, rows, static_rows)
+            if pairs:
+                self._separate(pos, cand, heading)
             for j in self.scripted:
                 if (cand[j] != pos[j]).any():
                     heading[j] = math.atan2(cand[j, 1] - pos[j, 1], cand[j, 0] - pos[j, 0])
@@ -191,42 +205,76 @@ class MoverField:
             m.x, m.y, m.heading = float(pos[j, 0]), float(pos[j, 1]), float(heading[j])
         return touched
 
-    def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
-                 robot_r: float) -> bool:
-        """Undo and mirror the candidate moves that make contact (in place); True if one touched the robot."""
-        r = self.radii
+    def _near(self, pos: np.ndarray, reach: np.ndarray, robot: np.ndarray,
+              robot_r: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The broad phase of one period, from the movers at ``pos`` that get at most ``reach`` [m] (M,)
+        from there: (the movers that may touch a wall, a static or the robot, in index order; which of
+        those may touch a static; whether two movers may touch). Conservative by NEAR_MARGIN_M, so a
+        contact the substeps would find is never left out."""
+        r, out = self.radii, self.radii + reach + NEAR_MARGIN_M  # a mover's disc over the period
         xmin, ymin, xmax, ymax = self.bounds
-        walls = np.empty((len(cand), 4))  # the gap to each wall, left, right, bottom, top
-        walls[:, 0], walls[:, 1], walls[:, 2], walls[:, 3] = (cand[:, 0] - xmin, xmax - cand[:, 0], cand[:, 1] - ymin,
-                                                              ymax - cand[:, 1])
+        px, py = pos[:, 0], pos[:, 1]
+        wall = np.minimum(np.minimum(px - xmin, xmax - px), np.minimum(py - ymin, ymax - py)) < out
+        near = (np.hypot(px - robot[0], py - robot[1]) < out + robot_r) | (wall & self.bouncing)
+        static = np.zeros(len(r), dtype=bool)
+        if len(self.statics):
+            c = self.statics.circles
+            room = np.hypot(px[:, None] - c[:, 0], py[:, None] - c[:, 1]) - c[:, 2]
+            static = self.bouncing & (room.min(axis=1) < out)
+            near |= static
+        pairs = False
+        if len(r) > 1:
+            apart = np.hypot(px[:, None] - px, py[:, None] - py) < out[:, None] + out
+            np.fill_diagonal(apart, False)
+            pairs = bool((apart & self.bouncing[:, None]).any())
+        rows = np.flatnonzero(near)
+        return rows, static[rows], pairs
+
+    def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
+                 robot_r: float, rows: np.ndarray, static_rows: np.ndarray) -> bool:
+        """Undo and mirror the candidate moves of ``rows`` that touch a wall, a static or the robot (in
+        place); True if one touched the robot. Only ``static_rows`` of them are tested against the
+        statics (:meth:`_near`: the others cannot reach one)."""
+        r = self.radii[rows]
+        at = cand[rows]
+        xmin, ymin, xmax, ymax = self.bounds
+        walls = np.empty((len(rows), 4))  # the gap to each wall, left, right, bottom, top
+        walls[:, 0], walls[:, 1], walls[:, 2], walls[:, 3] = (at[:, 0] - xmin, xmax - at[:, 0], at[:, 1] - ymin,
+                                                              ymax - at[:, 1])
         walls -= r[:, None]
-        to_robot = cand - robot
+        to_robot = at - robot
         centre = np.hypot(to_robot[:, 0], to_robot[:, 1])
         robot_gap = centre - r - robot_r
-        static_gap = self.statics.gaps(cand, r)
+        static_gap = np.full(len(rows), np.inf)
+        if static_rows.any():
+            static_gap[static_rows] = self.statics.gaps(at[static_rows], r[static_rows])
         touched = bool((robot_gap < 0.0).any())
-        hit = self.bouncing & ((static_gap < 0.0) | (walls.min(axis=1) < 0.0) | (robot_gap < 0.0))
-        for j in np.flatnonzero(hit):
-            options = [(float(walls[j].min()), self._walls[int(np.argmin(walls[j]))])]
-            if robot_gap[j] < 0.0:
-                options.append((float(robot_gap[j]), to_robot[j] / max(centre[j], 1e-12)))
-            if static_gap[j] < 0.0:
-                options.append(self.statics.nearest(float(cand[j, 0]), float(cand[j, 1]), float(r[j])))
+        hit = self.bouncing[rows] & ((static_gap < 0.0) | (walls.min(axis=1) < 0.0) | (robot_gap < 0.0))
+        for i in np.flatnonzero(hit):
+            j = int(rows[i])
+            options = [(float(walls[i].min()), self._walls[int(np.argmin(walls[i]))])]
+            if robot_gap[i] < 0.0:
+                options.append((float(robot_gap[i]), to_robot[i] / max(centre[i], 1e-12)))
+            if static_gap[i] < 0.0:
+                options.append(self.statics.nearest(float(cand[j, 0]), float(cand[j, 1]), float(r[i])))
             self._bounce(j, min(options, key=lambda o: o[0])[1], pos, cand, heading)
-        if len(self.movers) > 1:  # mover against mover, until no pair overlaps (an undone move can uncover one)
-            for _ in range(len(self.movers) + 1):
-                diff = cand[:, None, :] - cand[None, :, :]
-                dist = np.hypot(diff[..., 0], diff[..., 1])
-                overlap = dist - r[:, None] - r[None, :] < 0.0
-                np.fill_diagonal(overlap, False)
-                moved = (cand != pos).any(axis=1) & self.bouncing
-                pairs = np.argwhere(overlap & moved[:, None])
-                if not len(pairs):
-                    break
-                for j, other in pairs:
-                    if (cand[j] != pos[j]).any():
-                        self._bounce(j, diff[j, other] / max(dist[j, other], 1e-12), pos, cand, heading)
         return touched
+
+    def _separate(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray) -> None:
+        """Mover against mover, until no pair overlaps (an undone move can uncover one), in place."""
+        r = self.radii
+        for _ in range(len(self.movers) + 1):
+            diff = cand[:, None, :] - cand[None, :, :]
+            dist = np.hypot(diff[..., 0], diff[..., 1])
+            overlap = dist - r[:, None] - r[None, :] < 0.0
+            np.fill_diagonal(overlap, False)
+            moved = (cand != pos).any(axis=1) & self.bouncing
+            pairs = np.argwhere(overlap & moved[:, None])
+            if not len(pairs):
+                break
+            for j, other in pairs:
+                if (cand[j] != pos[j]).any():
+                    self._bounce(j, diff[j, other] / max(dist[j, other], 1e-12), pos, cand, heading)
 
     def _bounce(self, j: int, normal: np.ndarray, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray) -> None:
         cand[j] = pos[j]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -47,6 +48,11 @@ class Shape:
     @staticmethod
     def bounding_radius(size: tuple[float, ...]) -> float:
         """Radius [m] of the smallest circle about the centre that holds the shape."""
+        raise NotImplementedError
+
+    @staticmethod
+    def row_bounding_radii(rows: np.ndarray) -> np.ndarray:
+        """``bounding_radius`` of each shape of ``rows`` (S, width): the broad phase of the movers."""
         raise NotImplementedError
 
     @staticmethod
@@ -84,6 +90,10 @@ class Cylinder(Shape):
     @staticmethod
     def bounding_radius(size: tuple[float, ...]) -> float:
         return size[0]
+
+    @staticmethod
+    def row_bounding_radii(rows: np.ndarray) -> np.ndarray:
+        return rows[:, 2]
 
     @staticmethod
     def collision_shape(p, client: int, size: tuple[float, ...], height_m: float) -> int:
@@ -129,6 +139,10 @@ class Box(Shape):
     @staticmethod
     def bounding_radius(size: tuple[float, ...]) -> float:
         return math.hypot(*size) / 2
+
+    @staticmethod
+    def row_bounding_radii(rows: np.ndarray) -> np.ndarray:
+        return np.hypot(rows[:, 4], rows[:, 5])
 
     @staticmethod
     def collision_shape(p, client: int, size: tuple[float, ...], height_m: float) -> int:
@@ -196,6 +210,14 @@ class Shapes:
 
     def __len__(self) -> int:
         return sum(len(rows) for rows in self.rows)
+
+    @cached_property
+    def circles(self) -> np.ndarray:
+        """(S, 3): centre x, y and bounding radius [m] of every shape, each kind in turn (a cheap
+        lower bound of the gaps: no shape reaches beyond its circle)."""
+        parts = [np.column_stack([rows[:, 0], rows[:, 1], kind.row_bounding_radii(rows)])
+                 for kind, rows in zip(SHAPES.values(), self.rows, strict=True)]
+        return np.vstack(parts).reshape(-1, 3)
 
     def gaps(self, points: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Signed gap [m] of discs at ``points`` (N, 2) with ``radii`` (N,) to the nearest shape; +inf if none."""
