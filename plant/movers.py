@@ -158,6 +158,11 @@ class MoverField:
         self.scripted = [j for j, m in enumerate(movers) if not m.motion.bounces]
         self.kicks = sum(m.motion.kicks for m in movers)
         self._walls = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        self._top_speed_mps = float(self.speeds.max()) if movers else 0.0
+        # the broad phase's scalars, and per mover (x, y, room): no static comes nearer than room [m]
+        # to the disc of the mover's centre at (x, y); from :meth:`_static_room`
+        self._radii, self._bounces, self._speeds = self.radii.tolist(), self.bouncing.tolist(), self.speeds.tolist()
+        self._anchors: list[tuple[float, float, float] | None] = [None] * len(movers)
 
     def positions(self) -> np.ndarray:
         return np.array([[m.x, m.y] for m in self.movers], dtype=float).reshape(-1, 2)
@@ -174,61 +179,89 @@ class MoverField:
         for m in self.movers:
             m.bounced = False
             m.motion.steer(m, dt_s, kicks)
-        n_sub = max(1, math.ceil(float(self.speeds.max()) * dt_s / SUBMOVE_M))
+        n_sub = max(1, math.ceil(self._top_speed_mps * dt_s / SUBMOVE_M))
         robot = np.array(robot_xy, dtype=float)
         pos = self.positions()
         heading = np.array([m.heading for m in self.movers])
         step = self.speeds * (dt_s / n_sub)
-        reach = self.speeds * dt_s  # the farthest a bouncing mover gets from pos within the period
+        reach = [v * dt_s for v in self._speeds]  # the farthest a bouncing mover gets from pos within the period
         script = {}  # where each scripted mover is at each substep
         for j in self.scripted:
             m = self.movers[j]
             script[j] = [m.motion.position_at(m, t_s + dt_s * i / n_sub) for i in range(1, n_sub + 1)]
-            reach[j] = max(math.hypot(x - pos[j, 0], y - pos[j, 1]) for x, y in script[j])
-        rows, static_rows, pairs = self._near(pos, reach, robot, robot_radius_m)
+            reach[j] = max(math.hypot(x - m.x, y - m.y) for x, y in script[j])
+        rows, static_rows, pairs = self._near(reach, robot_xy, robot_radius_m)
         touched = False
         direction = np.empty((len(self.movers), 2))  # np.stack([cos, sin], axis=1) without its checks
+        turned = True  # the headings changed since direction was computed
         for i in range(1, n_sub + 1):
-            direction[:, 0], direction[:, 1] = np.cos(heading), np.sin(heading)
+            if turned:
+                direction[:, 0], direction[:, 1] = np.cos(heading), np.sin(heading)
             cand = pos + step[:, None] * direction
             for j in self.scripted:
                 cand[j] = script[j][i - 1]
-            if len(rows):
-                touched |= self._resolve(pos, cand, heading, robot, robot_radius_m, rows, static_rows)
+            turned = bool(self.scripted)
+            if len(rows) and self._resolve(pos, cand, heading, robot, robot_radius_m, rows, static_rows):
+                touched = True
             if pairs:
                 self._separate(pos, cand, heading)
+            turned |= any(m.bounced for m in self.movers)  # a bounce mirrors the heading
             for j in self.scripted:
                 if (cand[j] != pos[j]).any():
                     heading[j] = math.atan2(cand[j, 1] - pos[j, 1], cand[j, 0] - pos[j, 0])
             pos = cand
-        for j, m in enumerate(self.movers):
-            m.x, m.y, m.heading = float(pos[j, 0]), float(pos[j, 1]), float(heading[j])
+        for m, (x, y), h in zip(self.movers, pos.tolist(), heading.tolist(), strict=True):
+            m.x, m.y, m.heading = x, y, h
         return touched
 
-    def _near(self, pos: np.ndarray, reach: np.ndarray, robot: np.ndarray,
+    def _near(self, reach: list[float], robot_xy: tuple[float, float],
               robot_r: float) -> tuple[np.ndarray, np.ndarray, bool]:
-        """The broad phase of one period, from the movers at ``pos`` that get at most ``reach`` [m] (M,)
-        from there: (the movers that may touch a wall, a static or the robot, in index order; which of
-        those may touch a static; whether two movers may touch). Conservative by NEAR_MARGIN_M, so a
-        contact the substeps would find is never left out."""
-        r, out = self.radii, self.radii + reach + NEAR_MARGIN_M  # a mover's disc over the period
+        """The broad phase of one period, the movers where ``self.movers`` has them and at most
+        ``reach`` [m] from there within it: (the movers that may touch a wall, a static or the robot,
+        in index order; which of those may touch a static; whether two movers may touch).
+        Conservative by NEAR_MARGIN_M, so no contact the substeps would find is left out."""
         xmin, ymin, xmax, ymax = self.bounds
-        px, py = pos[:, 0], pos[:, 1]
-        wall = np.minimum(np.minimum(px - xmin, xmax - px), np.minimum(py - ymin, ymax - py)) < out
-        near = (np.hypot(px - robot[0], py - robot[1]) < out + robot_r) | (wall & self.bouncing)
-        static = np.zeros(len(r), dtype=bool)
-        if len(self.statics):
-            c = self.statics.circles
-            room = np.hypot(px[:, None] - c[:, 0], py[:, None] - c[:, 1]) - c[:, 2]
-            static = self.bouncing & (room.min(axis=1) < out)
-            near |= static
+        rx, ry = robot_xy
+        rows, statics, outs = [], [], []
+        for j, m in enumerate(self.movers):
+            x, y = m.x, m.y
+            out = self._radii[j] + reach[j] + NEAR_MARGIN_M  # how far the mover's disc gets from (x, y)
+            outs.append(out)
+            near = math.hypot(x - rx, y - ry) < out + robot_r
+            static = False
+            if self._bounces[j]:
+                near |= min(x - xmin, xmax - x, y - ymin, ymax - y) < out
+                static = self._static_room(j, x, y, out) < out
+            if near or static:
+                rows.append(j)
+                statics.append(static)
         pairs = False
-        if len(r) > 1:
-            apart = np.hypot(px[:, None] - px, py[:, None] - py) < out[:, None] + out
-            np.fill_diagonal(apart, False)
-            pairs = bool((apart & self.bouncing[:, None]).any())
-        rows = np.flatnonzero(near)
-        return rows, static[rows], pairs
+        n = len(self.movers)
+        for a in range(n - 1):
+            xa, ya, oa, ba = self.movers[a].x, self.movers[a].y, outs[a], self._bounces[a]
+            for b in range(a + 1, n):
+                mb = self.movers[b]
+                if (ba or self._bounces[b]) and math.hypot(xa - mb.x, ya - mb.y) < oa + outs[b]:
+                    pairs = True
+                    break
+            if pairs:
+                break
+        return np.array(rows, dtype=int), np.array(statics, dtype=bool), pairs
+
+    def _static_room(self, j: int, x: float, y: float, out: float) -> float:
+        """A lower bound [m] of the distance from (x, y) to every static's bounding circle, at least
+        ``out`` if it can be shown cheaply: from mover j's anchor, else measured (and anchored) here."""
+        if not len(self.statics):
+            return math.inf
+        anchor = self._anchors[j]
+        if anchor is not None:
+            room = anchor[2] - math.hypot(x - anchor[0], y - anchor[1])  # the circles are where they were
+            if room >= out:
+                return room
+        c = self.statics.circles
+        room = float((np.hypot(x - c[:, 0], y - c[:, 1]) - c[:, 2]).min())
+        self._anchors[j] = (x, y, room)
+        return room
 
     def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
                  robot_r: float, rows: np.ndarray, static_rows: np.ndarray) -> bool:
