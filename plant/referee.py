@@ -34,7 +34,8 @@ import numpy as np
 from bus_schemas.scenario import SimSpec
 from plant.obstacles import Shapes
 
-__all__ = ["APPROACH_TOL_MPS", "CLEARANCE_CAP_M", "collision_kind", "goal_distance_m", "judge", "min_clearance_m"]
+__all__ = ["APPROACH_TOL_MPS", "CLEARANCE_CAP_M", "collision_kind", "fixed_clearance_m", "goal_distance_m", "judge",
+           "min_clearance_m", "with_movers_m"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 TIME_TOL_S = 1e-9  # t = k * dt reaches the time limit within rounding
@@ -57,14 +58,26 @@ def min_clearance_m(x: float, y: float, radius_m: float, bounds: tuple[float, ..
     """Gap [m] between a disc of ``radius_m`` at (x, y) and the nearest arena wall, static shape or moving
     cylinder (centres ``mover_xy`` (M, 2)), negative when overlapping, capped at CLEARANCE_CAP_M.
     Exact plane geometry."""
+    return with_movers_m(fixed_clearance_m(x, y, radius_m, bounds, statics), x, y, radius_m, mover_xy, mover_radii_m)
+
+
+def fixed_clearance_m(x: float, y: float, radius_m: float, bounds: tuple[float, ...], statics: Shapes) -> float:
+    """:func:`min_clearance_m` of the walls and statics alone: what stays the same while the robot
+    stands, however the movers move (plant/world.py measures it once per pose)."""
     xmin, ymin, xmax, ymax = bounds
     best = min(CLEARANCE_CAP_M, x - xmin - radius_m, xmax - x - radius_m, y - ymin - radius_m, ymax - y - radius_m)
     if len(statics):
         best = min(best, float(statics.gaps(np.array([[x, y]]), np.array([radius_m]))[0]))
+    return float(best)
+
+
+def with_movers_m(fixed_m: float, x: float, y: float, radius_m: float, mover_xy: np.ndarray,
+                  mover_radii_m: np.ndarray) -> float:
+    """:func:`min_clearance_m` from its ``fixed_m`` part (:func:`fixed_clearance_m`) and the movers."""
     if len(mover_xy):
         gaps = np.hypot(mover_xy[:, 0] - x, mover_xy[:, 1] - y) - mover_radii_m
-        best = min(best, float(gaps.min()) - radius_m)
-    return float(best)
+        return min(fixed_m, float(gaps.min()) - radius_m)
+    return fixed_m
 
 
 def collision_kind(x: float, y: float, theta: float, v_mps: float, radius_m: float, bounds: tuple[float, ...],

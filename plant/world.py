@@ -30,7 +30,7 @@ from plant.errors import WorldStateError
 from plant.layout import Layout, plan_layout
 from plant.movers import MoverField
 from plant.obstacles import Cylinder, Obstacle, create_body
-from plant.referee import collision_kind, goal_distance_m, min_clearance_m
+from plant.referee import collision_kind, fixed_clearance_m, goal_distance_m, min_clearance_m, with_movers_m
 from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir
 from plant.sensor import Odometry, RangeSensor
 
@@ -68,6 +68,8 @@ class _Episode:
     collided_last: bool
     collision_kind_last: str | None = None
     angles_tuple: tuple[float, ...] = ()  # ``sensor.angles`` as the messages carry them (built once)
+    fixed_pose: RobotState | None = None  # the true state ``fixed_clearance_m`` was measured at
+    fixed_clearance_m: float = 0.0  # of the walls and statics (plant/referee.py) at ``fixed_pose``
 
 
 class World:
@@ -276,9 +278,16 @@ class World:
         return ep.sensor.read(ep.truth)
 
     def min_clearance(self) -> float:
-        """Gap between the robot's body and the nearest wall, static or moving obstacle [m] (plant/referee.py)."""
+        """Gap between the robot's body and the nearest wall, static or moving obstacle [m] (plant/referee.py).
+
+        The part of the walls and statics is measured once per true state: the step record and the
+        next ``apply`` (after the movers moved, before the robot does) ask at the same pose."""
         ep = self._episode("min_clearance")
-        return _clearance(ep.scenario, ep.field, ep.truth)
+        s, sc = ep.truth, ep.scenario
+        if ep.fixed_pose is not s:
+            ep.fixed_clearance_m = fixed_clearance_m(s.x, s.y, sc.robot.radius_m, sc.arena.bounds, ep.field.statics)
+            ep.fixed_pose = s
+        return with_movers_m(ep.fixed_clearance_m, s.x, s.y, sc.robot.radius_m, ep.field.positions(), ep.field.radii)
 
     def tracking(self) -> tuple[float, float, int]:
         """(cross-track [m], heading error [rad], segment) of the true pose (bus_schemas/geometry.py)."""
