@@ -209,6 +209,11 @@ class Shapes:
         return Shapes(self.rows[:i] + (grown,) + self.rows[i + 1:])
 
     def __len__(self) -> int:
+        return self.count
+
+    @cached_property
+    def count(self) -> int:
+        """How many shapes (asked every control period: counted once)."""
         return sum(len(rows) for rows in self.rows)
 
     @cached_property
@@ -226,6 +231,14 @@ class Shapes:
             if len(rows):
                 best = np.minimum(best, kind.centre_gaps(rows, points).min(axis=1))
         return best - radii
+
+    def gap(self, x: float, y: float, radius: float) -> float:
+        """``gaps`` of one disc, as a float: the same arithmetic without the arrays around it."""
+        best, point = math.inf, np.array([[x, y]])
+        for kind, rows in zip(SHAPES.values(), self.rows, strict=True):
+            if len(rows):
+                best = min(best, float(kind.centre_gaps(rows, point).min()))
+        return best - radius
 
     def nearest(self, x: float, y: float, radius: float) -> tuple[float, np.ndarray]:
         """(signed gap [m], unit normal pointing from the shape to the disc) of one disc."""

@@ -67,7 +67,7 @@ def fixed_clearance_m(x: float, y: float, radius_m: float, bounds: tuple[float, 
     xmin, ymin, xmax, ymax = bounds
     best = min(CLEARANCE_CAP_M, x - xmin - radius_m, xmax - x - radius_m, y - ymin - radius_m, ymax - y - radius_m)
     if len(statics):
-        best = min(best, float(statics.gaps(np.array([[x, y]]), np.array([radius_m]))[0]))
+        best = min(best, statics.gap(x, y, radius_m))
     return float(best)
 
 

@@ -196,8 +196,7 @@ class KinematicRobot:
         ``clear``: nothing is within reach this period (the caller checked the clearance), so no
         substep asks pybullet. Same arithmetic, same result."""
         if clear:
-            for _ in range(substeps):
-                self.drive_clear(*limiter.step(v_cmd, w_cmd), h)
+            self.drive_clear_period(limiter, v_cmd, w_cmd, substeps, h)
             self.settle()
             return False
         hit = False
@@ -207,14 +206,31 @@ class KinematicRobot:
                 limiter.v_mps = self.v  # a blocked kinematic body stops
         return hit
 
-    def drive_clear(self, v: float, w: float, h: float) -> None:
-        """A substep known to stay clear of everything (the caller checked the clearance):
-        the same integration as :meth:`substep`, without placing the body or asking pybullet."""
-        self.v, self.w = v, w
-        self.x, self.y, self.theta = unicycle_step(self.x, self.y, self.theta, v, w, h)
+    def drive_clear_period(self, limiter: RateLimiter, v_cmd: float, w_cmd: float, substeps: int, h: float) -> None:
+        """``substeps`` substeps known to stay clear of everything (the caller checked the clearance):
+        the integration of :meth:`substep` at the commands of ``limiter.step``, without placing the
+        body or asking pybullet, in one loop of local floats. The same arithmetic in the same order
+        (the sine and cosine of a heading are taken once: a substep starts from the heading the last
+        one reached)."""
+        v, w, dv, dw = limiter.v_mps, limiter.w_radps, limiter.dv_mps, limiter.dw_radps
+        x, y, th = self.x, self.y, self.theta
+        sin, cos = math.sin, math.cos
+        s_th, c_th = sin(th), cos(th)
+        for _ in range(substeps):
+            v += min(max(v_cmd - v, -dv), dv)  # RateLimiter.step
+            w += min(max(w_cmd - w, -dw), dw)
+            if abs(w) < 1e-9:  # unicycle_step
+                x, y = x + v * h * c_th, y + v * h * s_th
+            else:
+                th2 = th + w * h
+                s2, c2 = sin(th2), cos(th2)
+                x, y, th = x + v / w * (s2 - s_th), y - v / w * (c2 - c_th), th2
+                s_th, c_th = s2, c2
+        limiter.v_mps, limiter.w_radps = v, w
+        self.x, self.y, self.theta, self.v, self.w = x, y, th, v, w
 
     def settle(self) -> None:
-        """Place the body after a run of :meth:`drive_clear` substeps."""
+        """Place the body after :meth:`drive_clear_period`."""
         self._place()
         self._depth = 0.0
 

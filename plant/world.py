@@ -189,10 +189,11 @@ class World:
                 self._p.resetBasePositionAndOrientation(
                     body, [m.x, m.y, OBSTACLE_HEIGHT_M / 2], [0, 0, 0, 1], physicsClientId=self.client
                 )
-            ep.body.refresh()
         # Nothing within reach this period (the movers have already moved): no substep can touch anything.
         clear = (not hit and ep.body.skips_contacts_when_clear
                  and self.min_clearance() > r.max_v_mps * dt + CLEAR_MARGIN_M)
+        if ep.field.movers and not clear:
+            ep.body.refresh()  # the substeps compare with the penetration after the movers moved
         hit = ep.body.period(ep.limiter, v_cmd, w_cmd, sc.substeps, dt / sc.substeps, clear) or hit
         ep.collided_last = hit
         ep.truth = ep.body.truth()
