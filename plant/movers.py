@@ -159,10 +159,11 @@ class MoverField:
         self.kicks = sum(m.motion.kicks for m in movers)
         self._walls = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
         self._top_speed_mps = float(self.speeds.max()) if movers else 0.0
-        # the broad phase's scalars, and per mover (x, y, room): no static comes nearer than room [m]
-        # to the disc of the mover's centre at (x, y); from :meth:`_static_room`
+        # the broad phase's scalars, and each mover's anchor (:meth:`_near`)
         self._radii, self._bounces, self._speeds = self.radii.tolist(), self.bouncing.tolist(), self.speeds.tolist()
         self._anchors: list[tuple[float, float, float] | None] = [None] * len(movers)
+        self._has_statics = len(statics) > 0
+        self._per_period: tuple[float, int, np.ndarray, list[float]] | None = None  # :meth:`_substeps`
 
     def positions(self) -> np.ndarray:
         return np.array([[m.x, m.y] for m in self.movers], dtype=float).reshape(-1, 2)
@@ -179,33 +180,32 @@ class MoverField:
         for m in self.movers:
             m.bounced = False
             m.motion.steer(m, dt_s, kicks)
-        n_sub = max(1, math.ceil(self._top_speed_mps * dt_s / SUBMOVE_M))
-        robot = np.array(robot_xy, dtype=float)
+        n_sub, step, reach = self._substeps(dt_s)
         pos = self.positions()
         heading = np.array([m.heading for m in self.movers])
-        step = self.speeds * (dt_s / n_sub)
-        reach = [v * dt_s for v in self._speeds]  # the farthest a bouncing mover gets from pos within the period
         script = {}  # where each scripted mover is at each substep
         for j in self.scripted:
             m = self.movers[j]
             script[j] = [m.motion.position_at(m, t_s + dt_s * i / n_sub) for i in range(1, n_sub + 1)]
             reach[j] = max(math.hypot(x - m.x, y - m.y) for x, y in script[j])
         rows, static_rows, pairs = self._near(reach, robot_xy, robot_radius_m)
+        robot = np.array(robot_xy, dtype=float) if rows is not None else None
         touched = False
         direction = np.empty((len(self.movers), 2))  # np.stack([cos, sin], axis=1) without its checks
-        turned = True  # the headings changed since direction was computed
+        move = None  # each mover's move of a substep, while no heading changes
         for i in range(1, n_sub + 1):
-            if turned:
+            if move is None:
                 direction[:, 0], direction[:, 1] = np.cos(heading), np.sin(heading)
-            cand = pos + step[:, None] * direction
+                move = step * direction
+            cand = pos + move
             for j in self.scripted:
                 cand[j] = script[j][i - 1]
-            turned = bool(self.scripted)
-            if len(rows) and self._resolve(pos, cand, heading, robot, robot_radius_m, rows, static_rows):
+            if rows is not None and self._resolve(pos, cand, heading, robot, robot_radius_m, rows, static_rows):
                 touched = True
             if pairs:
                 self._separate(pos, cand, heading)
-            turned |= any(m.bounced for m in self.movers)  # a bounce mirrors the heading
+            if self.scripted or ((rows is not None or pairs) and any(m.bounced for m in self.movers)):
+                move = None  # a scripted mover turns along its script, a bounce mirrors the heading
             for j in self.scripted:
                 if (cand[j] != pos[j]).any():
                     heading[j] = math.atan2(cand[j, 1] - pos[j, 1], cand[j, 0] - pos[j, 0])
@@ -214,54 +214,60 @@ class MoverField:
             m.x, m.y, m.heading = x, y, h
         return touched
 
+    def _substeps(self, dt_s: float) -> tuple[int, np.ndarray, list[float]]:
+        """(substeps of a period of dt_s, each bouncing mover's step (M, 1) [m], the farthest it gets
+        from its start within the period [m] (a fresh list)); the same every period of an episode."""
+        if self._per_period is None or self._per_period[0] != dt_s:
+            n_sub = max(1, math.ceil(self._top_speed_mps * dt_s / SUBMOVE_M))
+            self._per_period = (dt_s, n_sub, (self.speeds * (dt_s / n_sub))[:, None], [v * dt_s for v in self._speeds])
+        _, n_sub, step, reach = self._per_period
+        return n_sub, step, list(reach)
+
     def _near(self, reach: list[float], robot_xy: tuple[float, float],
-              robot_r: float) -> tuple[np.ndarray, np.ndarray, bool]:
+              robot_r: float) -> tuple[np.ndarray | None, np.ndarray | None, bool]:
         """The broad phase of one period, the movers where ``self.movers`` has them and at most
         ``reach`` [m] from there within it: (the movers that may touch a wall, a static or the robot,
-        in index order; which of those may touch a static; whether two movers may touch).
-        Conservative by NEAR_MARGIN_M, so no contact the substeps would find is left out."""
+        in index order, None if none; which of those may touch a static; whether two movers may touch).
+        Conservative by NEAR_MARGIN_M, so no contact the substeps would find is left out.
+
+        The statics never move: each mover keeps an anchor (x, y, room), no static's bounding circle
+        nearer than room [m] to (x, y), and the circles are measured again (for all such movers at
+        once) only when that no longer shows the mover clear of them."""
         xmin, ymin, xmax, ymax = self.bounds
         rx, ry = robot_xy
-        rows, statics, outs = [], [], []
-        for j, m in enumerate(self.movers):
+        movers, n = self.movers, len(self.movers)
+        near, outs, unsure = [False] * n, [0.0] * n, []
+        for j, m in enumerate(movers):
             x, y = m.x, m.y
-            out = self._radii[j] + reach[j] + NEAR_MARGIN_M  # how far the mover's disc gets from (x, y)
-            outs.append(out)
-            near = math.hypot(x - rx, y - ry) < out + robot_r
-            static = False
+            out = outs[j] = self._radii[j] + reach[j] + NEAR_MARGIN_M  # how far the mover's disc gets from (x, y)
+            near[j] = math.hypot(x - rx, y - ry) < out + robot_r
             if self._bounces[j]:
-                near |= min(x - xmin, xmax - x, y - ymin, ymax - y) < out
-                static = self._static_room(j, x, y, out) < out
-            if near or static:
-                rows.append(j)
-                statics.append(static)
+                near[j] |= min(x - xmin, xmax - x, y - ymin, ymax - y) < out
+                anchor = self._anchors[j]
+                if self._has_statics and (anchor is None or anchor[2] - math.hypot(x - anchor[0], y - anchor[1]) < out):
+                    unsure.append(j)
+        static = [False] * n
+        if unsure:
+            c = self.statics.circles
+            xy = np.array([[movers[j].x, movers[j].y] for j in unsure])
+            rooms = (np.hypot(xy[:, :1] - c[:, 0], xy[:, 1:] - c[:, 1]) - c[:, 2]).min(axis=1).tolist()
+            for j, (x, y), room in zip(unsure, xy.tolist(), rooms, strict=True):
+                self._anchors[j] = (x, y, room)
+                static[j] = room < outs[j]
         pairs = False
-        n = len(self.movers)
         for a in range(n - 1):
-            xa, ya, oa, ba = self.movers[a].x, self.movers[a].y, outs[a], self._bounces[a]
+            xa, ya, oa, ba = movers[a].x, movers[a].y, outs[a], self._bounces[a]
             for b in range(a + 1, n):
-                mb = self.movers[b]
+                mb = movers[b]
                 if (ba or self._bounces[b]) and math.hypot(xa - mb.x, ya - mb.y) < oa + outs[b]:
                     pairs = True
                     break
             if pairs:
                 break
-        return np.array(rows, dtype=int), np.array(statics, dtype=bool), pairs
-
-    def _static_room(self, j: int, x: float, y: float, out: float) -> float:
-        """A lower bound [m] of the distance from (x, y) to every static's bounding circle, at least
-        ``out`` if it can be shown cheaply: from mover j's anchor, else measured (and anchored) here."""
-        if not len(self.statics):
-            return math.inf
-        anchor = self._anchors[j]
-        if anchor is not None:
-            room = anchor[2] - math.hypot(x - anchor[0], y - anchor[1])  # the circles are where they were
-            if room >= out:
-                return room
-        c = self.statics.circles
-        room = float((np.hypot(x - c[:, 0], y - c[:, 1]) - c[:, 2]).min())
-        self._anchors[j] = (x, y, room)
-        return room
+        rows = [j for j in range(n) if near[j] or static[j]]
+        if not rows:
+            return None, None, pairs
+        return np.array(rows, dtype=int), np.array([static[j] for j in rows], dtype=bool), pairs
 
     def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
                  robot_r: float, rows: np.ndarray, static_rows: np.ndarray) -> bool:

@@ -46,6 +46,7 @@ class RangeSensor:
         md = d @ self._mount
         r0 = body_radius_m + BODY_EXIT_M
         self._ray_start_m = -md + np.sqrt(md * md - self._mount @ self._mount + r0 * r0)
+        self._ray_span_m = spec.max_range_m - self._ray_start_m  # from each ray's start to its end
 
     def read(self, s: RobotState) -> np.ndarray:
         """Range from the sensor origin along each ray [m] with the robot at ``s``."""
@@ -61,7 +62,7 @@ class RangeSensor:
         ends[:, 0], ends[:, 1], ends[:, 2] = ox + sen.max_range_m * c, oy + sen.max_range_m * si, sen.height_m
         hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self._client)
         frac = np.array([hit[2] if hit[0] >= 0 else 1.0 for hit in hits])
-        out = t0 + frac * (sen.max_range_m - t0)
+        out = t0 + frac * self._ray_span_m
         if sen.noise_std_m > 0:
             out = out + self._rng.normal(0.0, sen.noise_std_m, out.shape)
         if sen.dropout > 0:
