@@ -164,9 +164,16 @@ class MoverField:
         self._anchors: list[tuple[float, float, float] | None] = [None] * len(movers)
         self._has_statics = len(statics) > 0
         self._per_period: tuple[float, int, np.ndarray, list[float]] | None = None  # :meth:`_substeps`
+        self._keep(np.array([[m.x, m.y] for m in movers], dtype=float).reshape(-1, 2))
 
     def positions(self) -> np.ndarray:
-        return np.array([[m.x, m.y] for m in self.movers], dtype=float).reshape(-1, 2)
+        """(M, 2) centres [m], read-only: as built, then as :meth:`advance` left them (asked several
+        times per control period: kept, not rebuilt)."""
+        return self._xy
+
+    def _keep(self, xy: np.ndarray) -> None:
+        xy.setflags(write=False)
+        self._xy = xy
 
     def advance(self, t_s: float, dt_s: float, rng: np.random.Generator, robot_xy: tuple[float, float],
                 robot_radius_m: float) -> bool:
@@ -212,6 +219,7 @@ class MoverField:
             pos = cand
         for m, (x, y), h in zip(self.movers, pos.tolist(), heading.tolist(), strict=True):
             m.x, m.y, m.heading = x, y, h
+        self._keep(pos)
         return touched
 
     def _substeps(self, dt_s: float) -> tuple[int, np.ndarray, list[float]]:

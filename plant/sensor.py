@@ -47,22 +47,27 @@ class RangeSensor:
         r0 = body_radius_m + BODY_EXIT_M
         self._ray_start_m = -md + np.sqrt(md * md - self._mount @ self._mount + r0 * r0)
         self._ray_span_m = spec.max_range_m - self._ray_start_m  # from each ray's start to its end
+        # what :meth:`read` fills in every time (each call makes fresh lists of them for pybullet)
+        self._origin, self._unit = np.empty((2, 1)), np.empty((2, spec.rays))
+        self._starts, self._ends = np.full((spec.rays, 3), spec.height_m), np.full((spec.rays, 3), spec.height_m)
 
     def read(self, s: RobotState) -> np.ndarray:
         """Range from the sensor origin along each ray [m] with the robot at ``s``."""
         sen = self.spec
         c0, s0 = math.cos(s.theta), math.sin(s.theta)
-        ox = s.x + c0 * self._mount[0] - s0 * self._mount[1]
-        oy = s.y + s0 * self._mount[0] + c0 * self._mount[1]
+        origin = self._origin
+        origin[0, 0] = s.x + c0 * self._mount[0] - s0 * self._mount[1]
+        origin[1, 0] = s.y + s0 * self._mount[0] + c0 * self._mount[1]
         dirs = s.theta + self.angles
-        c, si = np.cos(dirs), np.sin(dirs)
-        t0 = self._ray_start_m
-        starts, ends = np.empty((len(c), 3)), np.empty((len(c), 3))  # np.stack without its checks
-        starts[:, 0], starts[:, 1], starts[:, 2] = ox + t0 * c, oy + t0 * si, sen.height_m
-        ends[:, 0], ends[:, 1], ends[:, 2] = ox + sen.max_range_m * c, oy + sen.max_range_m * si, sen.height_m
+        unit = self._unit  # (2, rays): cos, sin of each ray's direction
+        np.cos(dirs, out=unit[0])
+        np.sin(dirs, out=unit[1])
+        starts, ends = self._starts, self._ends  # (rays, 3), z fixed at height_m
+        starts[:, :2] = (origin + self._ray_start_m * unit).T
+        ends[:, :2] = (origin + sen.max_range_m * unit).T
         hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self._client)
         frac = np.array([hit[2] if hit[0] >= 0 else 1.0 for hit in hits])
-        out = t0 + frac * self._ray_span_m
+        out = self._ray_start_m + frac * self._ray_span_m
         if sen.noise_std_m > 0:
             out = out + self._rng.normal(0.0, sen.noise_std_m, out.shape)
         if sen.dropout > 0:
