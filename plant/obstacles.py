@@ -41,6 +41,12 @@ class Shape:
         raise NotImplementedError
 
     @staticmethod
+    def point_gap(row: list[float], x: float, y: float) -> float:
+        """``centre_gaps`` of one point and one shape (a row as a list), in floats: the same operations
+        in the same order, np.hypot for the root (math.hypot rounds differently now and then)."""
+        raise NotImplementedError
+
+    @staticmethod
     def surface(row: np.ndarray, x: float, y: float) -> tuple[float, np.ndarray]:
         """(signed distance [m], unit normal pointing from the shape to the point) of one point."""
         raise NotImplementedError
@@ -53,6 +59,11 @@ class Shape:
     @staticmethod
     def row_bounding_radii(rows: np.ndarray) -> np.ndarray:
         """``bounding_radius`` of each shape of ``rows`` (S, width): the broad phase of the movers."""
+        raise NotImplementedError
+
+    @staticmethod
+    def row_inner_radii(rows: np.ndarray) -> np.ndarray:
+        """Radius [m] of a circle about each centre that the shape holds (an upper bound of the gaps)."""
         raise NotImplementedError
 
     @staticmethod
@@ -81,6 +92,10 @@ class Cylinder(Shape):
         return np.hypot(points[:, 0:1] - rows[:, 0], points[:, 1:2] - rows[:, 1]) - rows[:, 2]
 
     @staticmethod
+    def point_gap(row: list[float], x: float, y: float) -> float:
+        return float(np.hypot(x - row[0], y - row[1])) - row[2]
+
+    @staticmethod
     def surface(row: np.ndarray, x: float, y: float) -> tuple[float, np.ndarray]:
         cx, cy, r = row
         centre = math.hypot(x - cx, y - cy)
@@ -93,6 +108,10 @@ class Cylinder(Shape):
 
     @staticmethod
     def row_bounding_radii(rows: np.ndarray) -> np.ndarray:
+        return rows[:, 2]
+
+    @staticmethod
+    def row_inner_radii(rows: np.ndarray) -> np.ndarray:
         return rows[:, 2]
 
     @staticmethod
@@ -123,6 +142,14 @@ class Box(Shape):
         return np.hypot(np.maximum(ax, 0.0), np.maximum(ay, 0.0)) + np.minimum(np.maximum(ax, ay), 0.0)
 
     @staticmethod
+    def point_gap(row: list[float], x: float, y: float) -> float:
+        bx, by, c, s, hx, hy = row
+        dx, dy = x - bx, y - by
+        ax = abs(c * dx + s * dy) - hx  # box frame
+        ay = abs(c * dy - s * dx) - hy
+        return float(np.hypot(max(ax, 0.0), max(ay, 0.0))) + min(max(ax, ay), 0.0)
+
+    @staticmethod
     def surface(row: np.ndarray, x: float, y: float) -> tuple[float, np.ndarray]:
         bx, by, c, s, hx, hy = row
         qx, qy = c * (x - bx) + s * (y - by), c * (y - by) - s * (x - bx)
@@ -143,6 +170,10 @@ class Box(Shape):
     @staticmethod
     def row_bounding_radii(rows: np.ndarray) -> np.ndarray:
         return np.hypot(rows[:, 4], rows[:, 5])
+
+    @staticmethod
+    def row_inner_radii(rows: np.ndarray) -> np.ndarray:
+        return np.minimum(rows[:, 4], rows[:, 5])
 
     @staticmethod
     def collision_shape(p, client: int, size: tuple[float, ...], height_m: float) -> int:
@@ -223,6 +254,17 @@ class Shapes:
         parts = [np.column_stack([rows[:, 0], rows[:, 1], kind.row_bounding_radii(rows)])
                  for kind, rows in zip(SHAPES.values(), self.rows, strict=True)]
         return np.vstack(parts).reshape(-1, 3)
+
+    @cached_property
+    def inner(self) -> np.ndarray:
+        """(S,): ``Shape.row_inner_radii`` of every shape, in the order of ``circles``."""
+        return np.concatenate([kind.row_inner_radii(rows) for kind, rows in zip(SHAPES.values(), self.rows,
+                                                                                  strict=True)])
+
+    @cached_property
+    def listed(self) -> list[tuple[type[Shape], list[float]]]:
+        """(kind, row as a list) of every shape, in the order of ``circles``."""
+        return [(kind, row) for kind, rows in zip(SHAPES.values(), self.rows, strict=True) for row in rows.tolist()]
 
     def gaps(self, points: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Signed gap [m] of discs at ``points`` (N, 2) with ``radii`` (N,) to the nearest shape; +inf if none."""

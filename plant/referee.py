@@ -34,11 +34,12 @@ import numpy as np
 from bus_schemas.scenario import SimSpec
 from plant.obstacles import Shapes
 
-__all__ = ["APPROACH_TOL_MPS", "CLEARANCE_CAP_M", "collision_kind", "fixed_clearance_m", "goal_distance_m", "judge",
+__all__ = ["APPROACH_TOL_MPS", "CLEARANCE_CAP_M", "FixedClearance", "collision_kind", "fixed_clearance_m", "goal_distance_m", "judge",
            "min_clearance_m", "with_movers_m"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 TIME_TOL_S = 1e-9  # t = k * dt reaches the time limit within rounding
+NEIGHBOUR_MARGIN_M = 1e-6  # FixedClearance's allowance for rounding
 APPROACH_TOL_MPS = 0.02  # the robot moves towards a mover when faster than this along the line to it [m/s]
 
 
@@ -78,6 +79,46 @@ def with_movers_m(fixed_m: float, x: float, y: float, radius_m: float, mover_xy:
         gaps = np.hypot(mover_xy[:, 0] - x, mover_xy[:, 1] - y) - mover_radii_m
         return min(fixed_m, float(gaps.min()) - radius_m)
     return fixed_m
+
+
+class FixedClearance:
+    """:func:`fixed_clearance_m` of one robot (``radius_m``) among one episode's walls and statics, asked
+    at one pose after another: the same numbers, from the statics that can be the nearest.
+
+    A neighbour list: at an anchor a, every static whose bounding circle is nearer than
+    U + 2 * SKIN_M, U the distance from a to the nearest wall, to the nearest circle held inside a static
+    (``Shapes.inner``) or CLEARANCE_CAP_M beyond the robot's radius. Within SKIN_M of a, every
+    distance changes by at most SKIN_M, so a static left out is farther than something kept: the
+    minimum is the same, and each kept static's gap is :meth:`Shape.point_gap`, the arithmetic of
+    ``Shapes.gaps``. The list is made again when the robot has gone SKIN_M from its anchor."""
+
+    SKIN_M = 0.25
+
+    def __init__(self, radius_m: float, bounds: tuple[float, ...], statics: Shapes) -> None:
+        self.radius_m, self.bounds, self.statics = radius_m, bounds, statics
+        self._anchor: tuple[float, float] | None = None
+        self._near: list = []
+
+    def __call__(self, x: float, y: float) -> float:
+        r = self.radius_m
+        xmin, ymin, xmax, ymax = self.bounds
+        best = min(CLEARANCE_CAP_M, x - xmin - r, xmax - x - r, y - ymin - r, ymax - y - r)
+        if not len(self.statics):
+            return float(best)
+        if self._anchor is None or math.hypot(x - self._anchor[0], y - self._anchor[1]) > self.SKIN_M:
+            self._relist(x, y)
+        if self._near:
+            best = min(best, min(kind.point_gap(row, x, y) for kind, row in self._near) - r)
+        return float(best)
+
+    def _relist(self, x: float, y: float) -> None:
+        c, xmin, ymin, xmax, ymax = self.statics.circles, *self.bounds
+        centre = np.hypot(x - c[:, 0], y - c[:, 1])
+        reach = min(CLEARANCE_CAP_M + self.radius_m, x - xmin, xmax - x, y - ymin, ymax - y,
+                    float((centre - self.statics.inner).min()))
+        keep = (centre - c[:, 2] <= reach + 2.0 * self.SKIN_M + NEIGHBOUR_MARGIN_M).tolist()
+        self._near = [shape for shape, kept in zip(self.statics.listed, keep, strict=True) if kept]
+        self._anchor = (x, y)
 
 
 def collision_kind(x: float, y: float, theta: float, v_mps: float, radius_m: float, bounds: tuple[float, ...],

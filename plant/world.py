@@ -30,7 +30,7 @@ from plant.errors import WorldStateError
 from plant.layout import Layout, plan_layout
 from plant.movers import MoverField
 from plant.obstacles import Cylinder, Obstacle, create_body
-from plant.referee import collision_kind, fixed_clearance_m, goal_distance_m, min_clearance_m, with_movers_m
+from plant.referee import FixedClearance, collision_kind, goal_distance_m, min_clearance_m, with_movers_m
 from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir
 from plant.sensor import Odometry, RangeSensor
 
@@ -70,6 +70,7 @@ class _Episode:
     angles_tuple: tuple[float, ...] = ()  # ``sensor.angles`` as the messages carry them (built once)
     fixed_pose: RobotState | None = None  # the true state ``fixed_clearance_m`` was measured at
     fixed_clearance_m: float = 0.0  # of the walls and statics (plant/referee.py) at ``fixed_pose``
+    fixed_clearance: FixedClearance | None = None  # measures it (made at the first step)
 
 
 class World:
@@ -286,7 +287,9 @@ class World:
         ep = self._episode("min_clearance")
         s, sc = ep.truth, ep.scenario
         if ep.fixed_pose is not s:
-            ep.fixed_clearance_m = fixed_clearance_m(s.x, s.y, sc.robot.radius_m, sc.arena.bounds, ep.field.statics)
+            if ep.fixed_clearance is None:
+                ep.fixed_clearance = FixedClearance(sc.robot.radius_m, sc.arena.bounds, ep.field.statics)
+            ep.fixed_clearance_m = ep.fixed_clearance(s.x, s.y)
             ep.fixed_pose = s
         return with_movers_m(ep.fixed_clearance_m, s.x, s.y, sc.robot.radius_m, ep.field.positions(), ep.field.radii)
 
