@@ -38,6 +38,7 @@ __all__ = ["Arena", "World"]
 
 CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
 WALL_THICKNESS_M = 0.1
+UPRIGHT = (0.0, 0.0, 0.0, 1.0)  # the movers' orientation (quaternion x, y, z, w)
 
 
 @dataclass(frozen=True)
@@ -186,16 +187,16 @@ class World:
         if ep.field.movers:
             s = ep.truth
             hit = ep.field.advance(t_s, dt, ep.rng_motion, (s.x, s.y), r.radius_m)
+            place, z, c = self._p.resetBasePositionAndOrientation, OBSTACLE_HEIGHT_M / 2, self.client
             for body, m in zip(ep.mover_ids, ep.field.movers, strict=True):
-                self._p.resetBasePositionAndOrientation(
-                    body, [m.x, m.y, OBSTACLE_HEIGHT_M / 2], [0, 0, 0, 1], physicsClientId=self.client
-                )
+                place(body, (m.x, m.y, z), UPRIGHT, physicsClientId=c)
         # Nothing within reach this period (the movers have already moved): no substep can touch anything.
         clear = (not hit and ep.body.skips_contacts_when_clear
                  and self.min_clearance() > r.max_v_mps * dt + CLEAR_MARGIN_M)
         if ep.field.movers and not clear:
             ep.body.refresh()  # the substeps compare with the penetration after the movers moved
-        hit = ep.body.period(ep.limiter, v_cmd, w_cmd, sc.substeps, dt / sc.substeps, clear) or hit
+        n = sc.substeps
+        hit = ep.body.period(ep.limiter, v_cmd, w_cmd, n, dt / n, clear) or hit
         ep.collided_last = hit
         ep.truth = ep.body.truth()
         # a blocked kinematic body has stopped by the end of the period: judge the speed it came with
