@@ -163,6 +163,8 @@ class MoverField:
         self._radii, self._bounces, self._speeds = self.radii.tolist(), self.bouncing.tolist(), self.speeds.tolist()
         self._anchors: list[tuple[float, float, float] | None] = [None] * len(movers)
         self._has_statics = len(statics) > 0
+        self._room_m = -math.inf  # no two movers' discs nearer than this (:meth:`_near`) when they were at
+        self._room_xy: list[tuple[float, float]] = []
         self._per_period: tuple[float, int, np.ndarray, list[float]] | None = None  # :meth:`_substeps`
         self._keep(np.array([[m.x, m.y] for m in movers], dtype=float).reshape(-1, 2))
 
@@ -240,7 +242,8 @@ class MoverField:
 
         The statics never move: each mover keeps an anchor (x, y, room), no static's bounding circle
         nearer than room [m] to (x, y), and the circles are measured again (for all such movers at
-        once) only when that no longer shows the mover clear of them."""
+        once) only when that no longer shows the mover clear of them. Likewise the smallest room
+        between two movers' discs, less what they can have moved since it was measured."""
         xmin, ymin, xmax, ymax = self.bounds
         rx, ry = robot_xy
         movers, n = self.movers, len(self.movers)
@@ -262,20 +265,33 @@ class MoverField:
             for j, (x, y), room in zip(unsure, xy.tolist(), rooms, strict=True):
                 self._anchors[j] = (x, y, room)
                 static[j] = room < outs[j]
-        pairs = False
-        for a in range(n - 1):
-            xa, ya, oa, ba = movers[a].x, movers[a].y, outs[a], self._bounces[a]
-            for b in range(a + 1, n):
-                mb = movers[b]
-                if (ba or self._bounces[b]) and math.hypot(xa - mb.x, ya - mb.y) < oa + outs[b]:
-                    pairs = True
-                    break
-            if pairs:
-                break
+        if self.scripted:  # a script can move its mover any distance: measure every period
+            pairs = self._pair_room(outs) < 0.0
+        else:  # a pair's room shrinks by no more than what its two movers moved since it was measured
+            room = self._room_m
+            if room > 0.0:
+                room -= 2.0 * max(math.hypot(m.x - x, m.y - y) for m, (x, y) in zip(movers, self._room_xy,
+                                                                                    strict=True))
+            if room <= 0.0:
+                room = self._room_m = self._pair_room(outs)
+                self._room_xy = [(m.x, m.y) for m in movers]
+            pairs = room < 0.0
         rows = [j for j in range(n) if near[j] or static[j]]
         if not rows:
             return None, None, pairs
         return np.array(rows, dtype=int), np.array([static[j] for j in rows], dtype=bool), pairs
+
+    def _pair_room(self, outs: list[float]) -> float:
+        """The smallest gap [m] between the discs ``outs`` about the movers' centres, of the pairs with a
+        bouncing mover (+inf if none): below zero, two movers may touch within the period."""
+        movers, n, room = self.movers, len(self.movers), math.inf
+        for a in range(n - 1):
+            xa, ya, oa, ba = movers[a].x, movers[a].y, outs[a], self._bounces[a]
+            for b in range(a + 1, n):
+                if ba or self._bounces[b]:
+                    mb = movers[b]
+                    room = min(room, math.hypot(xa - mb.x, ya - mb.y) - oa - outs[b])
+        return room
 
     def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
                  robot_r: float, rows: np.ndarray, static_rows: np.ndarray) -> bool:

@@ -24,8 +24,9 @@ CROWD = {
 }
 
 
-def test_movers_with_the_broad_phase_move_as_if_tested_against_everything(world):
-    sc = scenario(**CROWD)
+@pytest.mark.parametrize("scripted", [False, True])
+def test_movers_with_the_broad_phase_move_as_if_tested_against_everything(world, scripted):
+    sc = scenario(**(CROWD if scripted else {k: v for k, v in CROWD.items() if k != "moving"}))
     world.reset(sc, seed=3)
     fast = world.field
     full = copy.deepcopy(fast)
