@@ -34,8 +34,8 @@ import numpy as np
 from bus_schemas.scenario import SimSpec
 from plant.obstacles import Shapes
 
-__all__ = ["APPROACH_TOL_MPS", "CLEARANCE_CAP_M", "FixedClearance", "collision_kind", "fixed_clearance_m", "goal_distance_m", "judge",
-           "min_clearance_m", "with_movers_m"]
+__all__ = ["APPROACH_TOL_MPS", "CLEARANCE_CAP_M", "FixedClearance", "collision_kind", "fixed_clearance_m",
+           "goal_distance_m", "judge", "min_clearance_m", "with_movers_m"]
 
 CLEARANCE_CAP_M = 10.0  # min_clearance_m reads this when nothing is nearer
 TIME_TOL_S = 1e-9  # t = k * dt reaches the time limit within rounding
