@@ -37,6 +37,7 @@ from plant.obstacles import Shapes
 __all__ = ["MOTIONS", "CrossPath", "Motion", "Mover", "MoverField", "Straight", "Waypoints", "Wander"]
 
 SUBMOVE_M = 0.025  # longest straight move between two contact checks
+NEAR_MARGIN_M = 1e-6  # the broad phase's allowance for rounding (plane geometry in metres)
 
 
 @dataclass
@@ -157,76 +158,186 @@ class MoverField:
         self.scripted = [j for j, m in enumerate(movers) if not m.motion.bounces]
         self.kicks = sum(m.motion.kicks for m in movers)
         self._walls = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        self._top_speed_mps = float(self.speeds.max()) if movers else 0.0
+        # the broad phase's scalars, and each mover's anchor (:meth:`_near`)
+        self._radii, self._bounces, self._speeds = self.radii.tolist(), self.bouncing.tolist(), self.speeds.tolist()
+        self._anchors: list[tuple[float, float, float] | None] = [None] * len(movers)
+        self._has_statics = len(statics) > 0
+        self._room_m = -math.inf  # no two movers' discs nearer than this (:meth:`_near`) when they were at
+        self._room_xy: list[tuple[float, float]] = []
+        self._per_period: tuple[float, int, np.ndarray, list[float]] | None = None  # :meth:`_substeps`
+        self._keep(np.array([[m.x, m.y] for m in movers], dtype=float).reshape(-1, 2))
 
     def positions(self) -> np.ndarray:
-        return np.array([[m.x, m.y] for m in self.movers], dtype=float).reshape(-1, 2)
+        """(M, 2) centres [m], read-only: as built, then as :meth:`advance` left them (asked several
+        times per control period: kept, not rebuilt)."""
+        return self._xy
+
+    def _keep(self, xy: np.ndarray) -> None:
+        xy.setflags(write=False)
+        self._xy = xy
 
     def advance(self, t_s: float, dt_s: float, rng: np.random.Generator, robot_xy: tuple[float, float],
                 robot_radius_m: float) -> bool:
-        """Move every mover from time t_s to t_s + dt_s; True if one of them touched the robot."""
+        """Move every mover from time t_s to t_s + dt_s; True if one of them touched the robot.
+
+        A broad phase first bounds what each mover can touch within the period (:meth:`_near`), so
+        the substeps test only those: the same contacts, bounces and positions as testing all."""
         if not self.movers:
             return False
         kicks = iter(rng.standard_normal(self.kicks).tolist()) if self.kicks else iter(())
         for m in self.movers:
             m.bounced = False
             m.motion.steer(m, dt_s, kicks)
-        n_sub = max(1, math.ceil(float(self.speeds.max()) * dt_s / SUBMOVE_M))
-        robot = np.array(robot_xy, dtype=float)
+        n_sub, step, reach = self._substeps(dt_s)
         pos = self.positions()
         heading = np.array([m.heading for m in self.movers])
-        step = self.speeds * (dt_s / n_sub)
+        script = {}  # where each scripted mover is at each substep
+        for j in self.scripted:
+            m = self.movers[j]
+            script[j] = [m.motion.position_at(m, t_s + dt_s * i / n_sub) for i in range(1, n_sub + 1)]
+            reach[j] = max(math.hypot(x - m.x, y - m.y) for x, y in script[j])
+        rows, static_rows, pairs = self._near(reach, robot_xy, robot_radius_m)
+        robot = np.array(robot_xy, dtype=float) if rows is not None else None
         touched = False
         direction = np.empty((len(self.movers), 2))  # np.stack([cos, sin], axis=1) without its checks
+        move = None  # each mover's move of a substep, while no heading changes
         for i in range(1, n_sub + 1):
-            direction[:, 0], direction[:, 1] = np.cos(heading), np.sin(heading)
-            cand = pos + step[:, None] * direction
+            if move is None:
+                direction[:, 0], direction[:, 1] = np.cos(heading), np.sin(heading)
+                move = step * direction
+            cand = pos + move
             for j in self.scripted:
-                cand[j] = self.movers[j].motion.position_at(self.movers[j], t_s + dt_s * i / n_sub)
-            touched |= self._resolve(pos, cand, heading, robot, robot_radius_m)
+                cand[j] = script[j][i - 1]
+            if rows is not None and self._resolve(pos, cand, heading, robot, robot_radius_m, rows, static_rows):
+                touched = True
+            if pairs:
+                self._separate(pos, cand, heading)
+            if self.scripted or ((rows is not None or pairs) and any(m.bounced for m in self.movers)):
+                move = None  # a scripted mover turns along its script, a bounce mirrors the heading
             for j in self.scripted:
                 if (cand[j] != pos[j]).any():
                     heading[j] = math.atan2(cand[j, 1] - pos[j, 1], cand[j, 0] - pos[j, 0])
             pos = cand
-        for j, m in enumerate(self.movers):
-            m.x, m.y, m.heading = float(pos[j, 0]), float(pos[j, 1]), float(heading[j])
+        for m, (x, y), h in zip(self.movers, pos.tolist(), heading.tolist(), strict=True):
+            m.x, m.y, m.heading = x, y, h
+        self._keep(pos)
         return touched
 
-    def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
-                 robot_r: float) -> bool:
-        """Undo and mirror the candidate moves that make contact (in place); True if one touched the robot."""
-        r = self.radii
+    def _substeps(self, dt_s: float) -> tuple[int, np.ndarray, list[float]]:
+        """(substeps of a period of dt_s, each bouncing mover's step (M, 1) [m], the farthest it gets
+        from its start within the period [m] (a fresh list)); the same every period of an episode."""
+        if self._per_period is None or self._per_period[0] != dt_s:
+            n_sub = max(1, math.ceil(self._top_speed_mps * dt_s / SUBMOVE_M))
+            self._per_period = (dt_s, n_sub, (self.speeds * (dt_s / n_sub))[:, None], [v * dt_s for v in self._speeds])
+        _, n_sub, step, reach = self._per_period
+        return n_sub, step, list(reach)
+
+    def _near(self, reach: list[float], robot_xy: tuple[float, float],
+              robot_r: float) -> tuple[np.ndarray | None, np.ndarray | None, bool]:
+        """The broad phase of one period, the movers where ``self.movers`` has them and at most
+        ``reach`` [m] from there within it: (the movers that may touch a wall, a static or the robot,
+        in index order, None if none; which of those may touch a static; whether two movers may touch).
+        Conservative by NEAR_MARGIN_M, so no contact the substeps would find is left out.
+
+        The statics never move: each mover keeps an anchor (x, y, room), no static's bounding circle
+        nearer than room [m] to (x, y), and the circles are measured again (for all such movers at
+        once) only when that no longer shows the mover clear of them. Likewise the smallest room
+        between two movers' discs, less what they can have moved since it was measured."""
         xmin, ymin, xmax, ymax = self.bounds
-        walls = np.empty((len(cand), 4))  # the gap to each wall, left, right, bottom, top
-        walls[:, 0], walls[:, 1], walls[:, 2], walls[:, 3] = (cand[:, 0] - xmin, xmax - cand[:, 0], cand[:, 1] - ymin,
-                                                              ymax - cand[:, 1])
+        rx, ry = robot_xy
+        movers, n = self.movers, len(self.movers)
+        near, outs, unsure = [False] * n, [0.0] * n, []
+        for j, m in enumerate(movers):
+            x, y = m.x, m.y
+            out = outs[j] = self._radii[j] + reach[j] + NEAR_MARGIN_M  # how far the mover's disc gets from (x, y)
+            near[j] = math.hypot(x - rx, y - ry) < out + robot_r
+            if self._bounces[j]:
+                near[j] |= min(x - xmin, xmax - x, y - ymin, ymax - y) < out
+                anchor = self._anchors[j]
+                if self._has_statics and (anchor is None or anchor[2] - math.hypot(x - anchor[0], y - anchor[1]) < out):
+                    unsure.append(j)
+        static = [False] * n
+        if unsure:
+            c = self.statics.circles
+            xy = np.array([[movers[j].x, movers[j].y] for j in unsure])
+            rooms = (np.hypot(xy[:, :1] - c[:, 0], xy[:, 1:] - c[:, 1]) - c[:, 2]).min(axis=1).tolist()
+            for j, (x, y), room in zip(unsure, xy.tolist(), rooms, strict=True):
+                self._anchors[j] = (x, y, room)
+                static[j] = room < outs[j]
+        if self.scripted:  # a script can move its mover any distance: measure every period
+            pairs = self._pair_room(outs) < 0.0
+        else:  # a pair's room shrinks by no more than what its two movers moved since it was measured
+            room = self._room_m
+            if room > 0.0:
+                room -= 2.0 * max(math.hypot(m.x - x, m.y - y) for m, (x, y) in zip(movers, self._room_xy,
+                                                                                    strict=True))
+            if room <= 0.0:
+                room = self._room_m = self._pair_room(outs)
+                self._room_xy = [(m.x, m.y) for m in movers]
+            pairs = room < 0.0
+        rows = [j for j in range(n) if near[j] or static[j]]
+        if not rows:
+            return None, None, pairs
+        return np.array(rows, dtype=int), np.array([static[j] for j in rows], dtype=bool), pairs
+
+    def _pair_room(self, outs: list[float]) -> float:
+        """The smallest gap [m] between the discs ``outs`` about the movers' centres, of the pairs with a
+        bouncing mover (+inf if none): below zero, two movers may touch within the period."""
+        movers, n, room = self.movers, len(self.movers), math.inf
+        for a in range(n - 1):
+            xa, ya, oa, ba = movers[a].x, movers[a].y, outs[a], self._bounces[a]
+            for b in range(a + 1, n):
+                if ba or self._bounces[b]:
+                    mb = movers[b]
+                    room = min(room, math.hypot(xa - mb.x, ya - mb.y) - oa - outs[b])
+        return room
+
+    def _resolve(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray, robot: np.ndarray,
+                 robot_r: float, rows: np.ndarray, static_rows: np.ndarray) -> bool:
+        """Undo and mirror the candidate moves of ``rows`` that touch a wall, a static or the robot (in
+        place); True if one touched the robot. Only ``static_rows`` of them are tested against the
+        statics (:meth:`_near`: the others cannot reach one)."""
+        r = self.radii[rows]
+        at = cand[rows]
+        xmin, ymin, xmax, ymax = self.bounds
+        walls = np.empty((len(rows), 4))  # the gap to each wall, left, right, bottom, top
+        walls[:, 0], walls[:, 1], walls[:, 2], walls[:, 3] = (at[:, 0] - xmin, xmax - at[:, 0], at[:, 1] - ymin,
+                                                              ymax - at[:, 1])
         walls -= r[:, None]
-        to_robot = cand - robot
+        to_robot = at - robot
         centre = np.hypot(to_robot[:, 0], to_robot[:, 1])
         robot_gap = centre - r - robot_r
-        static_gap = self.statics.gaps(cand, r)
+        static_gap = np.full(len(rows), np.inf)
+        if static_rows.any():
+            static_gap[static_rows] = self.statics.gaps(at[static_rows], r[static_rows])
         touched = bool((robot_gap < 0.0).any())
-        hit = self.bouncing & ((static_gap < 0.0) | (walls.min(axis=1) < 0.0) | (robot_gap < 0.0))
-        for j in np.flatnonzero(hit):
-            options = [(float(walls[j].min()), self._walls[int(np.argmin(walls[j]))])]
-            if robot_gap[j] < 0.0:
-                options.append((float(robot_gap[j]), to_robot[j] / max(centre[j], 1e-12)))
-            if static_gap[j] < 0.0:
-                options.append(self.statics.nearest(float(cand[j, 0]), float(cand[j, 1]), float(r[j])))
+        hit = self.bouncing[rows] & ((static_gap < 0.0) | (walls.min(axis=1) < 0.0) | (robot_gap < 0.0))
+        for i in np.flatnonzero(hit):
+            j = int(rows[i])
+            options = [(float(walls[i].min()), self._walls[int(np.argmin(walls[i]))])]
+            if robot_gap[i] < 0.0:
+                options.append((float(robot_gap[i]), to_robot[i] / max(centre[i], 1e-12)))
+            if static_gap[i] < 0.0:
+                options.append(self.statics.nearest(float(cand[j, 0]), float(cand[j, 1]), float(r[i])))
             self._bounce(j, min(options, key=lambda o: o[0])[1], pos, cand, heading)
-        if len(self.movers) > 1:  # mover against mover, until no pair overlaps (an undone move can uncover one)
-            for _ in range(len(self.movers) + 1):
-                diff = cand[:, None, :] - cand[None, :, :]
-                dist = np.hypot(diff[..., 0], diff[..., 1])
-                overlap = dist - r[:, None] - r[None, :] < 0.0
-                np.fill_diagonal(overlap, False)
-                moved = (cand != pos).any(axis=1) & self.bouncing
-                pairs = np.argwhere(overlap & moved[:, None])
-                if not len(pairs):
-                    break
-                for j, other in pairs:
-                    if (cand[j] != pos[j]).any():
-                        self._bounce(j, diff[j, other] / max(dist[j, other], 1e-12), pos, cand, heading)
         return touched
+
+    def _separate(self, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray) -> None:
+        """Mover against mover, until no pair overlaps (an undone move can uncover one), in place."""
+        r = self.radii
+        for _ in range(len(self.movers) + 1):
+            diff = cand[:, None, :] - cand[None, :, :]
+            dist = np.hypot(diff[..., 0], diff[..., 1])
+            overlap = dist - r[:, None] - r[None, :] < 0.0
+            np.fill_diagonal(overlap, False)
+            moved = (cand != pos).any(axis=1) & self.bouncing
+            pairs = np.argwhere(overlap & moved[:, None])
+            if not len(pairs):
+                break
+            for j, other in pairs:
+                if (cand[j] != pos[j]).any():
+                    self._bounce(j, diff[j, other] / max(dist[j, other], 1e-12), pos, cand, heading)
 
     def _bounce(self, j: int, normal: np.ndarray, pos: np.ndarray, cand: np.ndarray, heading: np.ndarray) -> None:
         cand[j] = pos[j]

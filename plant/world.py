@@ -30,7 +30,7 @@ from plant.errors import WorldStateError
 from plant.layout import Layout, plan_layout
 from plant.movers import MoverField
 from plant.obstacles import Cylinder, Obstacle, create_body
-from plant.referee import collision_kind, goal_distance_m, min_clearance_m
+from plant.referee import FixedClearance, collision_kind, goal_distance_m, min_clearance_m, with_movers_m
 from plant.robot import RateLimiter, Robot, RobotState, build_robot, make_urdf_dir
 from plant.sensor import Odometry, RangeSensor
 
@@ -38,6 +38,7 @@ __all__ = ["Arena", "World"]
 
 CLEAR_MARGIN_M = 0.01  # beyond the farthest the robot can drive in one period: substeps need no contact checks
 WALL_THICKNESS_M = 0.1
+UPRIGHT = (0.0, 0.0, 0.0, 1.0)  # the movers' orientation (quaternion x, y, z, w)
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,9 @@ class _Episode:
     collided_last: bool
     collision_kind_last: str | None = None
     angles_tuple: tuple[float, ...] = ()  # ``sensor.angles`` as the messages carry them (built once)
+    fixed_pose: RobotState | None = None  # the true state ``fixed_clearance_m`` was measured at
+    fixed_clearance_m: float = 0.0  # of the walls and statics (plant/referee.py) at ``fixed_pose``
+    fixed_clearance: FixedClearance | None = None  # measures it (made at the first step)
 
 
 class World:
@@ -183,15 +187,16 @@ class World:
         if ep.field.movers:
             s = ep.truth
             hit = ep.field.advance(t_s, dt, ep.rng_motion, (s.x, s.y), r.radius_m)
+            place, z, c = self._p.resetBasePositionAndOrientation, OBSTACLE_HEIGHT_M / 2, self.client
             for body, m in zip(ep.mover_ids, ep.field.movers, strict=True):
-                self._p.resetBasePositionAndOrientation(
-                    body, [m.x, m.y, OBSTACLE_HEIGHT_M / 2], [0, 0, 0, 1], physicsClientId=self.client
-                )
-            ep.body.refresh()
+                place(body, (m.x, m.y, z), UPRIGHT, physicsClientId=c)
         # Nothing within reach this period (the movers have already moved): no substep can touch anything.
         clear = (not hit and ep.body.skips_contacts_when_clear
                  and self.min_clearance() > r.max_v_mps * dt + CLEAR_MARGIN_M)
-        hit = ep.body.period(ep.limiter, v_cmd, w_cmd, sc.substeps, dt / sc.substeps, clear) or hit
+        if ep.field.movers and not clear:
+            ep.body.refresh()  # the substeps compare with the penetration after the movers moved
+        n = sc.substeps
+        hit = ep.body.period(ep.limiter, v_cmd, w_cmd, n, dt / n, clear) or hit
         ep.collided_last = hit
         ep.truth = ep.body.truth()
         # a blocked kinematic body has stopped by the end of the period: judge the speed it came with
@@ -276,9 +281,18 @@ class World:
         return ep.sensor.read(ep.truth)
 
     def min_clearance(self) -> float:
-        """Gap between the robot's body and the nearest wall, static or moving obstacle [m] (plant/referee.py)."""
+        """Gap between the robot's body and the nearest wall, static or moving obstacle [m] (plant/referee.py).
+
+        The part of the walls and statics is measured once per true state: the step record and the
+        next ``apply`` (after the movers moved, before the robot does) ask at the same pose."""
         ep = self._episode("min_clearance")
-        return _clearance(ep.scenario, ep.field, ep.truth)
+        s, sc = ep.truth, ep.scenario
+        if ep.fixed_pose is not s:
+            if ep.fixed_clearance is None:
+                ep.fixed_clearance = FixedClearance(sc.robot.radius_m, sc.arena.bounds, ep.field.statics)
+            ep.fixed_clearance_m = ep.fixed_clearance(s.x, s.y)
+            ep.fixed_pose = s
+        return with_movers_m(ep.fixed_clearance_m, s.x, s.y, sc.robot.radius_m, ep.field.positions(), ep.field.radii)
 
     def tracking(self) -> tuple[float, float, int]:
         """(cross-track [m], heading error [rad], segment) of the true pose (bus_schemas/geometry.py)."""
