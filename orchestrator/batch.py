@@ -21,6 +21,7 @@ import json
 import queue
 import re
 import shutil
+import signal
 import statistics
 import threading
 from collections.abc import Callable, Iterable
@@ -297,18 +298,27 @@ def _run_all(targets: list[Callable[[], None]], cancel: threading.Event) -> None
 
     def run(target: Callable[[], None], event: threading.Event) -> None:
         try:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # started with it held (below)
             target()
         finally:
             event.set()
 
-    for target, event in zip(targets, ended, strict=True):
-        threading.Thread(target=run, args=(target, event), daemon=True).start()
+    started: list[threading.Event] = []
     try:
+        # a Ctrl-C is held back while the threads start (one landing inside Thread.start would leave a
+        # thread running that nobody waits for) and taken in the wait below
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            for target, event in zip(targets, ended, strict=True):
+                threading.Thread(target=run, args=(target, event), daemon=True).start()
+                started.append(event)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         for event in ended:
             event.wait()
     except KeyboardInterrupt:
         cancel.set()  # every running episode ends as interrupted and stops its processes
-        for event in ended:
+        for event in started:
             event.wait()
 
 

@@ -83,9 +83,8 @@ def test_ctrl_c_waits_for_the_running_episodes_to_end():
         time.sleep(0.5)
         ended.set()
 
-    def ctrl_c() -> None:
+    def ctrl_c() -> None:  # as soon as the episode runs: the signal may land anywhere in _run_all
         started.wait(30)
-        time.sleep(0.3)
         signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
 
     threading.Thread(target=ctrl_c, daemon=True).start()
