@@ -41,11 +41,12 @@ import math
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from operator import itemgetter
 from types import MappingProxyType
 
 import numpy as np
 
-from bus_schemas.geometry import wrap_angles
+from bus_schemas.geometry import wrap_angle, wrap_angles
 from controller.base import ControllerError
 
 LEFT, FRONT, RIGHT, REAR = 0, 1, 2, 3
@@ -137,11 +138,92 @@ def group_masks(
 
 @dataclass(frozen=True, eq=False)
 class GroupScan:
-    """One step's reading of the groups."""
+    """One step's reading of the groups.
 
-    clearance_m: np.ndarray  # (4,) left, front, right, rear: minimum range minus the robot radius [m]
-    hits_xy: np.ndarray  # (n, 2) world positions of every ray's hit this step (odometry frame)
+    Besides the groups, it keeps what the other parts of a step read from the same rays, in plain
+    floats: the reading (clipped to [0, max range]), and the world position of every ray that hit.
+    """
+
+    clearance_m: tuple[float, ...]  # (4,) left, front, right, rear: minimum range minus the robot radius [m]
+    hits_x: list[float]  # world x of every ray's hit this step (range below max range), in ray order [m]
+    hits_y: list[float]  # ... and its y [m]
     front_balance_m: float = 0.0  # front rays: nearest on the right minus nearest on the left [m]
+    ranges_m: Sequence[float] = ()  # the reading clipped to [0, max range] [m]
+    world_x: list[float] | None = None  # world x of every ray, by ray (valid where it hit) [m]
+    world_y: list[float] | None = None  # ... and its y [m]
+    clipped: bool = False  # some reading was outside [0, max range] (or not finite) and was clipped
+
+    @property
+    def hits_xy(self) -> np.ndarray:
+        """(n, 2) world positions of the hits."""
+        return np.array([self.hits_x, self.hits_y], dtype=float).reshape(2, -1).T
+
+
+class RayGroups:
+    """The groups of one ray layout, worked out once per episode, and :meth:`scan` once per step.
+
+    A step's reading is a few dozen rays, so a numpy call costs more than its arithmetic: the
+    groups' members are kept as index lists and their minima taken in plain Python, and the rays
+    that hit are placed in the world frame with ``math.cos`` and ``math.sin`` (the values numpy
+    gives, element by element), once for the tracker and the predictor too.
+    """
+
+    def __init__(self, ray_angles_rad: Sequence[float], masks: np.ndarray, robot_radius_m: float,
+                 max_range_m: float) -> None:
+        self.angles = np.array(ray_angles_rad, dtype=float)
+        self.n = self.angles.size
+        if masks.shape != (N_GROUPS, self.n):
+            raise ControllerError(f"got {self.n} ray angles for {masks.shape[1]} rays in the group masks")
+        self._angles = self.angles.tolist()
+        self.robot_radius_m = float(robot_radius_m)
+        self.max_range_m = float(max_range_m)
+        self._groups = tuple(_min_getter(np.flatnonzero(m).tolist(), self.max_range_m) for m in masks)
+        wrapped = wrap_angles(self.angles)
+        left, right = np.flatnonzero(masks[FRONT] & (wrapped > 0.0)), np.flatnonzero(masks[FRONT] & (wrapped < 0.0))
+        self._balance = None
+        if left.size and right.size:
+            self._balance = (_min_getter(left.tolist(), self.max_range_m), _min_getter(right.tolist(), self.max_range_m))
+
+    def scan(self, ranges_m: Sequence[float], pose: tuple[float, float, float]) -> GroupScan:
+        """Group the rays of one reading; ``pose`` = (x, y, theta) of the robot (odometry)."""
+        r = ranges_m if type(ranges_m) is tuple else np.asarray(ranges_m, dtype=float).tolist()
+        max_range = self.max_range_m
+        if len(r) != self.n:
+            raise ControllerError(
+                f"got {len(r)} ranges and {self.n} ray angles for {self.n} rays: "
+                "the observation does not match the task's ray layout"
+            )
+        total = sum(r)  # NaN when a reading is NaN
+        clipped = not (min(r) >= 0.0 and max(r) <= max_range and total == total) if r else False
+        if clipped:
+            a = np.asarray(r, dtype=float)
+            r = np.where(np.isfinite(a), np.minimum(np.maximum(a, 0.0), max_range), max_range).tolist()
+        # each group's nearest range (max_range_m for a group without rays)
+        radius = self.robot_radius_m
+        clearance = tuple([nearest(r) - radius for nearest in self._groups])
+        x, y, theta = pose
+        cos, sin = math.cos, math.sin
+        world_x, world_y = [0.0] * self.n, [0.0] * self.n
+        hits_x, hits_y = [], []
+        for i, (ray_m, angle) in enumerate(zip(r, self._angles)):
+            if ray_m < max_range:
+                heading = theta + angle
+                hx, hy = x + ray_m * cos(heading), y + ray_m * sin(heading)
+                world_x[i], world_y[i] = hx, hy
+                hits_x.append(hx)
+                hits_y.append(hy)
+        balance = 0.0
+        if self._balance is not None:
+            balance = float(self._balance[1](r) - self._balance[0](r))
+        return GroupScan(clearance, hits_x, hits_y, balance, r, world_x, world_y, clipped)
+
+
+def _min_getter(indices: list[int], empty: float):
+    """A function of a list of ranges: their minimum at ``indices`` (``empty`` when there are none)."""
+    if not indices:
+        return lambda ranges: empty
+    pick = itemgetter(*indices, *indices[:1])  # always a tuple, even for one index
+    return lambda ranges: min(pick(ranges))
 
 
 def scan_groups(
@@ -152,27 +234,15 @@ def scan_groups(
     max_range_m: float,
     pose: tuple[float, float, float],
 ) -> GroupScan:
-    """Group the rays of one reading; ``pose`` = (x, y, theta) of the robot (odometry)."""
-    r = np.asarray(ranges_m, dtype=float)
-    a = np.asarray(ray_angles_rad, dtype=float)
-    if r.shape != masks.shape[1:] or a.shape != r.shape:
+    """Group the rays of one reading; ``pose`` = (x, y, theta) of the robot (odometry). (One call of
+    :class:`RayGroups`; a controller keeps one of those per episode.)"""
+    n = np.size(ranges_m)
+    if masks.shape[1:] != (n,) or np.size(ray_angles_rad) != n:
         raise ControllerError(
-            f"got {r.size} ranges and {a.size} ray angles for {masks.shape[1]} rays: "
+            f"got {n} ranges and {np.size(ray_angles_rad)} ray angles for {masks.shape[1]} rays: "
             "the observation does not match the task's ray layout"
         )
-    r = np.where(np.isfinite(r), np.minimum(np.maximum(r, 0.0), max_range_m), max_range_m)  # np.clip, faster
-    # each group's nearest range (max_range_m for a group without rays): one masked min for all four
-    clearance = np.where(masks, r[None, :], float(max_range_m)).min(axis=1, initial=float(max_range_m))
-    x, y, theta = pose
-    hit = r < max_range_m
-    hits = np.empty((int(hit.sum()), 2))
-    hits[:, 0], hits[:, 1] = x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])
-    wrapped = wrap_angles(a)
-    front_left, front_right = masks[FRONT] & (wrapped > 0.0), masks[FRONT] & (wrapped < 0.0)
-    balance = 0.0
-    if front_left.any() and front_right.any():
-        balance = float(r[front_right].min() - r[front_left].min())
-    return GroupScan(clearance - robot_radius_m, hits, balance)
+    return RayGroups(ray_angles_rad, masks, robot_radius_m, max_range_m).scan(ranges_m, pose)
 
 
 class RangePredictor:
@@ -206,60 +276,92 @@ class RangePredictor:
             self.margin_rad = float(np.median(gaps))
         else:
             self.margin_rad = 0.0
-        self._history: deque[np.ndarray] = deque(maxlen=self.lag_steps)
-        self._set_rate(np.zeros(N_GROUPS))
+        self._history: deque[tuple[list[float], list[float]]] = deque(maxlen=self.lag_steps)  # hits x, y
+        # group_masks(angles, config, margin_rad) of one bearing, as four comparisons of floats
+        fh, sm, m = config.front_half_angle_rad, config.side_max_angle_rad, self.margin_rad
+        self._bounds = (fh + m, fh - m, sm + m, -fh + m, -sm - m, sm - m)
+        tau = config.rate_time_constant_s
+        self._smooth = math.exp(-dt_s / tau) if tau > 0.0 else 0.0
+        self._set_rate((0.0,) * N_GROUPS)
 
-    def _set_rate(self, rate: np.ndarray) -> None:
+    def _set_rate(self, rate: tuple[float, ...]) -> None:
         self._rate = rate
-        self._closing = np.minimum(np.maximum(rate, 0.0), self.max_obstacle_mps)  # clipped once per update
+        top = self.max_obstacle_mps
+        self.closing = tuple(min(max(r, 0.0), top) for r in rate)  # clipped once per update
 
     def reset(self) -> None:
         self._history.clear()
-        self._set_rate(np.zeros(N_GROUPS))
+        self._set_rate((0.0,) * N_GROUPS)
 
     @property
     def closing_mps(self) -> np.ndarray:
-        """Current estimate of each group's obstacle closing speed (>= 0)."""
-        return self._closing
+        """Current estimate of each group's obstacle closing speed (>= 0); :attr:`closing` as floats."""
+        return np.array(self.closing)
 
-    def update(self, scan: GroupScan, pose: tuple[float, float, float], max_range_m: float) -> np.ndarray:
+    def _nearest_before(self, earlier: np.ndarray, pose: tuple[float, float, float]) -> list[float]:
+        """Each group's nearest earlier hit (x, y rows of ``earlier``) seen from ``pose``, minus the
+        robot radius (NaN for a group without one)."""
+        x, y, theta = pose
+        dx, dy = earlier[0] - x, earlier[1] - y
+        dist = (np.hypot(dx, dy) - self.robot_radius_m).tolist()
+        bearing = (np.arctan2(dy, dx) - theta).tolist()
+        front_in, left_lo, left_hi, right_hi, right_lo, rear_lo = self._bounds
+        inf = math.inf
+        left = front = right = rear = inf
+        seen = [False] * N_GROUPS
+        for d, a in zip(dist, bearing, strict=True):
+            a = wrap_angle(a)
+            if abs(a) <= front_in:
+                seen[FRONT] = True
+                front = min(front, d)
+            if left_lo < a <= left_hi:
+                seen[LEFT] = True
+                left = min(left, d)
+            if right_lo <= a < right_hi:
+                seen[RIGHT] = True
+                right = min(right, d)
+            if abs(a) > rear_lo:
+                seen[REAR] = True
+                rear = min(rear, d)
+        return [v if s else math.nan for v, s in zip((left, front, right, rear), seen, strict=True)]
+
+    def update(self, scan: GroupScan, pose: tuple[float, float, float], max_range_m: float) -> tuple[float, ...]:
         """Take this step's scan at ``pose``; return the predicted clearances (never above the current)."""
         c = scan.clearance_m
-        x, y, theta = pose
         if self._history:
             earlier = self._history[0]
             age_s = len(self._history) * self.dt_s
-            before = np.full(N_GROUPS, np.nan)
-            if len(earlier):
-                dx, dy = earlier[:, 0] - x, earlier[:, 1] - y
-                dist = np.hypot(dx, dy) - self.robot_radius_m
-                masks = group_masks(np.arctan2(dy, dx) - theta, self.config, self.margin_rad)
-                nearest = np.where(masks, dist[None, :], np.inf).min(axis=1)
-                before = np.where(masks.any(axis=1), nearest, np.nan)
-            change = before - c  # > 0: the obstacle came nearer
-            valid = np.isfinite(before) & (c < max_range_m - self.robot_radius_m)
-            jump = ~valid | (np.abs(change) > 2.0 * self.max_obstacle_mps * age_s + 0.05)
-            tau = self.config.rate_time_constant_s
-            s = math.exp(-self.dt_s / tau) if tau > 0.0 else 0.0
-            sample = np.where(jump, 0.0, change / age_s)
-            self._set_rate(np.where(jump, 0.0, s * self._rate + (1.0 - s) * sample))
-        self._history.append(scan.hits_xy.copy())
-        return np.maximum(c - self.closing_mps * self.config.horizon_s, 0.0)
+            before = self._nearest_before(np.array(earlier), pose) if earlier[0] else [math.nan] * N_GROUPS
+            free = max_range_m - self.robot_radius_m
+            bound = 2.0 * self.max_obstacle_mps * age_s + 0.05
+            s = self._smooth
+            rate = []
+            for b, now, old in zip(before, c, self._rate, strict=True):
+                change = b - now  # > 0: the obstacle came nearer
+                jump = not (math.isfinite(b) and now < free) or abs(change) > bound
+                rate.append(0.0 if jump else s * old + (1.0 - s) * (change / age_s))
+            self._set_rate(tuple(rate))
+        self._history.append((scan.hits_x, scan.hits_y))
+        horizon = self.config.horizon_s
+        return tuple(max(now - closing * horizon, 0.0) for now, closing in zip(c, self.closing, strict=True))
 
 
 def memberships(clearance_m: float, config: FlcConfig) -> np.ndarray:
     """(NEAR, MEDIUM, FAR) memberships of one clearance; they sum to 1."""
-    near, mid, far = config.near_m, config.medium_m, config.far_m
-    x = float(clearance_m)
+    return np.array(_memberships(float(clearance_m), config.near_m, config.medium_m, config.far_m))
+
+
+def _memberships(x: float, near: float, mid: float, far: float) -> tuple[float, float, float]:
+    """:func:`memberships` as a tuple of floats."""
     if x <= near:
-        return np.array([1.0, 0.0, 0.0])
+        return 1.0, 0.0, 0.0
     if x <= mid:
         up = (x - near) / (mid - near)
-        return np.array([1.0 - up, up, 0.0])
+        return 1.0 - up, up, 0.0
     if x <= far:
         up = (x - mid) / (far - mid)
-        return np.array([0.0, 1.0 - up, up])
-    return np.array([0.0, 0.0, 1.0])
+        return 0.0, 1.0 - up, up
+    return 0.0, 0.0, 1.0
 
 
 def choose_turn(
@@ -300,17 +402,46 @@ def infer(clearance_m: Sequence[float] | np.ndarray, turn: int, config: FlcConfi
     """
     if turn not in (TURN_LEFT, TURN_RIGHT):
         raise ControllerError(f"latched turn must be +1 or -1, got {turn!r}")
-    mu = [memberships(c, config) for c in clearance_m]
+    near, mid, far = config.near_m, config.medium_m, config.far_m
+    mu = [_memberships(float(c), near, mid, far) for c in clearance_m]
+    # Only the rules whose three sets all hold (at most two sets of each input do) add anything:
+    # walk those, in the order of RULES (front, then left, then right), so the sums are the same.
+    mu_l, mu_f, mu_r = mu[LEFT], mu[FRONT], mu[RIGHT]
+    held_l = [i for i in range(3) if mu_l[i] > 0.0]
+    held_r = [i for i in range(3) if mu_r[i] > 0.0]
     num_w = num_v = den = 0.0
-    for (sl, sf, sr), ((direction, magnitude), v) in RULES.items():
-        alpha = min(mu[LEFT][SETS.index(sl)], mu[FRONT][SETS.index(sf)], mu[RIGHT][SETS.index(sr)])
-        if alpha <= 0.0:
+    for f in range(3):
+        if mu_f[f] <= 0.0:
             continue
-        sign = turn if direction == LATCHED else direction
-        num_w += alpha * float(sign) * magnitude
-        num_v += alpha * v
-        den += alpha
+        for left in held_l:
+            for right in held_r:
+                alpha = min(mu_l[left], mu_f[f], mu_r[right])
+                if alpha <= 0.0:
+                    continue
+                direction, magnitude, v = _RULE_TABLE[f][left][right]
+                sign = turn if direction == LATCHED else direction
+                num_w += alpha * float(sign) * magnitude
+                num_v += alpha * v
+                den += alpha
     w, v = num_w / den, num_v / den
     if len(mu) > REAR:
-        v = max(v, min(mu[REAR][0], 1.0 - mu[FRONT][0]) * REAR_NEAR_V)
+        v = max(v, min(mu[REAR][0], 1.0 - mu_f[0]) * REAR_NEAR_V)
     return w, v
+
+
+def _rule_table() -> list[list[list[tuple[int | str, float, float]]]]:
+    """RULES as [front][left][right] -> (direction, magnitude, v), set indices 0..2 for N, M, F;
+    checks that RULES lists the rules front first, then left, then right (the order :func:`infer`
+    adds them in)."""
+    table = [[[("", 0.0, 0.0)] * 3 for _ in range(3)] for _ in range(3)]
+    order = []
+    for (sl, sf, sr), ((direction, magnitude), v) in RULES.items():
+        li, fi, ri = SETS.index(sl), SETS.index(sf), SETS.index(sr)
+        table[fi][li][ri] = (direction, magnitude, v)
+        order.append((fi, li, ri))
+    if order != sorted(order) or len(order) != 27:
+        raise AssertionError("RULES must list the 27 rules front first, then left, then right")
+    return table
+
+
+_RULE_TABLE = _rule_table()

@@ -278,6 +278,44 @@ def tracking_command(
     return w, v, guarded
 
 
+class SingleSample:
+    """:func:`tracking_command` for one (d, heading error) at a time, the controller's case.
+
+    The batch functions spend most of a single sample's time in numpy's per-call overhead; this
+    keeps the parameters as floats and makes one call per layer, with the same arithmetic (the
+    memberships' arguments element by element, one ``np.exp`` for all ten, the rules as one outer
+    minimum, the sums over the 25 rules as the batch sums them), so the outputs are the same.
+    """
+
+    def __init__(self, params: FnnParams) -> None:
+        self.params = params
+        self._d = tuple(zip(params.c_d.tolist(), np.maximum(params.delta_d, params.delta_floor_d_m).tolist(),
+                            strict=True))
+        self._theta = tuple(zip(params.c_theta.tolist(),
+                                np.maximum(params.delta_theta, params.delta_floor_theta_rad).tolist(), strict=True))
+
+    def forward(self, err_d_m: float, err_theta_rad: float) -> tuple[float, float]:
+        """Normalised outputs (w, v) of one input (D, Theta), as :func:`forward` gives them."""
+        p = self.params
+        x_d = min(max(float(err_d_m), -p.d_max_m), p.d_max_m)
+        x_t = min(max(float(err_theta_rad), -p.theta_max_rad), p.theta_max_rad)
+        args = [-(z * z) for z in [(x_d - c) / delta for c, delta in self._d]]
+        args += [-(z * z) for z in [(x_t - c) / delta for c, delta in self._theta]]
+        mu = np.exp(args)
+        alpha = np.minimum.outer(mu[:N_SETS], mu[N_SETS:])  # alpha[i, j] = min(muD[i], muTheta[j])
+        alphabar = alpha / max(float(alpha.sum()), 1e-300)
+        return float((alphabar * p.w_w).sum()), float((alphabar * p.w_v).sum())
+
+    def tracking_command(self, d_m: float, heading_err_rad: float,
+                         guard_rad: float = math.pi / 2.0) -> tuple[float, float, bool]:
+        """:func:`tracking_command` of one sample: (w, v, guarded)."""
+        err_theta = -float(heading_err_rad)
+        if abs(err_theta) > guard_rad:
+            return (1.0 if err_theta >= 0.0 else -1.0), 0.0, True
+        w, v = self.forward(d_m, err_theta)
+        return w, v, False
+
+
 # --- parameter files: a small versioned JSON document --------------------------------------------
 
 

@@ -157,6 +157,8 @@ class _Cooperative:
         self._tracker: PathTracker | None = None
         self._predictor: flc_mod.RangePredictor | None = None
         self._masks: np.ndarray | None = None
+        self._groups: flc_mod.RayGroups | None = None
+        self._net = fnn.SingleSample(network)
         self._obstacles: ObstacleTracker | None = None
         self.follow_config = FollowConfig()
         self._follower: BoundaryFollower | None = None
@@ -185,6 +187,7 @@ class _Cooperative:
             task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
         )
         self._masks = flc_mod.group_masks(task.ray_angles_rad, self.flc_config)
+        self._groups = flc_mod.RayGroups(task.ray_angles_rad, self._masks, task.robot_radius_m, task.max_range_m)
         self._angles = np.asarray(task.ray_angles_rad, dtype=float)
         self._follower = self._stall = None
         if self.additions["boundary_follow"]:
@@ -203,35 +206,28 @@ class _Cooperative:
         self._at_goal = False
 
     def act(self, obs: Observation) -> Action:
-        task, tracker, predictor, masks = self._task, self._tracker, self._predictor, self._masks
-        if task is None or tracker is None or predictor is None or masks is None:
+        task, tracker, predictor, groups = self._task, self._tracker, self._predictor, self._groups
+        if task is None or tracker is None or predictor is None or groups is None:
             raise LifecycleError(f"{self.name}: act() called before reset(): reset with a task first")
+        pose = (obs.x_m, obs.y_m, obs.theta_rad)
         state = tracker.update(obs.x_m, obs.y_m, obs.theta_rad)
         self._k += 1
-        pose = (obs.x_m, obs.y_m, obs.theta_rad)
-        points, velocity = self._moving_points(obs, pose)
-        if self._at_goal or state.at_goal:
+        if self._at_goal or state.at_goal:  # stopped for good: nothing else is looked at again
             self._at_goal = True
             return Action(0.0, 0.0, "goal")
-        scan = flc_mod.scan_groups(
-            obs.ranges_m,
-            task.ray_angles_rad,
-            masks,
-            task.robot_radius_m,
-            task.max_range_m,
-            (obs.x_m, obs.y_m, obs.theta_rad),
-        )
-        predicted = predictor.update(scan, (obs.x_m, obs.y_m, obs.theta_rad), task.max_range_m)
+        scan = groups.scan(obs.ranges_m, pose)
+        points, velocity = self._moving_points(obs, pose, scan)
+        predicted = predictor.update(scan, pose, task.max_range_m)
         # The arbiter's front distance also counts the robot's own travel over the horizon; its side
         # distance is the nearer side, or the rear when something closes in from behind.
         own_travel_m = max(obs.v_mps, 0.0) * self.flc_config.horizon_s
         side_m = min(predicted[flc_mod.LEFT], predicted[flc_mod.RIGHT])
-        if predictor.closing_mps[flc_mod.REAR] > REAR_CLOSING_MPS:
+        if predictor.closing[flc_mod.REAR] > REAR_CLOSING_MPS:
             side_m = min(side_m, predicted[flc_mod.REAR])
         decision = self.arbiter.update(float(predicted[flc_mod.FRONT]) - own_travel_m, float(side_m))
         if decision.started:
             self._turn = flc_mod.choose_turn(
-                predicted, predictor.closing_mps, scan.front_balance_m, state.d_m, self.flc_config
+                predicted, predictor.closing, scan.front_balance_m, state.d_m, self.flc_config
             )
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and len(points):
@@ -258,7 +254,7 @@ class _Cooperative:
         return Action(float(v), float(w), behaviour)
 
     def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
-                             predicted: np.ndarray) -> tuple[float, float]:
+                             predicted: tuple[float, ...]) -> tuple[float, float]:
         """The paper's command: the FLC's while avoiding, else the FNN's (with the corner additions)."""
         task, tracker = self._task, self._tracker
         assert task is not None and tracker is not None
@@ -282,9 +278,8 @@ class _Cooperative:
                 gx, gy = task.path[-1]
                 d_m = 0.0
                 err_rad = heading_error(obs.theta_rad, math.atan2(gy - obs.y_m, gx - obs.x_m))
-            w_arr, v_arr, guarded = fnn.tracking_command(self.network, d_m, err_rad, self.guard_angle_rad)
-            w_n, v_n = float(w_arr[0]), float(v_arr[0])
-            if self.network.w_scale_radps is not None and not guarded[0]:
+            w_n, v_n, guarded = self._net.tracking_command(d_m, err_rad, self.guard_angle_rad)
+            if self.network.w_scale_radps is not None and not guarded:
                 w_unit = self.network.w_scale_radps
         v = min(max(v_n, 0.0) * task.max_v_mps, v_cap)
         v = min(v, math.sqrt(2.0 * task.max_acc_v_mps2 * state.goal_dist_m))
@@ -299,9 +294,9 @@ class _Cooperative:
         if follower is None or stall is None or task is None:
             return None
         progress = follower.progress_m(state.segment, state.fraction)
-        ranges = np.asarray(obs.ranges_m, dtype=float)
         angles = self._angles
         if follower.active:
+            ranges = np.asarray(obs.ranges_m, dtype=float)  # the reading as it came (unclipped)
             gave_up = follower.gave_up() or follower.circled(obs.x_m, obs.y_m)
             if gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
                 if gave_up:  # no new following before progress passes the hit point by leave_margin_m
@@ -316,15 +311,20 @@ class _Cooperative:
         if abs(state.d_m) > self.follow_config.hit_offset_m or progress < self._follow_after_m:
             stall.reset(progress)  # stalled far from the path (among movers, say): not a hit on the path
             return None
+        ranges = np.asarray(obs.ranges_m, dtype=float)
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
 
-    def _moving_points(self, obs: Observation, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    def _moving_points(self, obs: Observation, pose: tuple[float, float, float],
+                       scan: flc_mod.GroupScan) -> tuple[np.ndarray, np.ndarray]:
         """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
         task = self._task
         assert task is not None
         if self._obstacles is not None:
-            tracks = self._obstacles.update(obs.ranges_m, pose)
+            if scan.clipped:  # the tracker reads the reading unclipped: let it place the points itself
+                tracks = self._obstacles.update(obs.ranges_m, pose)
+            else:
+                tracks = self._obstacles.update(scan.ranges_m, pose, (scan.world_x, scan.world_y))
             return tracks.points_xy, tracks.point_velocity
         if not (self.additions["vo_filter"] or self.additions["turn_against_all"]):
             return np.zeros((0, 2)), np.zeros((0, 2))

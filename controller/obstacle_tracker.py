@@ -109,7 +109,12 @@ def cluster(points_xy: np.ndarray, ray_index: np.ndarray, ranges_m: np.ndarray, 
 
 
 class ObstacleTracker:
-    """Tracks from scan to scan; :meth:`update` once per control step."""
+    """Tracks from scan to scan; :meth:`update` once per control step.
+
+    A scan has a few dozen rays and a handful of objects, so :meth:`update` works on plain floats
+    (a numpy call costs more than its arithmetic at that size): the same operations, in the same
+    order, as :func:`cluster` and the bincount centroids would do, once per hit.
+    """
 
     def __init__(self, dt_s: float, max_speed_mps: float, ray_angles_rad: Sequence[float], max_range_m: float,
                  config: TrackerConfig | None = None) -> None:
@@ -126,59 +131,142 @@ class ObstacleTracker:
         self.wraps = angles.size > 2 and (2.0 * math.pi - (sorted_mod[-1] - sorted_mod[0])) <= 1.5 * self.spacing_rad
         self.tracks: list[Track] = []
         self._next_id = 0
+        self._raw_angle_list = angles.tolist()
+        self._sorted = self.order.tolist()  # the rays in angle order (indices into the caller's order)
+        self._rank = [0] * len(self._sorted)  # each ray's place in that order
+        for place, ray in enumerate(self._sorted):
+            self._rank[ray] = place
+        self._rays_round = int(round(2.0 * math.pi / self.spacing_rad)) if self.spacing_rad > 0 else 0
 
     def reset(self) -> None:
         self.tracks = []
         self._next_id = 0
 
-    def update(self, ranges_m: Sequence[float], pose: tuple[float, float, float]) -> Tracks:
-        """Take one scan at the odometry ``pose`` (x, y, theta); return its points and tracks."""
-        cfg = self.config
-        r = np.asarray(ranges_m, dtype=float)[self.order]
-        r = np.where(np.isfinite(r), r, self.max_range_m)
-        hit = r < self.max_range_m - 1e-6
-        index = np.flatnonzero(hit)
-        x, y, theta = pose
-        a = theta + self.angles[hit]
-        pts = _pairs(x + r[hit] * np.cos(a), y + r[hit] * np.sin(a))
-        labels = cluster(pts, index, r[hit], self.spacing_rad, cfg, self.wraps)
-        n_clusters = int(labels.max()) + 1 if len(labels) else 0
-        counts = np.bincount(labels, minlength=n_clusters)
-        centroids = _pairs(np.bincount(labels, pts[:, 0], n_clusters),
-                           np.bincount(labels, pts[:, 1], n_clusters)) / np.maximum(counts, 1)[:, None]
-        extents = _extents(pts, labels, n_clusters)
-        gates = np.maximum(cfg.gate_m, cfg.gate_rays * self.spacing_rad * np.hypot(centroids[:, 0] - x,
-                                                                                    centroids[:, 1] - y))
-        owner = self._associate(centroids, extents, gates)
-        per_cluster = np.zeros((n_clusters, 2))  # the velocity each cluster's points get
-        for c, track in enumerate(owner):
-            if track.hits >= cfg.confirm_hits and track.extent_m <= cfg.static_extent_m:
-                per_cluster[c] = (track.vx_mps, track.vy_mps)
-        velocity = per_cluster[labels] if n_clusters else np.zeros((0, 2))
-        seen = list(owner)
-        # the original ray order, as the caller gave the rays
-        back = np.argsort(self.order[hit], kind="stable")
-        return Tracks(pts[back], velocity[back], seen)
+    def update(self, ranges_m: Sequence[float], pose: tuple[float, float, float],
+               world: tuple[list[float], list[float]] | None = None) -> Tracks:
+        """Take one scan at the odometry ``pose`` (x, y, theta); return its points and tracks.
 
-    def _associate(self, centroids: np.ndarray, extents: np.ndarray, gates: np.ndarray) -> list[Track]:
+        ``world`` (optional) is (x, y) of every ray in the caller's order, x + r cos(theta + a) and
+        y + r sin(theta + a), computed from these ranges, which must then be finite and >= 0
+        (:meth:`controller.flc.RayGroups.scan` gives both); without it they are computed here.
+        """
+        cfg = self.config
+        max_range = self.max_range_m
+        x, y, theta = pose
+        if type(ranges_m) is tuple or type(ranges_m) is list:
+            rl = ranges_m
+        else:
+            rl = np.asarray(ranges_m, dtype=float).tolist()
+        limit = max_range - 1e-6
+        if world is None:
+            rl = [v if math.isfinite(v) else max_range for v in rl]
+            cos, sin = math.cos, math.sin  # the values np.cos and np.sin give
+            wx = [x + v * cos(theta + a) if v < limit else 0.0 for v, a in zip(rl, self._raw_angle_list, strict=True)]
+            wy = [y + v * sin(theta + a) if v < limit else 0.0 for v, a in zip(rl, self._raw_angle_list, strict=True)]
+        else:
+            wx, wy = world
+        # Segmentation, in angle order, one hit at a time: the jump-distance rule of cluster(), and each
+        # cluster's sums (in hit order, as np.bincount adds them) and bounding box on the way.
+        join_m, reach_scale = cfg.join_m, cfg.join_rays * self.spacing_rad
+        hypot = math.hypot
+        hits: list[int] = []  # rays that hit, in angle order
+        labels: list[int] = []
+        clusters: list[list] = []  # [sum x, sum y, count, min x, max x, min y, max y, first hit]
+        acc: list = []
+        prev_place = prev_r = prev_x = prev_y = 0.0
+        for place, ray in enumerate(self._sorted):
+            r_m = rl[ray]
+            if not r_m < limit:
+                continue
+            px, py = wx[ray], wy[ray]
+            if hits:
+                reach = reach_scale * (r_m if r_m < prev_r else prev_r)
+                joined = hypot(px - prev_x, py - prev_y) < (reach if reach > join_m else join_m) \
+                    and place - prev_place <= 2
+            else:
+                joined = False
+            if joined:
+                acc[0] += px
+                acc[1] += py
+                acc[2] += 1
+                if px < acc[3]:
+                    acc[3] = px
+                if px > acc[4]:
+                    acc[4] = px
+                if py < acc[5]:
+                    acc[5] = py
+                if py > acc[6]:
+                    acc[6] = py
+            else:
+                acc = [0.0 + px, 0.0 + py, 1, px, px, py, py, len(hits)]
+                clusters.append(acc)
+            labels.append(len(clusters) - 1)
+            hits.append(ray)
+            prev_place, prev_r, prev_x, prev_y = place, r_m, px, py
+        if len(clusters) > 1 and self.wraps:  # the last cluster may continue the first across the wrap
+            first, last = hits[0], hits[-1]
+            near_rays = self._rays_round - (self._rank[last] - self._rank[first]) <= 2
+            near = math.dist((wx[first], wy[first]), (wx[last], wy[last])) < max(
+                join_m, reach_scale * min(rl[first], rl[last]))
+            if near_rays and near:
+                tail, head = clusters.pop(), clusters[0]
+                for j in range(tail[7], len(hits)):  # added after the first cluster's hits, in order
+                    px, py = wx[hits[j]], wy[hits[j]]
+                    head[0] += px
+                    head[1] += py
+                    labels[j] = 0
+                head[2] += tail[2]
+                head[3], head[4] = min(head[3], tail[3]), max(head[4], tail[4])
+                head[5], head[6] = min(head[5], tail[5]), max(head[6], tail[6])
+        centroids = [(c[0] / c[2], c[1] / c[2]) for c in clusters]
+        extents = [hypot(c[4] - c[3], c[6] - c[5]) for c in clusters]
+        gate_m, gate_scale = cfg.gate_m, cfg.gate_rays * self.spacing_rad
+        gates = []
+        for cx, cy in centroids:
+            gate = gate_scale * hypot(cx - x, cy - y)
+            gates.append(gate if gate > gate_m else gate_m)
+        owner = self._associate(centroids, extents, gates)
+        # the velocity each cluster's points get (0 until confirmed, and for static structure)
+        confirm, static = cfg.confirm_hits, cfg.static_extent_m
+        moving = [(t.vx_mps, t.vy_mps) if t.hits >= confirm and t.extent_m <= static else None for t in owner]
+        n = len(hits)
+        in_order = sorted(range(n), key=hits.__getitem__)  # the hits in the caller's ray order
+        points = np.array([v for j in in_order for v in (wx[hits[j]], wy[hits[j]])], dtype=float).reshape(n, 2)
+        if any(moving):
+            zero = (0.0, 0.0)
+            velocity = np.array([v for j in in_order for v in (moving[labels[j]] or zero)],
+                                dtype=float).reshape(n, 2)
+        else:
+            velocity = np.zeros((n, 2))
+        return Tracks(points, velocity, owner)
+
+    def _associate(self, centroids: list[tuple[float, float]], extents: list[float],
+                   gates: list[float]) -> list[Track]:
         """Match clusters to tracks (greedy nearest neighbour), update, create and drop; the track of
         each cluster, in cluster order."""
         cfg, dt = self.config, self.dt_s
-        predicted = np.array([[t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt] for t in self.tracks]).reshape(-1, 2)
+        predicted = [(t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt) for t in self.tracks]
+        n_tracks = len(predicted)
         owner: list[Track | None] = [None] * len(centroids)
         used: set[int] = set()
-        if len(predicted) and len(centroids):
-            diff = centroids[:, None, :] - predicted[None, :, :]
-            dist = np.hypot(diff[..., 0], diff[..., 1])
-            order = np.argsort(dist, axis=None)
-            # the pairs within their cluster's gate, nearest first (the others are never taken)
-            order = order[(dist.ravel()[order] <= np.repeat(gates, len(predicted))[order])]
-            left = min(len(centroids), len(predicted))  # pairs that can still be made
-            for flat in order.tolist():
-                c, t = divmod(flat, len(predicted))
+        if n_tracks and centroids:
+            # the pairs within their cluster's gate, nearest first (the others are never taken); a
+            # pair farther apart than the gate along x or y is outside it
+            pairs = []
+            for c, ((cx, cy), gate) in enumerate(zip(centroids, gates, strict=True)):
+                for t, (tx, ty) in enumerate(predicted):
+                    dx, dy = cx - tx, cy - ty
+                    if abs(dx) <= gate and abs(dy) <= gate:
+                        dist = math.hypot(dx, dy)
+                        if dist <= gate:
+                            pairs.append((dist, c * n_tracks + t))
+            pairs.sort()
+            left = min(len(centroids), n_tracks)  # pairs that can still be made
+            for _dist, flat in pairs:
+                c, t = divmod(flat, n_tracks)
                 if owner[c] is not None or t in used:
                     continue
-                owner[c] = self._correct(self.tracks[t], predicted[t], centroids[c], float(extents[c]))
+                owner[c] = self._correct(self.tracks[t], predicted[t], centroids[c], extents[c])
                 used.add(t)
                 left -= 1
                 if left == 0:
@@ -187,25 +275,25 @@ class ObstacleTracker:
         for t, track in enumerate(self.tracks):
             if t not in used:
                 track.misses += 1
-                track.x_m, track.y_m = float(predicted[t, 0]), float(predicted[t, 1])
+                track.x_m, track.y_m = predicted[t]
             if track.misses <= cfg.max_misses:
                 kept.append(track)
-        for c in range(len(centroids)):
+        for c, (cx, cy) in enumerate(centroids):
             if owner[c] is None:
-                owner[c] = Track(self._next_id, float(centroids[c, 0]), float(centroids[c, 1]),
-                                 extent_m=float(extents[c]))
+                owner[c] = Track(self._next_id, cx, cy, extent_m=extents[c])
                 self._next_id += 1
                 kept.append(owner[c])
         self.tracks = kept
         return [t for t in owner if t is not None]
 
-    def _correct(self, track: Track, predicted: np.ndarray, z: np.ndarray, extent_m: float) -> Track:
+    def _correct(self, track: Track, predicted: tuple[float, float], z: tuple[float, float],
+                 extent_m: float) -> Track:
         cfg, dt = self.config, self.dt_s
-        residual = z - predicted
-        track.x_m = float(predicted[0] + cfg.alpha * residual[0])
-        track.y_m = float(predicted[1] + cfg.alpha * residual[1])
-        vx = track.vx_mps + cfg.beta * residual[0] / dt
-        vy = track.vy_mps + cfg.beta * residual[1] / dt
+        rx, ry = z[0] - predicted[0], z[1] - predicted[1]
+        track.x_m = predicted[0] + cfg.alpha * rx
+        track.y_m = predicted[1] + cfg.alpha * ry
+        vx = track.vx_mps + cfg.beta * rx / dt
+        vy = track.vy_mps + cfg.beta * ry / dt
         speed = math.hypot(vx, vy)
         if speed > self.max_speed_mps:
             vx, vy = vx * self.max_speed_mps / speed, vy * self.max_speed_mps / speed

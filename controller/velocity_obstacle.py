@@ -27,7 +27,9 @@ receding-horizon reading of a dynamic window's arcs). Pure: no I/O, no clock.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -71,6 +73,15 @@ def rollout(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, time
             turn_s: np.ndarray | None = None) -> np.ndarray:
     """(C, T, 2) positions of the unicycle (v[c], w[c]) at ``times_s`` (exact, eq. (1)): on the arc,
     or, with ``turn_s``, on the arc until turn_s[c] and straight on from there."""
+    rx, ry = _arcs_xy(pose, np.asarray(v, dtype=float), np.asarray(w, dtype=float), times_s, turn_s)
+    out = np.empty(rx.shape + (2,))  # np.stack(..., axis=-1) without its checks
+    out[..., 0], out[..., 1] = rx, ry
+    return out
+
+
+def _arcs_xy(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, times_s: np.ndarray,
+             turn_s: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rollout` as (C, T) x and (C, T) y."""
     x, y, theta = pose
     t = times_s[None, :]
     vv, ww = v[:, None], w[:, None]
@@ -78,13 +89,66 @@ def rollout(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, time
     small = np.abs(ww) < 1e-9
     wsafe = np.where(small, 1.0, ww)
     heading = theta + ww * tt
-    dx = np.where(small, vv * tt * np.cos(theta), vv / wsafe * (np.sin(heading) - np.sin(theta)))
-    dy = np.where(small, vv * tt * np.sin(theta), -vv / wsafe * (np.cos(heading) - np.cos(theta)))
+    sin_theta, cos_theta = math.sin(theta), math.cos(theta)  # the values np.sin and np.cos give
+    dx = np.where(small, vv * tt * cos_theta, vv / wsafe * (np.sin(heading) - sin_theta))
+    dy = np.where(small, vv * tt * sin_theta, -vv / wsafe * (np.cos(heading) - cos_theta))
+    if turn_s is None:  # no straight part: the rest of the sum is (plus or minus) zero
+        return x + dx, y + dy
     rest = vv * (t - tt)  # straight on after the turn
-    out = np.empty(heading.shape + (2,))  # np.stack(..., axis=-1) without its checks
-    out[..., 0] = x + dx + rest * np.cos(heading)
-    out[..., 1] = y + dy + rest * np.sin(heading)
-    return out
+    return x + dx + rest * np.cos(heading), y + dy + rest * np.sin(heading)
+
+
+def _arc_xy(pose: tuple[float, float, float], v: float, w: float, times_s: tuple[float, ...]
+            ) -> tuple[list[float], list[float]]:
+    """One arc of :func:`_arcs_xy` (no turn), in plain floats: the same operations, element by element."""
+    x, y, theta = pose
+    sin_theta, cos_theta = math.sin(theta), math.cos(theta)
+    if abs(w) < 1e-9:
+        return [x + v * t * cos_theta for t in times_s], [y + v * t * sin_theta for t in times_s]
+    k, k_neg = v / w, -v / w
+    sin, cos = math.sin, math.cos
+    headings = [theta + w * t for t in times_s]
+    return [x + k * (sin(h) - sin_theta) for h in headings], [y + k_neg * (cos(h) - cos_theta) for h in headings]
+
+
+@lru_cache(maxsize=16)
+def _times(step_s: float, horizon_s: float) -> tuple[np.ndarray, tuple[float, ...]]:
+    """The roll-out's sample times [s], as an array and as floats."""
+    times = np.arange(step_s, horizon_s + 1e-9, step_s)
+    times.setflags(write=False)
+    return times, tuple(times.tolist())
+
+
+@lru_cache(maxsize=16)
+def _grid(config: VoConfig, max_v_mps: float, max_w_radps: float, allow_reverse: bool
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """The candidates (v, w), each array led by a place for the proposal."""
+    vf = np.array([f for f in config.v_fracs if allow_reverse or f >= 0.0]) * max_v_mps
+    wf = np.array(config.w_fracs) * max_w_radps
+    v = np.concatenate([[0.0], np.repeat(vf, len(wf))])
+    w = np.concatenate([[0.0], np.tile(wf, len(vf))])
+    v.setflags(write=False)
+    w.setflags(write=False)
+    return v, w
+
+
+def _moved(points_xy: np.ndarray, point_velocity: np.ndarray, times_s: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Where the points are at ``times_s``: (T, P) x and y, or (1, P) when none moves (p + 0 t = p)."""
+    if not point_velocity.any():
+        return points_xy[:, 0][None, :], points_xy[:, 1][None, :]
+    t = times_s[:, None]
+    return points_xy[:, 0] + point_velocity[:, 0] * t, points_xy[:, 1] + point_velocity[:, 1] * t
+
+
+def _safety(rx: np.ndarray, ry: np.ndarray, mx: np.ndarray, my: np.ndarray, radius_m: float, margin_m: float,
+            times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(time to collision, smallest clearance) of (C, T) robot positions against (T, P) points."""
+    gap = np.hypot(rx[:, :, None] - mx[None], ry[:, :, None] - my[None])
+    clearance = gap.min(axis=2) - radius_m  # (C, T)
+    hit = clearance < margin_m
+    ttc = np.where(hit.any(axis=1), times_s[np.argmax(hit, axis=1)], np.inf)
+    return ttc, clearance.min(axis=1)
 
 
 def arc_safety(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, points_xy: np.ndarray,
@@ -92,40 +156,50 @@ def arc_safety(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, p
                turn_s: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(time to collision [s], smallest clearance [m]) of each arc (turning until ``turn_s``, if
     given, then straight) over the horizon."""
-    times = np.arange(config.step_s, config.horizon_s + 1e-9, config.step_s)
+    times, _ = _times(config.step_s, config.horizon_s)
     n = len(v)
     if len(points_xy) == 0:
         return np.full(n, np.inf), np.full(n, np.inf)
-    robot = rollout(pose, v, w, times, turn_s)  # (C, T, 2)
-    moved = points_xy[None, :, :] + point_velocity[None, :, :] * times[:, None, None]  # (T, P, 2)
-    gap = np.hypot(robot[:, :, None, 0] - moved[None, :, :, 0], robot[:, :, None, 1] - moved[None, :, :, 1])
-    clearance = gap.min(axis=2) - radius_m  # (C, T)
-    hit = clearance < config.margin_m
-    ttc = np.where(hit.any(axis=1), times[np.argmax(hit, axis=1)], np.inf)
-    return ttc, clearance.min(axis=1)
+    rx, ry = _arcs_xy(pose, np.asarray(v, dtype=float), np.asarray(w, dtype=float), times, turn_s)
+    mx, my = _moved(points_xy, point_velocity, times)
+    return _safety(rx, ry, mx, my, radius_m, config.margin_m, times)
 
 
 def choose(pose: tuple[float, float, float], proposal: tuple[float, float], points_xy: np.ndarray,
            point_velocity: np.ndarray, radius_m: float, max_v_mps: float, max_w_radps: float, allow_reverse: bool,
            config: VoConfig) -> Choice:
-    """The proposal if its arc is comfortably clear, else the candidate of least cost (module docstring)."""
+    """The proposal if its arc is comfortably clear, else the candidate of least cost (module docstring).
+
+    The proposal alone is judged on plain floats and one (T, P) pass; the candidates, when needed,
+    in one (C, T, P) pass against the same moved points.
+    """
     v0, w0 = proposal
+    if len(points_xy) == 0:
+        return Choice(float(v0), float(w0), False, math.inf)
     # only points the robot (at most max_v) and they (at most max_v, the paper's bound) can bring
     # within comfort_m of each other over the horizon matter
     reach = 2.0 * max_v_mps * config.horizon_s + config.comfort_m + radius_m
     near = np.hypot(points_xy[:, 0] - pose[0], points_xy[:, 1] - pose[1]) < reach
-    points_xy, point_velocity = points_xy[near], point_velocity[near]
-    ttc0, clear0 = arc_safety(pose, np.array([v0]), np.array([w0]), points_xy, point_velocity, radius_m, config)
-    if not np.isfinite(ttc0[0]) and clear0[0] >= config.comfort_m:
-        return Choice(float(v0), float(w0), False, float(ttc0[0]))
-    vf = np.array([f for f in config.v_fracs if allow_reverse or f >= 0.0]) * max_v_mps
-    wf = np.array(config.w_fracs) * max_w_radps
-    v = np.concatenate([[v0], np.repeat(vf, len(wf))])
-    w = np.concatenate([[w0], np.tile(wf, len(vf))])
-    ttc, clear = arc_safety(pose, v, w, points_xy, point_velocity, radius_m, config)
+    if not near.all():
+        points_xy, point_velocity = points_xy[near], point_velocity[near]
+        if len(points_xy) == 0:
+            return Choice(float(v0), float(w0), False, math.inf)
+    times, times_list = _times(config.step_s, config.horizon_s)
+    mx, my = _moved(points_xy, point_velocity, times)
+    rx, ry = _arc_xy(pose, v0, w0, times_list)
+    nearest = np.hypot(np.array(rx)[:, None] - mx, np.array(ry)[:, None] - my).min(axis=1).tolist()
+    clearance = [g - radius_m for g in nearest]
+    if min(clearance) >= config.comfort_m:  # then nothing comes within margin_m either: no collision
+        return Choice(float(v0), float(w0), False, math.inf)
+    grid_v, grid_w = _grid(config, max_v_mps, max_w_radps, allow_reverse)
+    v, w = grid_v.copy(), grid_w.copy()
+    v[0], w[0] = v0, w0
+    rx, ry = _arcs_xy(pose, v, w, times)
+    ttc, clear = _safety(rx, ry, mx, my, radius_m, config.margin_m, times)
     if config.turn_then_go_rad > 0.0:  # judge each turning candidate also as "turn, then straight on"
         turn = np.where(np.abs(w) > 1e-9, config.turn_then_go_rad / np.maximum(np.abs(w), 1e-9), np.inf)
-        ttc2, clear2 = arc_safety(pose, v, w, points_xy, point_velocity, radius_m, config, turn)
+        rx2, ry2 = _arcs_xy(pose, v, w, times, turn)
+        ttc2, clear2 = _safety(rx2, ry2, mx, my, radius_m, config.margin_m, times)
         better = (ttc2 > ttc) | ((ttc2 == ttc) & (clear2 > clear))
         ttc, clear = np.where(better, ttc2, ttc), np.where(better, clear2, clear)
     cost = (np.abs(v - v0) / max_v_mps + config.w_weight * np.abs(w - w0) / max_w_radps
