@@ -130,6 +130,7 @@ class BoundaryFollower:
         self._len2 = np.einsum("ij,ij->i", self._ab, self._ab)
         self._len = np.sqrt(self._len2)
         self._cum = np.concatenate([[0.0], np.cumsum(self._len)])
+        self._cum_list, self._len_list = self._cum.tolist(), self._len.tolist()  # floats: read once per step
         self.robot_radius_m = float(robot_radius_m)
         self.dt_s = float(dt_s)
         self.arena = tuple(float(a) for a in arena) if len(arena) == 4 else None
@@ -146,7 +147,7 @@ class BoundaryFollower:
 
     def progress_m(self, segment: int, fraction: float) -> float:
         """Distance along the path of a projection (segment, fraction) [m]."""
-        return float(self._cum[segment] + min(max(fraction, 0.0), 1.0) * self._len[segment])
+        return self._cum_list[segment] + min(max(fraction, 0.0), 1.0) * self._len_list[segment]
 
     def start(self, side: int, hit_m: float, x_m: float = math.nan, y_m: float = math.nan) -> None:
         """Start following on ``side``; ``hit_m`` is the progress of the hit point, (x, y) where the

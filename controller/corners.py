@@ -26,6 +26,7 @@ between consecutive segments, or by that much summed over consecutive bends clos
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -79,11 +80,12 @@ class CornerPlanner:
         self.seg_len = np.hypot(seg[:, 0], seg[:, 1])
         self.cum = np.concatenate([[0.0], np.cumsum(self.seg_len)])
         self.corners: tuple[Corner, ...] = tuple(find_corners(pts, self.config))
-        self._s = np.array([c.s_m for c in self.corners])
+        self._s = [c.s_m for c in self.corners]
+        self._cum, self._seg_len = self.cum.tolist(), self.seg_len.tolist()  # floats: read once per step
 
     def progress_m(self, segment: int, fraction: float) -> float:
         """Distance along the path of the robot's projection on its current segment [m]."""
-        return float(self.cum[segment] + min(max(fraction, 0.0), 1.0) * self.seg_len[segment])
+        return self._cum[segment] + min(max(fraction, 0.0), 1.0) * self._seg_len[segment]
 
     def advise(self, segment: int, fraction: float, pose: tuple[float, float, float], heading_err_rad: float,
                v_mps: float, max_v_mps: float, max_acc_v_mps2: float, dt_s: float) -> CornerAdvice:
@@ -91,7 +93,7 @@ class CornerPlanner:
         the heading error against the current segment."""
         cfg = self.config
         s = self.progress_m(segment, fraction)
-        i = int(np.searchsorted(self._s, s - 1e-9))
+        i = bisect_left(self._s, s - 1e-9)  # np.searchsorted
         if i > 0 and s - self.corners[i - 1].s_m <= cfg.settle_m:  # just past a corner: turn before speeding up
             frac = 1.0 - abs(heading_err_rad) / cfg.heading_stop_rad
             max_v_mps = max_v_mps * min(max(frac, cfg.min_frac), 1.0)

@@ -40,13 +40,13 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from operator import itemgetter
 from types import MappingProxyType
 
 import numpy as np
 
-from bus_schemas.geometry import wrap_angle, wrap_angles
+from bus_schemas.geometry import wrap_angles
 from controller.base import ControllerError
 
 LEFT, FRONT, RIGHT, REAR = 0, 1, 2, 3
@@ -141,22 +141,22 @@ class GroupScan:
     """One step's reading of the groups.
 
     Besides the groups, it keeps what the other parts of a step read from the same rays, in plain
-    floats: the reading (clipped to [0, max range]), and the world position of every ray that hit.
+    Python numbers: the reading (clipped to [0, max range]) and the world position of every ray that
+    hit, as a complex number x + iy (complex subtraction and ``abs`` are exactly numpy's ``x - x0``,
+    ``y - y0`` and ``np.hypot``).
     """
 
     clearance_m: tuple[float, ...]  # (4,) left, front, right, rear: minimum range minus the robot radius [m]
-    hits_x: list[float]  # world x of every ray's hit this step (range below max range), in ray order [m]
-    hits_y: list[float]  # ... and its y [m]
+    hits: list[complex]  # world x + iy of every ray's hit this step (range below max range), in ray order [m]
     front_balance_m: float = 0.0  # front rays: nearest on the right minus nearest on the left [m]
     ranges_m: Sequence[float] = ()  # the reading clipped to [0, max range] [m]
-    world_x: list[float] | None = None  # world x of every ray, by ray (valid where it hit) [m]
-    world_y: list[float] | None = None  # ... and its y [m]
+    hit_rays: list[int] = field(default_factory=list)  # the ray of each hit
     clipped: bool = False  # some reading was outside [0, max range] (or not finite) and was clipped
 
     @property
     def hits_xy(self) -> np.ndarray:
         """(n, 2) world positions of the hits."""
-        return np.array([self.hits_x, self.hits_y], dtype=float).reshape(2, -1).T
+        return np.array(self.hits, dtype=complex).view(float).reshape(-1, 2)
 
 
 class RayGroups:
@@ -174,7 +174,7 @@ class RayGroups:
         self.n = self.angles.size
         if masks.shape != (N_GROUPS, self.n):
             raise ControllerError(f"got {self.n} ray angles for {masks.shape[1]} rays in the group masks")
-        self._angles = self.angles.tolist()
+        self._rays = tuple(enumerate(self.angles.tolist()))
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
         self._groups = tuple(_min_getter(np.flatnonzero(m).tolist(), self.max_range_m) for m in masks)
@@ -203,19 +203,17 @@ class RayGroups:
         clearance = tuple([nearest(r) - radius for nearest in self._groups])
         x, y, theta = pose
         cos, sin = math.cos, math.sin
-        world_x, world_y = [0.0] * self.n, [0.0] * self.n
-        hits_x, hits_y = [], []
-        for i, (ray_m, angle) in enumerate(zip(r, self._angles)):
+        hits, hit_rays = [], []
+        for i, angle in self._rays:
+            ray_m = r[i]
             if ray_m < max_range:
                 heading = theta + angle
-                hx, hy = x + ray_m * cos(heading), y + ray_m * sin(heading)
-                world_x[i], world_y[i] = hx, hy
-                hits_x.append(hx)
-                hits_y.append(hy)
+                hits.append(complex(x + ray_m * cos(heading), y + ray_m * sin(heading)))
+                hit_rays.append(i)
         balance = 0.0
         if self._balance is not None:
             balance = float(self._balance[1](r) - self._balance[0](r))
-        return GroupScan(clearance, hits_x, hits_y, balance, r, world_x, world_y, clipped)
+        return GroupScan(clearance, hits, balance, r, hit_rays, clipped)
 
 
 def _min_getter(indices: list[int], empty: float):
@@ -276,7 +274,7 @@ class RangePredictor:
             self.margin_rad = float(np.median(gaps))
         else:
             self.margin_rad = 0.0
-        self._history: deque[tuple[list[float], list[float]]] = deque(maxlen=self.lag_steps)  # hits x, y
+        self._history: deque[list[complex]] = deque(maxlen=self.lag_steps)  # the hits of each step
         # group_masks(angles, config, margin_rad) of one bearing, as four comparisons of floats
         fh, sm, m = config.front_half_angle_rad, config.side_max_angle_rad, self.margin_rad
         self._bounds = (fh + m, fh - m, sm + m, -fh + m, -sm - m, sm - m)
@@ -298,32 +296,43 @@ class RangePredictor:
         """Current estimate of each group's obstacle closing speed (>= 0); :attr:`closing` as floats."""
         return np.array(self.closing)
 
-    def _nearest_before(self, earlier: np.ndarray, pose: tuple[float, float, float]) -> list[float]:
-        """Each group's nearest earlier hit (x, y rows of ``earlier``) seen from ``pose``, minus the
-        robot radius (NaN for a group without one)."""
+    def _nearest_before(self, earlier: list[complex], pose: tuple[float, float, float]) -> list[float]:
+        """Each group's nearest earlier hit seen from ``pose``, minus the robot radius (NaN for a
+        group without one)."""
         x, y, theta = pose
-        dx, dy = earlier[0] - x, earlier[1] - y
-        dist = (np.hypot(dx, dy) - self.robot_radius_m).tolist()
-        bearing = (np.arctan2(dy, dx) - theta).tolist()
+        robot = complex(x, y)
+        radius = self.robot_radius_m
+        offsets = [p - robot for p in earlier]  # (x - x0) + i (y - y0)
+        bearings = (np.arctan2([d.imag for d in offsets], [d.real for d in offsets]) - theta).tolist()
         front_in, left_lo, left_hi, right_hi, right_lo, rear_lo = self._bounds
-        inf = math.inf
+        inf, pi, tau, fmod = math.inf, math.pi, 2.0 * math.pi, math.fmod
         left = front = right = rear = inf
-        seen = [False] * N_GROUPS
-        for d, a in zip(dist, bearing, strict=True):
-            a = wrap_angle(a)
-            if abs(a) <= front_in:
-                seen[FRONT] = True
-                front = min(front, d)
+        seen_l = seen_f = seen_r = seen_b = False
+        for d, a in zip(offsets, bearings, strict=True):
+            dist = abs(d) - radius  # np.hypot(dx, dy) - radius
+            a = fmod(a, tau)  # wrap_angle(a), inline
+            if a >= pi:
+                a -= tau
+            elif a < -pi:
+                a += tau
+            if -front_in <= a <= front_in:
+                seen_f = True
+                if dist < front:
+                    front = dist
             if left_lo < a <= left_hi:
-                seen[LEFT] = True
-                left = min(left, d)
+                seen_l = True
+                if dist < left:
+                    left = dist
             if right_lo <= a < right_hi:
-                seen[RIGHT] = True
-                right = min(right, d)
-            if abs(a) > rear_lo:
-                seen[REAR] = True
-                rear = min(rear, d)
-        return [v if s else math.nan for v, s in zip((left, front, right, rear), seen, strict=True)]
+                seen_r = True
+                if dist < right:
+                    right = dist
+            if a > rear_lo or a < -rear_lo:
+                seen_b = True
+                if dist < rear:
+                    rear = dist
+        nan = math.nan
+        return [left if seen_l else nan, front if seen_f else nan, right if seen_r else nan, rear if seen_b else nan]
 
     def update(self, scan: GroupScan, pose: tuple[float, float, float], max_range_m: float) -> tuple[float, ...]:
         """Take this step's scan at ``pose``; return the predicted clearances (never above the current)."""
@@ -331,7 +340,7 @@ class RangePredictor:
         if self._history:
             earlier = self._history[0]
             age_s = len(self._history) * self.dt_s
-            before = self._nearest_before(np.array(earlier), pose) if earlier[0] else [math.nan] * N_GROUPS
+            before = self._nearest_before(earlier, pose) if earlier else [math.nan] * N_GROUPS
             free = max_range_m - self.robot_radius_m
             bound = 2.0 * self.max_obstacle_mps * age_s + 0.05
             s = self._smooth
@@ -341,7 +350,7 @@ class RangePredictor:
                 jump = not (math.isfinite(b) and now < free) or abs(change) > bound
                 rate.append(0.0 if jump else s * old + (1.0 - s) * (change / age_s))
             self._set_rate(tuple(rate))
-        self._history.append((scan.hits_x, scan.hits_y))
+        self._history.append(scan.hits)
         horizon = self.config.horizon_s
         return tuple(max(now - closing * horizon, 0.0) for now, closing in zip(c, self.closing, strict=True))
 

@@ -71,7 +71,7 @@ from controller.base import Action, ControllerError, LifecycleError
 from controller.boundary import BoundaryFollower, FollowConfig, StallDetector, choose_side
 from controller.corners import CornerPlanner
 from controller.geometry import PathTracker, TrackState, heading_error
-from controller.obstacle_tracker import ObstacleTracker
+from controller.obstacle_tracker import ObstacleTracker, Tracks
 
 DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent / "params" / "fnn_trained.json"
 REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
@@ -216,7 +216,7 @@ class _Cooperative:
             self._at_goal = True
             return Action(0.0, 0.0, "goal")
         scan = groups.scan(obs.ranges_m, pose)
-        points, velocity = self._moving_points(obs, pose, scan)
+        moving = self._moving_points(obs, pose, scan)
         predicted = predictor.update(scan, pose, task.max_range_m)
         # The arbiter's front distance also counts the robot's own travel over the horizon; its side
         # distance is the nearer side, or the rear when something closes in from behind.
@@ -230,8 +230,8 @@ class _Cooperative:
                 predicted, predictor.closing, scan.front_balance_m, state.d_m, self.flc_config
             )
             self._latched_k = self._k
-        if decision.behaviour == "avoid" and self.additions["turn_against_all"] and len(points):
-            self._turn_against_all(pose, points, velocity, decision.started)
+        if decision.behaviour == "avoid" and self.additions["turn_against_all"] and moving.points:
+            self._turn_against_all(pose, moving.points_xy, moving.point_velocity, decision.started)
         follow = self._follow_step(obs, state, decision.behaviour == "avoid")
         if follow is not None:
             v, w = follow
@@ -246,8 +246,8 @@ class _Cooperative:
             # the follower holds its own clearance from the boundary: its commands are checked over a
             # shorter horizon with a smaller comfort margin (still against every point)
             vo_config = self.follow_vo_config if behaviour == "follow" else self.vo_config
-            choice = vo.choose(pose, (v, w), points, velocity, task.robot_radius_m, task.max_v_mps, task.max_w_radps,
-                               self.additions["back_off"], vo_config)
+            choice = vo.choose(pose, (v, w), moving.points, moving.velocities, task.robot_radius_m, task.max_v_mps,
+                               task.max_w_radps, self.additions["back_off"], vo_config)
             if choice.changed:
                 v, w = choice.v_mps, choice.w_radps
                 behaviour = "avoid"
@@ -315,8 +315,7 @@ class _Cooperative:
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
 
-    def _moving_points(self, obs: Observation, pose: tuple[float, float, float],
-                       scan: flc_mod.GroupScan) -> tuple[np.ndarray, np.ndarray]:
+    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: flc_mod.GroupScan) -> Tracks:
         """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
         task = self._task
         assert task is not None
@@ -324,16 +323,17 @@ class _Cooperative:
             if scan.clipped:  # the tracker reads the reading unclipped: let it place the points itself
                 tracks = self._obstacles.update(obs.ranges_m, pose)
             else:
-                tracks = self._obstacles.update(scan.ranges_m, pose, (scan.world_x, scan.world_y))
-            return tracks.points_xy, tracks.point_velocity
+                tracks = self._obstacles.update(scan.ranges_m, pose, (scan.hits, scan.hit_rays))
+            return tracks
         if not (self.additions["vo_filter"] or self.additions["turn_against_all"]):
-            return np.zeros((0, 2)), np.zeros((0, 2))
+            return Tracks([], [])
         r = np.asarray(obs.ranges_m, dtype=float)
         a = np.asarray(task.ray_angles_rad, dtype=float)
         hit = np.isfinite(r) & (r < task.max_range_m - 1e-6)
         x, y, theta = pose
-        pts = np.column_stack([x + r[hit] * np.cos(theta + a[hit]), y + r[hit] * np.sin(theta + a[hit])])
-        return pts, np.zeros_like(pts)
+        points = [complex(px, py) for px, py in zip((x + r[hit] * np.cos(theta + a[hit])).tolist(),
+                                                    (y + r[hit] * np.sin(theta + a[hit])).tolist(), strict=True)]
+        return Tracks(points, [0j] * len(points))
 
     def _turn_against_all(self, pose: tuple[float, float, float], points: np.ndarray, velocity: np.ndarray,
                           started: bool) -> None:

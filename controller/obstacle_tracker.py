@@ -30,8 +30,10 @@ predicts the points ahead sees a mover's whole visible outline move. Pure: no I/
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -77,11 +79,31 @@ class Track:
 
 @dataclass(frozen=True, eq=False)
 class Tracks:
-    """One scan's result: its hit points, the cluster of each, and the tracks."""
+    """One scan's result: its hit points, the velocity of each, and the tracks.
 
-    points_xy: np.ndarray  # (n, 2) world-frame hits of this scan [m]
-    point_velocity: np.ndarray  # (n, 2) the velocity of each point's track (0 until confirmed) [m/s]
+    The points and velocities are complex numbers x + iy (complex subtraction and ``abs`` are
+    exactly numpy's componentwise difference and ``np.hypot``, see :mod:`controller.velocity_obstacle`);
+    :attr:`points_xy` and :attr:`point_velocity` are the same as (n, 2) arrays, made when asked for.
+    """
+
+    points: list[complex]  # world-frame hits of this scan, in the caller's ray order [m]
+    velocities: list[complex]  # the velocity of each point's track (0 until confirmed) [m/s]
     tracks: list[Track] = field(default_factory=list)  # the tracks seen this scan, confirmed or not
+
+    @cached_property
+    def points_xy(self) -> np.ndarray:
+        """(n, 2) world-frame hits of this scan [m]."""
+        return complex_xy(self.points)
+
+    @cached_property
+    def point_velocity(self) -> np.ndarray:
+        """(n, 2) the velocity of each point's track (0 until confirmed) [m/s]."""
+        return complex_xy(self.velocities)
+
+
+def complex_xy(values: list[complex]) -> np.ndarray:
+    """(n, 2) x and y of complex numbers x + iy."""
+    return np.array(values, dtype=complex).view(float).reshape(-1, 2)
 
 
 def cluster(points_xy: np.ndarray, ray_index: np.ndarray, ranges_m: np.ndarray, spacing_rad: float,
@@ -136,6 +158,9 @@ class ObstacleTracker:
         self._rank = [0] * len(self._sorted)  # each ray's place in that order
         for place, ray in enumerate(self._sorted):
             self._rank[ray] = place
+        n = len(self._sorted)
+        start = self._sorted[0] if n else 0  # the angle order is usually the caller's, turned round here
+        self._turn = start if self._sorted == list(range(start, n)) + list(range(start)) else None
         self._rays_round = int(round(2.0 * math.pi / self.spacing_rad)) if self.spacing_rad > 0 else 0
 
     def reset(self) -> None:
@@ -143,12 +168,13 @@ class ObstacleTracker:
         self._next_id = 0
 
     def update(self, ranges_m: Sequence[float], pose: tuple[float, float, float],
-               world: tuple[list[float], list[float]] | None = None) -> Tracks:
+               world: tuple[list[complex], list[int]] | None = None) -> Tracks:
         """Take one scan at the odometry ``pose`` (x, y, theta); return its points and tracks.
 
-        ``world`` (optional) is (x, y) of every ray in the caller's order, x + r cos(theta + a) and
-        y + r sin(theta + a), computed from these ranges, which must then be finite and >= 0
-        (:meth:`controller.flc.RayGroups.scan` gives both); without it they are computed here.
+        ``world`` (optional) is the hits (x + r cos(theta + a)) + i (y + r sin(theta + a)) of every
+        ray whose range is below max range, and those rays, in the caller's order, computed from
+        these ranges, which must then be finite and >= 0 (:meth:`controller.flc.RayGroups.scan`
+        gives both); without it they are computed here.
         """
         cfg = self.config
         max_range = self.max_range_m
@@ -161,105 +187,103 @@ class ObstacleTracker:
         if world is None:
             rl = [v if math.isfinite(v) else max_range for v in rl]
             cos, sin = math.cos, math.sin  # the values np.cos and np.sin give
-            wx = [x + v * cos(theta + a) if v < limit else 0.0 for v, a in zip(rl, self._raw_angle_list, strict=True)]
-            wy = [y + v * sin(theta + a) if v < limit else 0.0 for v, a in zip(rl, self._raw_angle_list, strict=True)]
+            rays = [i for i, v in enumerate(rl) if v < limit]
+            points = [complex(x + rl[i] * cos(theta + self._raw_angle_list[i]),
+                              y + rl[i] * sin(theta + self._raw_angle_list[i])) for i in rays]
         else:
-            wx, wy = world
+            points, rays = world
+            if any(rl[i] >= limit for i in rays):  # within 1e-6 of max range: no hit for the tracker
+                kept = [j for j, i in enumerate(rays) if rl[i] < limit]
+                points, rays = [points[j] for j in kept], [rays[j] for j in kept]
+        n = len(rays)
+        # the hits in angle order: the caller's order turned round at the first ray of the angle order
+        if self._turn is not None:
+            k = bisect_left(rays, self._turn)
+            order = list(range(k, n)) + list(range(k))
+        else:
+            order = sorted(range(n), key=lambda j: self._rank[rays[j]])
         # Segmentation, in angle order, one hit at a time: the jump-distance rule of cluster(), and each
         # cluster's sums (in hit order, as np.bincount adds them) and bounding box on the way.
         join_m, reach_scale = cfg.join_m, cfg.join_rays * self.spacing_rad
-        hypot = math.hypot
-        hits: list[int] = []  # rays that hit, in angle order
-        labels: list[int] = []
-        clusters: list[list] = []  # [sum x, sum y, count, min x, max x, min y, max y, first hit]
+        rank = self._rank
+        label_of = [0] * n  # cluster of each hit (caller's order)
+        clusters: list[list] = []  # [sum, count, min x, max x, min y, max y, first place in order]
         acc: list = []
-        prev_place = prev_r = prev_x = prev_y = 0.0
-        for place, ray in enumerate(self._sorted):
-            r_m = rl[ray]
-            if not r_m < limit:
-                continue
-            px, py = wx[ray], wy[ray]
-            if hits:
-                reach = reach_scale * (r_m if r_m < prev_r else prev_r)
-                joined = hypot(px - prev_x, py - prev_y) < (reach if reach > join_m else join_m) \
-                    and place - prev_place <= 2
-            else:
-                joined = False
-            if joined:
-                acc[0] += px
-                acc[1] += py
-                acc[2] += 1
-                if px < acc[3]:
+        prev_place = -10
+        prev_r = 0.0
+        prev_p = 0j
+        for place_in_order, j in enumerate(order):
+            ray = rays[j]
+            r_m, p = rl[ray], points[j]
+            place = rank[ray]
+            reach = reach_scale * (r_m if r_m < prev_r else prev_r)
+            if acc and abs(p - prev_p) < (reach if reach > join_m else join_m) and place - prev_place <= 2:
+                acc[0] += p
+                acc[1] += 1
+                px, py = p.real, p.imag
+                if px < acc[2]:
+                    acc[2] = px
+                if px > acc[3]:
                     acc[3] = px
-                if px > acc[4]:
-                    acc[4] = px
-                if py < acc[5]:
+                if py < acc[4]:
+                    acc[4] = py
+                if py > acc[5]:
                     acc[5] = py
-                if py > acc[6]:
-                    acc[6] = py
             else:
-                acc = [0.0 + px, 0.0 + py, 1, px, px, py, py, len(hits)]
+                px, py = p.real, p.imag
+                acc = [0.0 + p, 1, px, px, py, py, place_in_order]
                 clusters.append(acc)
-            labels.append(len(clusters) - 1)
-            hits.append(ray)
-            prev_place, prev_r, prev_x, prev_y = place, r_m, px, py
+            label_of[j] = len(clusters) - 1
+            prev_place, prev_r, prev_p = place, r_m, p
         if len(clusters) > 1 and self.wraps:  # the last cluster may continue the first across the wrap
-            first, last = hits[0], hits[-1]
-            near_rays = self._rays_round - (self._rank[last] - self._rank[first]) <= 2
-            near = math.dist((wx[first], wy[first]), (wx[last], wy[last])) < max(
-                join_m, reach_scale * min(rl[first], rl[last]))
+            first, last = order[0], order[-1]
+            near_rays = self._rays_round - (rank[rays[last]] - rank[rays[first]]) <= 2
+            gap = points[first] - points[last]
+            near = math.hypot(gap.real, gap.imag) < max(  # math.dist(first, last)
+                join_m, reach_scale * min(rl[rays[first]], rl[rays[last]]))
             if near_rays and near:
                 tail, head = clusters.pop(), clusters[0]
-                for j in range(tail[7], len(hits)):  # added after the first cluster's hits, in order
-                    px, py = wx[hits[j]], wy[hits[j]]
-                    head[0] += px
-                    head[1] += py
-                    labels[j] = 0
-                head[2] += tail[2]
-                head[3], head[4] = min(head[3], tail[3]), max(head[4], tail[4])
-                head[5], head[6] = min(head[5], tail[5]), max(head[6], tail[6])
-        centroids = [(c[0] / c[2], c[1] / c[2]) for c in clusters]
-        extents = [hypot(c[4] - c[3], c[6] - c[5]) for c in clusters]
+                for j in order[tail[6]:]:  # added after the first cluster's hits, in order
+                    head[0] += points[j]
+                    label_of[j] = 0
+                head[1] += tail[1]
+                head[2], head[3] = min(head[2], tail[2]), max(head[3], tail[3])
+                head[4], head[5] = min(head[4], tail[4]), max(head[5], tail[5])
+        centroids = [complex(c[0].real / c[1], c[0].imag / c[1]) for c in clusters]
+        extents = [abs(complex(c[3] - c[2], c[5] - c[4])) for c in clusters]  # np.hypot of the box
         gate_m, gate_scale = cfg.gate_m, cfg.gate_rays * self.spacing_rad
+        robot = complex(x, y)
         gates = []
-        for cx, cy in centroids:
-            gate = gate_scale * hypot(cx - x, cy - y)
+        for c in centroids:
+            gate = gate_scale * abs(c - robot)
             gates.append(gate if gate > gate_m else gate_m)
         owner = self._associate(centroids, extents, gates)
         # the velocity each cluster's points get (0 until confirmed, and for static structure)
         confirm, static = cfg.confirm_hits, cfg.static_extent_m
-        moving = [(t.vx_mps, t.vy_mps) if t.hits >= confirm and t.extent_m <= static else None for t in owner]
-        n = len(hits)
-        in_order = sorted(range(n), key=hits.__getitem__)  # the hits in the caller's ray order
-        points = np.array([v for j in in_order for v in (wx[hits[j]], wy[hits[j]])], dtype=float).reshape(n, 2)
+        moving = [complex(t.vx_mps, t.vy_mps) if t.hits >= confirm and t.extent_m <= static else 0j for t in owner]
         if any(moving):
-            zero = (0.0, 0.0)
-            velocity = np.array([v for j in in_order for v in (moving[labels[j]] or zero)],
-                                dtype=float).reshape(n, 2)
+            velocities = [moving[c] for c in label_of]
         else:
-            velocity = np.zeros((n, 2))
-        return Tracks(points, velocity, owner)
+            velocities = [0j] * n
+        return Tracks(points, velocities, owner)
 
-    def _associate(self, centroids: list[tuple[float, float]], extents: list[float],
-                   gates: list[float]) -> list[Track]:
+    def _associate(self, centroids: list[complex], extents: list[float], gates: list[float]) -> list[Track]:
         """Match clusters to tracks (greedy nearest neighbour), update, create and drop; the track of
         each cluster, in cluster order."""
         cfg, dt = self.config, self.dt_s
-        predicted = [(t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt) for t in self.tracks]
+        predicted = [complex(t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt) for t in self.tracks]
         n_tracks = len(predicted)
         owner: list[Track | None] = [None] * len(centroids)
         used: set[int] = set()
         if n_tracks and centroids:
-            # the pairs within their cluster's gate, nearest first (the others are never taken); a
-            # pair farther apart than the gate along x or y is outside it
+            # the pairs within their cluster's gate, nearest first (the others are never taken)
             pairs = []
-            for c, ((cx, cy), gate) in enumerate(zip(centroids, gates, strict=True)):
-                for t, (tx, ty) in enumerate(predicted):
-                    dx, dy = cx - tx, cy - ty
-                    if abs(dx) <= gate and abs(dy) <= gate:
-                        dist = math.hypot(dx, dy)
-                        if dist <= gate:
-                            pairs.append((dist, c * n_tracks + t))
+            for c, (z, gate) in enumerate(zip(centroids, gates, strict=True)):
+                base = c * n_tracks
+                for t, q in enumerate(predicted):
+                    dist = abs(z - q)  # np.hypot of the difference
+                    if dist <= gate:
+                        pairs.append((dist, base + t))
             pairs.sort()
             left = min(len(centroids), n_tracks)  # pairs that can still be made
             for _dist, flat in pairs:
@@ -275,23 +299,22 @@ class ObstacleTracker:
         for t, track in enumerate(self.tracks):
             if t not in used:
                 track.misses += 1
-                track.x_m, track.y_m = predicted[t]
+                track.x_m, track.y_m = predicted[t].real, predicted[t].imag
             if track.misses <= cfg.max_misses:
                 kept.append(track)
-        for c, (cx, cy) in enumerate(centroids):
+        for c, z in enumerate(centroids):
             if owner[c] is None:
-                owner[c] = Track(self._next_id, cx, cy, extent_m=extents[c])
+                owner[c] = Track(self._next_id, z.real, z.imag, extent_m=extents[c])
                 self._next_id += 1
                 kept.append(owner[c])
         self.tracks = kept
         return [t for t in owner if t is not None]
 
-    def _correct(self, track: Track, predicted: tuple[float, float], z: tuple[float, float],
-                 extent_m: float) -> Track:
+    def _correct(self, track: Track, predicted: complex, z: complex, extent_m: float) -> Track:
         cfg, dt = self.config, self.dt_s
-        rx, ry = z[0] - predicted[0], z[1] - predicted[1]
-        track.x_m = predicted[0] + cfg.alpha * rx
-        track.y_m = predicted[1] + cfg.alpha * ry
+        rx, ry = z.real - predicted.real, z.imag - predicted.imag
+        track.x_m = predicted.real + cfg.alpha * rx
+        track.y_m = predicted.imag + cfg.alpha * ry
         vx = track.vx_mps + cfg.beta * rx / dt
         vy = track.vy_mps + cfg.beta * ry / dt
         speed = math.hypot(vx, vy)

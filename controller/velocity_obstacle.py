@@ -165,32 +165,61 @@ def arc_safety(pose: tuple[float, float, float], v: np.ndarray, w: np.ndarray, p
     return _safety(rx, ry, mx, my, radius_m, config.margin_m, times)
 
 
-def choose(pose: tuple[float, float, float], proposal: tuple[float, float], points_xy: np.ndarray,
-           point_velocity: np.ndarray, radius_m: float, max_v_mps: float, max_w_radps: float, allow_reverse: bool,
-           config: VoConfig) -> Choice:
+def choose(pose: tuple[float, float, float], proposal: tuple[float, float], points_xy: np.ndarray | list[complex],
+           point_velocity: np.ndarray | list[complex], radius_m: float, max_v_mps: float, max_w_radps: float,
+           allow_reverse: bool, config: VoConfig) -> Choice:
     """The proposal if its arc is comfortably clear, else the candidate of least cost (module docstring).
 
-    The proposal alone is judged on plain floats and one (T, P) pass; the candidates, when needed,
-    in one (C, T, P) pass against the same moved points.
+    Points and velocities are (n, 2) arrays or lists of complex numbers x + iy. The proposal alone
+    is judged in plain Python on complex numbers (their subtraction and ``abs`` are exactly numpy's
+    componentwise difference and ``np.hypot``, so it sees the clearances the candidates' numpy pass
+    sees), skipping the points that cannot come within ``comfort_m`` of it over the horizon; the
+    candidates, when needed, in one (C, T, P) numpy pass.
     """
     v0, w0 = proposal
-    if len(points_xy) == 0:
-        return Choice(float(v0), float(w0), False, math.inf)
+    if isinstance(points_xy, np.ndarray):
+        points = [complex(px, py) for px, py in points_xy.tolist()]
+        velocities = [complex(vx, vy) for vx, vy in np.asarray(point_velocity, dtype=float).tolist()]
+    else:
+        points, velocities = points_xy, point_velocity
+    x, y, theta = pose
+    robot = complex(x, y)
     # only points the robot (at most max_v) and they (at most max_v, the paper's bound) can bring
     # within comfort_m of each other over the horizon matter
-    reach = 2.0 * max_v_mps * config.horizon_s + config.comfort_m + radius_m
-    near = np.hypot(points_xy[:, 0] - pose[0], points_xy[:, 1] - pose[1]) < reach
-    if not near.all():
-        points_xy, point_velocity = points_xy[near], point_velocity[near]
-        if len(points_xy) == 0:
-            return Choice(float(v0), float(w0), False, math.inf)
-    times, times_list = _times(config.step_s, config.horizon_s)
-    mx, my = _moved(points_xy, point_velocity, times)
-    rx, ry = _arc_xy(pose, v0, w0, times_list)
-    nearest = np.hypot(np.array(rx)[:, None] - mx, np.array(ry)[:, None] - my).min(axis=1).tolist()
-    clearance = [g - radius_m for g in nearest]
-    if min(clearance) >= config.comfort_m:  # then nothing comes within margin_m either: no collision
+    horizon, comfort = config.horizon_s, config.comfort_m
+    reach = 2.0 * max_v_mps * horizon + comfort + radius_m
+    near = []
+    for p, v in zip(points, velocities, strict=True):
+        d = abs(p - robot)  # np.hypot(px - x, py - y)
+        if d < reach:
+            near.append((p, v, d))
+    if not near:
         return Choice(float(v0), float(w0), False, math.inf)
+    times, times_list = _times(config.step_s, horizon)
+    # A point farther than comfort + radius + the two speeds over the horizon cannot make the
+    # proposal's clearance fall below comfort (eps covers the rounding, also of a nearly straight arc).
+    eps = 1e-6 + 1e-14 * (abs(x) + abs(y))
+    speed0 = abs(float(v0))
+    far = comfort + radius_m + eps
+    risky = [(p, v) for p, v, d in near if d - (speed0 + abs(v)) * horizon < far]
+    if risky:
+        rx, ry = _arc_xy(pose, v0, w0, times_list)
+        clear = True
+        for t, px, py in zip(times_list, rx, ry, strict=True):
+            at = complex(px, py)
+            for p, v in risky:
+                if abs(at - (p + v * t if v else p)) - radius_m < comfort:  # np.hypot(...) - radius
+                    clear = False
+                    break
+            if not clear:
+                break
+        if clear:  # then nothing comes within margin_m < comfort_m either: no collision
+            return Choice(float(v0), float(w0), False, math.inf)
+    else:
+        return Choice(float(v0), float(w0), False, math.inf)
+    near_xy = np.array([p for p, _v, _d in near], dtype=complex).view(float).reshape(-1, 2)
+    near_v = np.array([v for _p, v, _d in near], dtype=complex).view(float).reshape(-1, 2)
+    mx, my = _moved(near_xy, near_v, times)
     grid_v, grid_w = _grid(config, max_v_mps, max_w_radps, allow_reverse)
     v, w = grid_v.copy(), grid_w.copy()
     v[0], w[0] = v0, w0
