@@ -3,7 +3,9 @@
 Not a test: prints a table. Each variant drives the same crowd-like closed loop on the kinematic
 model (``controller/kinematic.py``: a straight 12 m path, 32 rays, 10 static and 8 moving circles
 from a fixed seed) several times over; the cost is the wall time of ``act()`` alone, per call
-(median and 95th percentile over all calls). Run with ``PYTHONPATH=. python bench/bench_act.py``.
+(median and 95th percentile over all calls). Run with ``PYTHONPATH=. python bench/bench_act.py``;
+``--against REV`` also times the controller package of git revision REV (see ``bench/check_act.py``)
+on the same loops, interleaved run by run, so the two columns share the machine's load.
 """
 
 from __future__ import annotations
@@ -55,20 +57,36 @@ def world(seed: int) -> tuple[km.Circle, ...]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--against", metavar="REV", help="also time the controller package of this git revision")
     args = parser.parse_args()
+    makers = {"": make}
+    if args.against:
+        import importlib
+        import sys
+        import tempfile
+        from pathlib import Path
+
+        from check_act import reference_package
+
+        tmp = tempfile.TemporaryDirectory()
+        reference_package(args.against, Path(tmp.name))
+        sys.path.insert(0, tmp.name)
+        makers = {"": make, f" ({args.against})": importlib.import_module("controller_ref.base").make}
     task = km.make_task(km.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25), time_limit_s=60.0)
     variants = [("paper", {"preset": "paper"})] + [
         (f"paper + {a}", {"preset": "paper", a: True, **({"vo_filter": True} if a in NEEDS_VO else {})})
         for a in ADDITIONS] + [("crowd", {"preset": "crowd"}), ("traps", {"preset": "traps"})]
     print("| variant | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
     for label, options in variants:
-        times: list[float] = []
+        times: dict[str, list[float]] = {name: [] for name in makers}
         for seed in range(args.runs):
-            c = Timed(make("fnn_flc", options))
-            km.simulate(c, task, (0.0, 0.0, 0.0), world(seed), max_steps=300)
-            times += c.times
-        q = statistics.quantiles(times, n=20)
-        print(f"| {label} | {statistics.median(times) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(times)} |")
+            for name, maker in makers.items():
+                c = Timed(maker("fnn_flc", options))
+                km.simulate(c, task, (0.0, 0.0, 0.0), world(seed), max_steps=300)
+                times[name] += c.times
+        for name, spent in times.items():
+            q = statistics.quantiles(spent, n=20)
+            print(f"| {label}{name} | {statistics.median(spent) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(spent)} |")
 
 
 if __name__ == "__main__":

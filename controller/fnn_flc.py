@@ -231,7 +231,7 @@ class _Cooperative:
             )
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and moving.points:
-            self._turn_against_all(pose, moving.points_xy, moving.point_velocity, decision.started)
+            self._turn_against_all(pose, moving, decision.started)
         follow = self._follow_step(obs, state, decision.behaviour == "avoid")
         if follow is not None:
             v, w = follow
@@ -335,20 +335,17 @@ class _Cooperative:
                                                     (y + r[hit] * np.sin(theta + a[hit])).tolist(), strict=True)]
         return Tracks(points, [0j] * len(points))
 
-    def _turn_against_all(self, pose: tuple[float, float, float], points: np.ndarray, velocity: np.ndarray,
-                          started: bool) -> None:
+    def _turn_against_all(self, pose: tuple[float, float, float], moving: Tracks, started: bool) -> None:
         """Latch (at the start) or re-latch (at most once per RELATCH_S) the turn whose arc is safer
         against every tracked point; keep the FLC's choice when the two are alike."""
         task = self._task
         assert task is not None
         if not started and (self._k - self._latched_k) * task.dt_s < RELATCH_S:
             return
-        v = np.full(2, TURN_ARC_V_FRAC * task.max_v_mps)
-        w = np.array([1.0, -1.0]) * TURN_ARC_W_FRAC * task.max_w_radps  # left, right
-        ttc, clear = vo.arc_safety(pose, v, w, points, velocity, task.robot_radius_m, self.vo_config)
-        cfg = self.vo_config
-        cost = (np.clip((cfg.safe_s - ttc) / cfg.safe_s, 0.0, 1.0) * cfg.ttc_weight
-                + np.clip((cfg.comfort_m - clear) / cfg.comfort_m, 0.0, None) * cfg.clear_weight)
+        v = TURN_ARC_V_FRAC * task.max_v_mps
+        # left, right: [1, -1] * frac * max_w, as the arrays were
+        arcs = ((v, 1.0 * TURN_ARC_W_FRAC * task.max_w_radps), (v, -1.0 * TURN_ARC_W_FRAC * task.max_w_radps))
+        cost = vo.arc_penalties(pose, arcs, moving.points, moving.velocities, task.robot_radius_m, self.vo_config)
         latched = 0 if self._turn == flc_mod.TURN_LEFT else 1
         margin = 0.5 if started else RELATCH_MARGIN
         if cost[latched] > cost[1 - latched] + margin:

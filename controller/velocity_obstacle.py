@@ -201,21 +201,18 @@ def choose(pose: tuple[float, float, float], proposal: tuple[float, float], poin
     eps = 1e-6 + 1e-14 * (abs(x) + abs(y))
     speed0 = abs(float(v0))
     far = comfort + radius_m + eps
-    risky = [(p, v) for p, v, d in near if d - (speed0 + abs(v)) * horizon < far]
-    if risky:
-        rx, ry = _arc_xy(pose, v0, w0, times_list)
-        clear = True
-        for t, px, py in zip(times_list, rx, ry, strict=True):
-            at = complex(px, py)
-            for p, v in risky:
-                if abs(at - (p + v * t if v else p)) - radius_m < comfort:  # np.hypot(...) - radius
-                    clear = False
-                    break
-            if not clear:
-                break
-        if clear:  # then nothing comes within margin_m < comfort_m either: no collision
-            return Choice(float(v0), float(w0), False, math.inf)
-    else:
+    still = [p for p, v, d in near if not v and d - speed0 * horizon < far]
+    moving = [(p, v) for p, v, d in near if v and d - (speed0 + abs(v)) * horizon < far]
+    if not (still or moving):
+        return Choice(float(v0), float(w0), False, math.inf)
+    rx, ry = _arc_xy(pose, v0, w0, times_list)
+    for t, px, py in zip(times_list, rx, ry, strict=True):
+        at = complex(px, py)
+        # the nearest point at t (np.hypot(...).min()), minus the radius, against comfort
+        nearest = min([abs(at - p) for p in still] + [abs(at - (p + v * t)) for p, v in moving])
+        if nearest - radius_m < comfort:
+            break
+    else:  # comfortably clear throughout, so never within margin_m < comfort_m either: no collision
         return Choice(float(v0), float(w0), False, math.inf)
     near_xy = np.array([p for p, _v, _d in near], dtype=complex).view(float).reshape(-1, 2)
     near_v = np.array([v for _p, v, _d in near], dtype=complex).view(float).reshape(-1, 2)
@@ -236,3 +233,37 @@ def choose(pose: tuple[float, float, float], proposal: tuple[float, float], poin
             + config.clear_weight * np.clip((config.comfort_m - clear) / config.comfort_m, 0.0, None))
     best = int(np.argmin(cost))
     return Choice(float(v[best]), float(w[best]), best != 0, float(ttc[0]))
+
+
+def arc_penalties(pose: tuple[float, float, float], arcs: tuple[tuple[float, float], ...], points: list[complex],
+                  velocities: list[complex], radius_m: float, config: VoConfig) -> list[float]:
+    """The safety part of each arc's cost: ``ttc_weight`` times the shortfall of its time to
+    collision below ``safe_s`` plus ``clear_weight`` times that of its smallest clearance below
+    ``comfort_m``, as :func:`arc_safety` would give them (points and velocities as complex numbers
+    x + iy). A point that cannot come within ``comfort_m`` of an arc over the horizon adds nothing
+    to either, so it is skipped.
+    """
+    _, times = _times(config.step_s, config.horizon_s)
+    horizon, comfort, margin, safe = config.horizon_s, config.comfort_m, config.margin_m, config.safe_s
+    x, y, _theta = pose
+    robot = complex(x, y)
+    far = comfort + radius_m + 1e-6 + 1e-14 * (abs(x) + abs(y))  # the rounding, as in choose()
+    distances = [abs(p - robot) for p in points]
+    out = []
+    for v, w in arcs:
+        speed = abs(v)
+        risky = [(p, u) for p, u, d in zip(points, velocities, distances, strict=True)
+                 if d - (speed + abs(u)) * horizon < far]
+        ttc = clear = math.inf
+        if risky:
+            rx, ry = _arc_xy(pose, v, w, times)
+            for t, px, py in zip(times, rx, ry, strict=True):
+                at = complex(px, py)
+                c = min([abs(at - (p + u * t if u else p)) for p, u in risky]) - radius_m
+                if c < clear:
+                    clear = c
+                if c < margin and ttc == math.inf:
+                    ttc = t
+        out.append(min(max((safe - ttc) / safe, 0.0), 1.0) * config.ttc_weight
+                   + max((comfort - clear) / comfort, 0.0) * config.clear_weight)
+    return out
