@@ -94,6 +94,12 @@ class PathTracker:
         self.reach_radius_m = float(reach_radius_m)
         self.goal_radius_m = float(goal_radius_m)
         self.segment = 0
+        # per segment what signed_distance, projection_fraction and segment_angle compute from its
+        # ends, worked out once: (a, b, ux, uy, |u|, |u|^2, angle)
+        self._segments = []
+        for a, b in zip(kept[:-1], kept[1:], strict=True):
+            ux, uy = b[0] - a[0], b[1] - a[1]
+            self._segments.append((a, b, ux, uy, math.hypot(ux, uy), ux * ux + uy * uy, segment_angle(a, b)))
 
     def reset(self) -> None:
         """Back to the first segment (a new episode)."""
@@ -110,24 +116,25 @@ class PathTracker:
     def update(self, x_m: float, y_m: float, theta_rad: float) -> TrackState:
         """Advance past every reached point (never backwards) and measure the errors."""
         p = (x_m, y_m)
-        while self.segment < self.last_segment:
-            a, b = self.points[self.segment], self.points[self.segment + 1]
+        last = len(self._segments) - 1
+        while self.segment < last:
+            a, b, ux, uy, _length, length2, _angle = self._segments[self.segment]
             reached = math.dist(p, b) <= self.reach_radius_m
-            if not (reached or projection_fraction(a, b, p) >= 1.0):
+            if not (reached or (ux * (x_m - a[0]) + uy * (y_m - a[1])) / length2 >= 1.0):  # projection_fraction
                 break
             self.segment += 1
-        a, b = self.points[self.segment], self.points[self.segment + 1]
-        angle = segment_angle(a, b)
+        a, b, ux, uy, length, length2, angle = self._segments[self.segment]
         goal_dist = math.dist(p, self.points[-1])
+        dx, dy = x_m - a[0], y_m - a[1]
         return TrackState(
             segment=self.segment,
-            d_m=signed_distance(a, b, p),
+            d_m=(ux * dy - uy * dx) / length,  # signed_distance(a, b, p)
             heading_err_rad=heading_error(theta_rad, angle),
             path_angle_rad=angle,
-            fraction=projection_fraction(a, b, p),
+            fraction=(ux * dx + uy * dy) / length2,  # projection_fraction(a, b, p)
             goal_dist_m=goal_dist,
             at_goal=goal_dist <= self.goal_radius_m,
-            final_segment=self.segment == self.last_segment,
+            final_segment=self.segment == last,
         )
 
 

@@ -280,10 +280,8 @@ class ObstacleTracker:
             pairs = []
             for c, (z, gate) in enumerate(zip(centroids, gates, strict=True)):
                 base = c * n_tracks
-                for t, q in enumerate(predicted):
-                    dist = abs(z - q)  # np.hypot of the difference
-                    if dist <= gate:
-                        pairs.append((dist, base + t))
+                dists = [abs(z - q) for q in predicted]  # np.hypot of the differences
+                pairs += [(dist, base + t) for t, dist in enumerate(dists) if dist <= gate]
             pairs.sort()
             left = min(len(centroids), n_tracks)  # pairs that can still be made
             for _dist, flat in pairs:
