@@ -182,7 +182,8 @@ class RayGroups:
         left, right = np.flatnonzero(masks[FRONT] & (wrapped > 0.0)), np.flatnonzero(masks[FRONT] & (wrapped < 0.0))
         self._balance = None
         if left.size and right.size:
-            self._balance = (_min_getter(left.tolist(), self.max_range_m), _min_getter(right.tolist(), self.max_range_m))
+            self._balance = (_min_getter(left.tolist(), self.max_range_m),
+                             _min_getter(right.tolist(), self.max_range_m))
 
     def scan(self, ranges_m: Sequence[float], pose: tuple[float, float, float]) -> GroupScan:
         """Group the rays of one reading; ``pose`` = (x, y, theta) of the robot (odometry)."""

@@ -195,6 +195,30 @@ class ObstacleTracker:
             if any(rl[i] >= limit for i in rays):  # within 1e-6 of max range: no hit for the tracker
                 kept = [j for j, i in enumerate(rays) if rl[i] < limit]
                 points, rays = [points[j] for j in kept], [rays[j] for j in kept]
+        clusters, label_of = self._segment(rays, points, rl)
+        centroids = [complex(c[0].real / c[1], c[0].imag / c[1]) for c in clusters]
+        extents = [abs(complex(c[3] - c[2], c[5] - c[4])) for c in clusters]  # np.hypot of the box
+        gate_m, gate_scale = cfg.gate_m, cfg.gate_rays * self.spacing_rad
+        robot = complex(x, y)
+        gates = []
+        for c in centroids:
+            gate = gate_scale * abs(c - robot)
+            gates.append(gate if gate > gate_m else gate_m)
+        owner = self._associate(centroids, extents, gates)
+        # the velocity each cluster's points get (0 until confirmed, and for static structure)
+        confirm, static = cfg.confirm_hits, cfg.static_extent_m
+        moving = [complex(t.vx_mps, t.vy_mps) if t.hits >= confirm and t.extent_m <= static else 0j for t in owner]
+        if any(moving):
+            velocities = [moving[c] for c in label_of]
+        else:
+            velocities = [0j] * len(points)
+        return Tracks(points, velocities, owner)
+
+    def _segment(self, rays: list[int], points: list[complex], rl: Sequence[float]) -> tuple[list[list], list[int]]:
+        """Segmentation, in angle order, one hit at a time: the jump-distance rule of :func:`cluster`
+        (with its wrap-around), and each cluster's sum (in hit order, as np.bincount adds them),
+        count and bounding box on the way. The clusters, and the cluster of each hit."""
+        cfg = self.config
         n = len(rays)
         # the hits in angle order: the caller's order turned round at the first ray of the angle order
         if self._turn is not None:
@@ -202,8 +226,6 @@ class ObstacleTracker:
             order = list(range(k, n)) + list(range(k))
         else:
             order = sorted(range(n), key=lambda j: self._rank[rays[j]])
-        # Segmentation, in angle order, one hit at a time: the jump-distance rule of cluster(), and each
-        # cluster's sums (in hit order, as np.bincount adds them) and bounding box on the way.
         join_m, reach_scale = cfg.join_m, cfg.join_rays * self.spacing_rad
         rank = self._rank
         label_of = [0] * n  # cluster of each hit (caller's order)
@@ -249,23 +271,7 @@ class ObstacleTracker:
                 head[1] += tail[1]
                 head[2], head[3] = min(head[2], tail[2]), max(head[3], tail[3])
                 head[4], head[5] = min(head[4], tail[4]), max(head[5], tail[5])
-        centroids = [complex(c[0].real / c[1], c[0].imag / c[1]) for c in clusters]
-        extents = [abs(complex(c[3] - c[2], c[5] - c[4])) for c in clusters]  # np.hypot of the box
-        gate_m, gate_scale = cfg.gate_m, cfg.gate_rays * self.spacing_rad
-        robot = complex(x, y)
-        gates = []
-        for c in centroids:
-            gate = gate_scale * abs(c - robot)
-            gates.append(gate if gate > gate_m else gate_m)
-        owner = self._associate(centroids, extents, gates)
-        # the velocity each cluster's points get (0 until confirmed, and for static structure)
-        confirm, static = cfg.confirm_hits, cfg.static_extent_m
-        moving = [complex(t.vx_mps, t.vy_mps) if t.hits >= confirm and t.extent_m <= static else 0j for t in owner]
-        if any(moving):
-            velocities = [moving[c] for c in label_of]
-        else:
-            velocities = [0j] * n
-        return Tracks(points, velocities, owner)
+        return clusters, label_of
 
     def _associate(self, centroids: list[complex], extents: list[float], gates: list[float]) -> list[Track]:
         """Match clusters to tracks (greedy nearest neighbour), update, create and drop; the track of
