@@ -30,8 +30,10 @@ predicts the points ahead sees a mover's whole visible outline move. Pure: no I/
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -77,11 +79,31 @@ class Track:
 
 @dataclass(frozen=True, eq=False)
 class Tracks:
-    """One scan's result: its hit points, the cluster of each, and the tracks."""
+    """One scan's result: its hit points, the velocity of each, and the tracks.
 
-    points_xy: np.ndarray  # (n, 2) world-frame hits of this scan [m]
-    point_velocity: np.ndarray  # (n, 2) the velocity of each point's track (0 until confirmed) [m/s]
+    The points and velocities are complex numbers x + iy (complex subtraction and ``abs`` are
+    exactly numpy's componentwise difference and ``np.hypot``, see :mod:`controller.velocity_obstacle`);
+    :attr:`points_xy` and :attr:`point_velocity` are the same as (n, 2) arrays, made when asked for.
+    """
+
+    points: list[complex]  # world-frame hits of this scan, in the caller's ray order [m]
+    velocities: list[complex]  # the velocity of each point's track (0 until confirmed) [m/s]
     tracks: list[Track] = field(default_factory=list)  # the tracks seen this scan, confirmed or not
+
+    @cached_property
+    def points_xy(self) -> np.ndarray:
+        """(n, 2) world-frame hits of this scan [m]."""
+        return complex_xy(self.points)
+
+    @cached_property
+    def point_velocity(self) -> np.ndarray:
+        """(n, 2) the velocity of each point's track (0 until confirmed) [m/s]."""
+        return complex_xy(self.velocities)
+
+
+def complex_xy(values: list[complex]) -> np.ndarray:
+    """(n, 2) x and y of complex numbers x + iy."""
+    return np.array(values, dtype=complex).view(float).reshape(-1, 2)
 
 
 def cluster(points_xy: np.ndarray, ray_index: np.ndarray, ranges_m: np.ndarray, spacing_rad: float,
@@ -109,7 +131,12 @@ def cluster(points_xy: np.ndarray, ray_index: np.ndarray, ranges_m: np.ndarray, 
 
 
 class ObstacleTracker:
-    """Tracks from scan to scan; :meth:`update` once per control step."""
+    """Tracks from scan to scan; :meth:`update` once per control step.
+
+    A scan has a few dozen rays and a handful of objects, so :meth:`update` works on plain floats
+    (a numpy call costs more than its arithmetic at that size): the same operations, in the same
+    order, as :func:`cluster` and the bincount centroids would do, once per hit.
+    """
 
     def __init__(self, dt_s: float, max_speed_mps: float, ray_angles_rad: Sequence[float], max_range_m: float,
                  config: TrackerConfig | None = None) -> None:
@@ -126,59 +153,148 @@ class ObstacleTracker:
         self.wraps = angles.size > 2 and (2.0 * math.pi - (sorted_mod[-1] - sorted_mod[0])) <= 1.5 * self.spacing_rad
         self.tracks: list[Track] = []
         self._next_id = 0
+        self._raw_angle_list = angles.tolist()
+        self._sorted = self.order.tolist()  # the rays in angle order (indices into the caller's order)
+        self._rank = [0] * len(self._sorted)  # each ray's place in that order
+        for place, ray in enumerate(self._sorted):
+            self._rank[ray] = place
+        n = len(self._sorted)
+        start = self._sorted[0] if n else 0  # the angle order is usually the caller's, turned round here
+        self._turn = start if self._sorted == list(range(start, n)) + list(range(start)) else None
+        self._rays_round = int(round(2.0 * math.pi / self.spacing_rad)) if self.spacing_rad > 0 else 0
 
     def reset(self) -> None:
         self.tracks = []
         self._next_id = 0
 
-    def update(self, ranges_m: Sequence[float], pose: tuple[float, float, float]) -> Tracks:
-        """Take one scan at the odometry ``pose`` (x, y, theta); return its points and tracks."""
-        cfg = self.config
-        r = np.asarray(ranges_m, dtype=float)[self.order]
-        r = np.where(np.isfinite(r), r, self.max_range_m)
-        hit = r < self.max_range_m - 1e-6
-        index = np.flatnonzero(hit)
-        x, y, theta = pose
-        a = theta + self.angles[hit]
-        pts = _pairs(x + r[hit] * np.cos(a), y + r[hit] * np.sin(a))
-        labels = cluster(pts, index, r[hit], self.spacing_rad, cfg, self.wraps)
-        n_clusters = int(labels.max()) + 1 if len(labels) else 0
-        counts = np.bincount(labels, minlength=n_clusters)
-        centroids = _pairs(np.bincount(labels, pts[:, 0], n_clusters),
-                           np.bincount(labels, pts[:, 1], n_clusters)) / np.maximum(counts, 1)[:, None]
-        extents = _extents(pts, labels, n_clusters)
-        gates = np.maximum(cfg.gate_m, cfg.gate_rays * self.spacing_rad * np.hypot(centroids[:, 0] - x,
-                                                                                    centroids[:, 1] - y))
-        owner = self._associate(centroids, extents, gates)
-        per_cluster = np.zeros((n_clusters, 2))  # the velocity each cluster's points get
-        for c, track in enumerate(owner):
-            if track.hits >= cfg.confirm_hits and track.extent_m <= cfg.static_extent_m:
-                per_cluster[c] = (track.vx_mps, track.vy_mps)
-        velocity = per_cluster[labels] if n_clusters else np.zeros((0, 2))
-        seen = list(owner)
-        # the original ray order, as the caller gave the rays
-        back = np.argsort(self.order[hit], kind="stable")
-        return Tracks(pts[back], velocity[back], seen)
+    def update(self, ranges_m: Sequence[float], pose: tuple[float, float, float],
+               world: tuple[list[complex], list[int]] | None = None) -> Tracks:
+        """Take one scan at the odometry ``pose`` (x, y, theta); return its points and tracks.
 
-    def _associate(self, centroids: np.ndarray, extents: np.ndarray, gates: np.ndarray) -> list[Track]:
+        ``world`` (optional) is the hits (x + r cos(theta + a)) + i (y + r sin(theta + a)) of every
+        ray whose range is below max range, and those rays, in the caller's order, computed from
+        these ranges, which must then be finite and >= 0 (:meth:`controller.flc.RayGroups.scan`
+        gives both); without it they are computed here.
+        """
+        cfg = self.config
+        max_range = self.max_range_m
+        x, y, theta = pose
+        if type(ranges_m) is tuple or type(ranges_m) is list:
+            rl = ranges_m
+        else:
+            rl = np.asarray(ranges_m, dtype=float).tolist()
+        limit = max_range - 1e-6
+        if world is None:
+            rl = [v if math.isfinite(v) else max_range for v in rl]
+            cos, sin = math.cos, math.sin  # the values np.cos and np.sin give
+            rays = [i for i, v in enumerate(rl) if v < limit]
+            points = [complex(x + rl[i] * cos(theta + self._raw_angle_list[i]),
+                              y + rl[i] * sin(theta + self._raw_angle_list[i])) for i in rays]
+        else:
+            points, rays = world
+            if any(rl[i] >= limit for i in rays):  # within 1e-6 of max range: no hit for the tracker
+                kept = [j for j, i in enumerate(rays) if rl[i] < limit]
+                points, rays = [points[j] for j in kept], [rays[j] for j in kept]
+        clusters, label_of = self._segment(rays, points, rl)
+        centroids = [complex(c[0].real / c[1], c[0].imag / c[1]) for c in clusters]
+        extents = [abs(complex(c[3] - c[2], c[5] - c[4])) for c in clusters]  # np.hypot of the box
+        gate_m, gate_scale = cfg.gate_m, cfg.gate_rays * self.spacing_rad
+        robot = complex(x, y)
+        gates = []
+        for c in centroids:
+            gate = gate_scale * abs(c - robot)
+            gates.append(gate if gate > gate_m else gate_m)
+        owner = self._associate(centroids, extents, gates)
+        # the velocity each cluster's points get (0 until confirmed, and for static structure)
+        confirm, static = cfg.confirm_hits, cfg.static_extent_m
+        moving = [complex(t.vx_mps, t.vy_mps) if t.hits >= confirm and t.extent_m <= static else 0j for t in owner]
+        if any(moving):
+            velocities = [moving[c] for c in label_of]
+        else:
+            velocities = [0j] * len(points)
+        return Tracks(points, velocities, owner)
+
+    def _segment(self, rays: list[int], points: list[complex], rl: Sequence[float]) -> tuple[list[list], list[int]]:
+        """Segmentation, in angle order, one hit at a time: the jump-distance rule of :func:`cluster`
+        (with its wrap-around), and each cluster's sum (in hit order, as np.bincount adds them),
+        count and bounding box on the way. The clusters, and the cluster of each hit."""
+        cfg = self.config
+        n = len(rays)
+        # the hits in angle order: the caller's order turned round at the first ray of the angle order
+        if self._turn is not None:
+            k = bisect_left(rays, self._turn)
+            order = list(range(k, n)) + list(range(k))
+        else:
+            order = sorted(range(n), key=lambda j: self._rank[rays[j]])
+        join_m, reach_scale = cfg.join_m, cfg.join_rays * self.spacing_rad
+        rank = self._rank
+        label_of = [0] * n  # cluster of each hit (caller's order)
+        clusters: list[list] = []  # [sum, count, min x, max x, min y, max y, first place in order]
+        acc: list = []
+        prev_place = -10
+        prev_r = 0.0
+        prev_p = 0j
+        for place_in_order, j in enumerate(order):
+            ray = rays[j]
+            r_m, p = rl[ray], points[j]
+            place = rank[ray]
+            reach = reach_scale * (r_m if r_m < prev_r else prev_r)
+            if acc and abs(p - prev_p) < (reach if reach > join_m else join_m) and place - prev_place <= 2:
+                acc[0] += p
+                acc[1] += 1
+                px, py = p.real, p.imag
+                if px < acc[2]:
+                    acc[2] = px
+                if px > acc[3]:
+                    acc[3] = px
+                if py < acc[4]:
+                    acc[4] = py
+                if py > acc[5]:
+                    acc[5] = py
+            else:
+                px, py = p.real, p.imag
+                acc = [0.0 + p, 1, px, px, py, py, place_in_order]
+                clusters.append(acc)
+            label_of[j] = len(clusters) - 1
+            prev_place, prev_r, prev_p = place, r_m, p
+        if len(clusters) > 1 and self.wraps:  # the last cluster may continue the first across the wrap
+            first, last = order[0], order[-1]
+            near_rays = self._rays_round - (rank[rays[last]] - rank[rays[first]]) <= 2
+            gap = points[first] - points[last]
+            near = math.hypot(gap.real, gap.imag) < max(  # math.dist(first, last)
+                join_m, reach_scale * min(rl[rays[first]], rl[rays[last]]))
+            if near_rays and near:
+                tail, head = clusters.pop(), clusters[0]
+                for j in order[tail[6]:]:  # added after the first cluster's hits, in order
+                    head[0] += points[j]
+                    label_of[j] = 0
+                head[1] += tail[1]
+                head[2], head[3] = min(head[2], tail[2]), max(head[3], tail[3])
+                head[4], head[5] = min(head[4], tail[4]), max(head[5], tail[5])
+        return clusters, label_of
+
+    def _associate(self, centroids: list[complex], extents: list[float], gates: list[float]) -> list[Track]:
         """Match clusters to tracks (greedy nearest neighbour), update, create and drop; the track of
         each cluster, in cluster order."""
         cfg, dt = self.config, self.dt_s
-        predicted = np.array([[t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt] for t in self.tracks]).reshape(-1, 2)
+        predicted = [complex(t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt) for t in self.tracks]
+        n_tracks = len(predicted)
         owner: list[Track | None] = [None] * len(centroids)
         used: set[int] = set()
-        if len(predicted) and len(centroids):
-            diff = centroids[:, None, :] - predicted[None, :, :]
-            dist = np.hypot(diff[..., 0], diff[..., 1])
-            order = np.argsort(dist, axis=None)
+        if n_tracks and centroids:
             # the pairs within their cluster's gate, nearest first (the others are never taken)
-            order = order[(dist.ravel()[order] <= np.repeat(gates, len(predicted))[order])]
-            left = min(len(centroids), len(predicted))  # pairs that can still be made
-            for flat in order.tolist():
-                c, t = divmod(flat, len(predicted))
+            pairs = []
+            for c, (z, gate) in enumerate(zip(centroids, gates, strict=True)):
+                base = c * n_tracks
+                dists = [abs(z - q) for q in predicted]  # np.hypot of the differences
+                pairs += [(dist, base + t) for t, dist in enumerate(dists) if dist <= gate]
+            pairs.sort()
+            left = min(len(centroids), n_tracks)  # pairs that can still be made
+            for _dist, flat in pairs:
+                c, t = divmod(flat, n_tracks)
                 if owner[c] is not None or t in used:
                     continue
-                owner[c] = self._correct(self.tracks[t], predicted[t], centroids[c], float(extents[c]))
+                owner[c] = self._correct(self.tracks[t], predicted[t], centroids[c], extents[c])
                 used.add(t)
                 left -= 1
                 if left == 0:
@@ -187,25 +303,24 @@ class ObstacleTracker:
         for t, track in enumerate(self.tracks):
             if t not in used:
                 track.misses += 1
-                track.x_m, track.y_m = float(predicted[t, 0]), float(predicted[t, 1])
+                track.x_m, track.y_m = predicted[t].real, predicted[t].imag
             if track.misses <= cfg.max_misses:
                 kept.append(track)
-        for c in range(len(centroids)):
+        for c, z in enumerate(centroids):
             if owner[c] is None:
-                owner[c] = Track(self._next_id, float(centroids[c, 0]), float(centroids[c, 1]),
-                                 extent_m=float(extents[c]))
+                owner[c] = Track(self._next_id, z.real, z.imag, extent_m=extents[c])
                 self._next_id += 1
                 kept.append(owner[c])
         self.tracks = kept
         return [t for t in owner if t is not None]
 
-    def _correct(self, track: Track, predicted: np.ndarray, z: np.ndarray, extent_m: float) -> Track:
+    def _correct(self, track: Track, predicted: complex, z: complex, extent_m: float) -> Track:
         cfg, dt = self.config, self.dt_s
-        residual = z - predicted
-        track.x_m = float(predicted[0] + cfg.alpha * residual[0])
-        track.y_m = float(predicted[1] + cfg.alpha * residual[1])
-        vx = track.vx_mps + cfg.beta * residual[0] / dt
-        vy = track.vy_mps + cfg.beta * residual[1] / dt
+        rx, ry = z.real - predicted.real, z.imag - predicted.imag
+        track.x_m = predicted.real + cfg.alpha * rx
+        track.y_m = predicted.imag + cfg.alpha * ry
+        vx = track.vx_mps + cfg.beta * rx / dt
+        vy = track.vy_mps + cfg.beta * ry / dt
         speed = math.hypot(vx, vy)
         if speed > self.max_speed_mps:
             vx, vy = vx * self.max_speed_mps / speed, vy * self.max_speed_mps / speed
