@@ -34,6 +34,12 @@ BLOCK_ON_CONGESTION = [{"key_exprs": ["cosim/**"], "config": {"congestion_contro
 # median 99 -> 73 us, 99th percentile 3.6 ms -> 0.2 ms, CPU per round trip 73 -> 45 us on the router's
 # side). QoS is negotiated per link: a peer that keeps it on still connects (without it).
 TRANSPORT_QOS = False
+# zenoh.open of a router (the plant) waits ``scouting/delay`` (zenoh's default: 500 ms) for the peers its
+# scouting would find before it returns. With multicast and gossip scouting off there is nobody to find:
+# the router already accepts its clients during that wait, but the plant could declare nothing on the bus
+# until it ended (half the start-up of `cosim run`). So the delay is 0 when scouting is off, unless a
+# config file names it.
+SCOUTING_OFF_DELAY_MS = 0
 
 
 class TransportError(BusError):
@@ -132,7 +138,8 @@ def make_config(role: str, options: BusOptions):
     """Build the zenoh Config of a participant: ``plant`` listens (a router), the others connect (clients).
 
     A config file is applied as written. Where it is silent, the product's defaults fill in: the
-    role's mode, scouting off, publications that block rather than drop (``BLOCK_ON_CONGESTION``),
+    role's mode, scouting off (and with it no scouting delay, ``SCOUTING_OFF_DELAY_MS``), publications
+    that block rather than drop (``BLOCK_ON_CONGESTION``),
     the transport's QoS off (``TRANSPORT_QOS``),
     the plant listening on ``DEFAULT_ENDPOINT`` and the clients connecting to it (and listening
     nowhere). Flags override only what they name.
@@ -152,6 +159,10 @@ def make_config(role: str, options: BusOptions):
         for key in ("scouting/multicast/enabled", "scouting/gossip/enabled"):
             if unset(key):
                 put(key, False)
+        scouting_off = not any(json.loads(conf.get_json(key)) for key in ("scouting/multicast/enabled",
+                                                                           "scouting/gossip/enabled"))
+        if scouting_off and unset("scouting/delay"):
+            put("scouting/delay", SCOUTING_OFF_DELAY_MS)
         if unset("mode"):
             put("mode", "router" if role == "plant" else "client")
         if unset("qos/publication"):

@@ -29,6 +29,15 @@ def test_defaults_when_nothing_is_named():
     assert _get(client, "mode") == "client" and _get(client, "connect/endpoints") == [DEFAULT_ENDPOINT]
     assert _get(client, "listen/endpoints") == []
     assert _get(client, "transport/unicast/open_timeout") == 2000  # closing never waits 10 s on a frozen plant
+    assert _get(plant, "scouting/delay") == 0  # nothing to scout for: zenoh.open returns at once
+
+
+def test_the_scouting_delay_is_zenohs_when_a_file_turns_scouting_on_or_names_the_delay(tmp_path):
+    gossip = _file(tmp_path, "{ scouting: { gossip: { enabled: true } } }")
+    scouting = make_config("plant", BusOptions(config_file=gossip))
+    assert _get(scouting, "scouting/delay") is None  # zenoh's own default applies
+    named = make_config("plant", BusOptions(config_file=_file(tmp_path, "{ scouting: { delay: 250 } }")))
+    assert _get(named, "scouting/delay") == 250
 
 
 def test_a_config_file_is_applied_as_written_and_flags_override_only_what_they_name(tmp_path):
