@@ -19,7 +19,13 @@ from pathlib import Path
 from bus_schemas.errors import BusError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-RETRY_S = 0.05  # a client's wait between attempts to reach a plant that is still starting
+# A client's wait between attempts to reach a plant that is still starting: short at first, since the
+# plant of `cosim run` starts listening a fraction of a second after the client is ready and every
+# millisecond of lateness delays the first step (a failed attempt costs about 0.4 ms of CPU: nothing
+# listens, the kernel refuses the connection); after FAST_RETRY_FOR_S, the slower pace of a long wait.
+RETRY_FAST_S = 0.01
+RETRY_S = 0.05
+FAST_RETRY_FOR_S = 2.0
 CLIENT_OPEN_TIMEOUT_MS = 2000  # a zenoh handshake with the plant takes milliseconds, even over TLS
 # Every message of the protocol matters (one per step and kind; a lost end leaves the controller
 # thinking the episode still runs, and it refuses the next run's task), so publications on cosim/**
@@ -205,13 +211,14 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0, give_up=No
     import zenoh
 
     conf = make_config(role, options)
-    deadline = time.monotonic() + wait_s
+    started = time.monotonic()
+    deadline = started + wait_s
     while True:
         try:
             return zenoh.open(conf)
         except Exception as err:
             if role != "plant" and time.monotonic() < deadline and not (give_up and give_up()):
-                time.sleep(RETRY_S)
+                time.sleep(RETRY_FAST_S if time.monotonic() - started < FAST_RETRY_FOR_S else RETRY_S)
                 conf = make_config(role, options)
                 continue
             where = ", ".join(endpoints(role, options))
