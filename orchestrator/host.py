@@ -121,6 +121,7 @@ class Host:
         self.subs.append(self.session.liveliness().declare_subscriber(keys.alive_all, self.inbox.on_alive,
                                                                       history=True))
         present = {"plant": False, "controller": False}
+        other = False  # another orchestrator's token is there, as seen meanwhile
         deadline = time.monotonic() + cfg.wait_s
         while not all(present.values()):
             if self.cancel.is_set():
@@ -140,20 +141,26 @@ class Host:
                 role = event.key.rsplit("/", 1)[-1]
                 if role in present:
                     present[role] = event.present
-        self._refuse_a_second_orchestrator()
+                elif role == "orchestrator":
+                    other = event.present
+        self._refuse_a_second_orchestrator(other)
         self.token = self.session.liveliness().declare_token(keys.alive("orchestrator"))
 
-    def _refuse_a_second_orchestrator(self) -> None:
-        """RunError if another orchestrator is on this run's bus: two would send resets for each other's
-        episodes. Nothing is published before this check, so the other run is unharmed.
+    def _refuse_a_second_orchestrator(self, seen: bool = False) -> None:
+        """RunError if another orchestrator is on this run's bus (or ``seen``: its token was seen while
+        waiting for the participants): two would send resets for each other's episodes. Nothing is
+        published before this check, so the other run is unharmed.
 
         Two witnesses, since neither alone is certain at once: the liveliness history (the router
         sends every token in one batch, in no fixed order, so the batch is read to its end: until
-        ``SETTLE_S`` passes with no further token) and a liveliness query.
+        ``SETTLE_S`` passes with no further token) and a liveliness query. The history is read only
+        when attaching: a plant started here is this run's own router, new on a port this run picked
+        (or its config file's, which no other plant can hold, since ours would not have started), so
+        no orchestrator can have been on it before ours; the query (and the tokens seen while waiting)
+        still witness one that found it meanwhile. That spares every ``cosim run`` the settle.
         """
         key = self.keys.alive("orchestrator")
-        seen = False
-        quiet_until = time.monotonic() + SETTLE_S
+        quiet_until = time.monotonic() + (SETTLE_S if self.cfg.attach else 0.0)
         while time.monotonic() < quiet_until and not seen:
             event = self.inbox.get(max(quiet_until - time.monotonic(), 0.0))
             if event is not None and event.kind == "alive":

@@ -193,11 +193,21 @@ class PlantNode:
             obstacles=tuple(o.as_map() for o in w.obstacles), start=(w.truth.x, w.truth.y, w.truth.theta),
             config=sc,
         ))
-        if not self.present["controller"]:
+        if not (self.present["controller"] or self._alive_now("controller")):
             raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")
         self._publish("task", task(self.keys.run_id, episode, w))
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
         self._wait_for(ep, 0, Ready, "ready message", max(ep.reset.step_timeout_s, READY_TIMEOUT_MIN_S))
+
+    def _alive_now(self, role: str) -> bool:
+        """Whether role's liveliness token is on the bus now, asked of the router (this plant's own).
+
+        The liveliness history reaches the inbox on zenoh's threads, some milliseconds after the
+        subscriber's declaration; an orchestrator that saw the plant's token may send its reset at once
+        and overtake it. The query settles what the inbox does not know yet."""
+        found = any(r.ok is not None for r in self.session.liveliness().get(self.keys.alive(role), timeout=1.0))
+        self.present[role] = self.present[role] or found
+        return found
 
     def _record(self, ep: _Episode, k: int, t: float, applied: Command | None) -> None:
         """Publish the ground truth of step k and count its collision."""
