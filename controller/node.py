@@ -79,6 +79,7 @@ class ControllerNode:
         second task for the running one.
         """
         expect = {"task": Task, "obs": Observation, "end": End, "reset": Reset}
+        _warm_up()  # while the plant builds the first world
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
             if orphaned(self.parent_pid):
@@ -131,6 +132,12 @@ class ControllerNode:
                 v_mps=float(action.v_mps), w_radps=float(action.w_radps), behaviour=action.behaviour,
             )))
             self.next_k += 1
+
+
+def _warm_up() -> None:
+    """Load now, before the first task, what the first reset would load: numpy imports numpy.ma on
+    the first ``np.median`` (about 20 ms), which the built-in controllers' reset calls (the rays' spacing)."""
+    import numpy.ma  # noqa: F401
 
 
 def build_parser() -> argparse.ArgumentParser:

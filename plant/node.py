@@ -114,6 +114,7 @@ class PlantNode:
 
     def serve(self) -> None:
         """Answer resets until stopped (or after one episode with ``once``)."""
+        self.world.warm_up()  # while the orchestrator gets ready to send the first reset
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
             if orphaned(self.parent_pid):

@@ -96,6 +96,21 @@ class World:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    def warm_up(self) -> None:
+        """Pay now, before the first reset, what the first build would pay on top of every later one
+        (about 20 ms): numpy loads its random module on first use, and pybullet's first bodies cost more.
+        The plant calls it once it is on the bus and waits for the orchestrator; the build starts with
+        resetSimulation, so nothing of this reaches an episode."""
+        import numpy.random  # noqa: F401  (np.random is loaded lazily)
+
+        p, c = self._p, self.client
+        if c is None:
+            raise WorldStateError("World.warm_up after close()")
+        for kind, size in ((p.GEOM_PLANE, {}), (p.GEOM_BOX, {"halfExtents": [0.1, 0.1, 0.1]}),
+                           (p.GEOM_CYLINDER, {"radius": 0.1, "height": 0.1})):
+            p.createMultiBody(0, p.createCollisionShape(kind, physicsClientId=c, **size), physicsClientId=c)
+        p.resetSimulation(physicsClientId=c)
+
     def reset(self, scenario: Scenario, seed: int) -> None:
         """Rebuild everything for a new episode (fresh resetSimulation); t = 0 afterwards.
 
