@@ -17,7 +17,14 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import ClassVar
 
-from bus_schemas.limits import MAX_CONTROL_DT_S, MAX_OBSTACLES, MAX_PATH_POINTS, MAX_RAYS
+from bus_schemas.limits import (
+    MAX_CONTROL_DT_S,
+    MAX_OBSTACLES,
+    MAX_PATH_POINTS,
+    MAX_RAYS,
+    MAX_SEED,
+    MAX_STEP_TIMEOUT_S,
+)
 from bus_schemas.scenario import Scenario
 from bus_schemas.spec import Problem, spec
 
@@ -39,9 +46,9 @@ class Reset:
     run_id: str
     episode: int = spec(ge=0)
     k: int = spec(ge=0)
-    seed: int = spec(ge=0, le=2**63 - 1)
+    seed: int = spec(ge=0, le=MAX_SEED)
     scenario: Scenario = spec()
-    step_timeout_s: float = spec(gt=0.0, le=3600.0)
+    step_timeout_s: float = spec(gt=0.0, le=MAX_STEP_TIMEOUT_S)
 
 
 @dataclass(frozen=True)

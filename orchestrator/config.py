@@ -2,24 +2,21 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from bus_schemas import Reset
+from bus_schemas.limits import MAX_SEED, MAX_STEP_TIMEOUT_S
 from bus_schemas.transport import BusOptions
 
 if TYPE_CHECKING:
     from bus_schemas.scenario import Scenario
 
-
-def _protocol_limit(message: type, name: str, bound: str) -> Any:
-    """A field's limit as the bus schema declares it, so the command line takes what the bus carries."""
-    return next(f.metadata[bound] for f in fields(message) if f.name == name)
-
-
-SEED_MAX = _protocol_limit(Reset, "seed", "le")
-STEP_TIMEOUT_MAX_S = _protocol_limit(Reset, "step_timeout_s", "le")  # [s]
+# The protocol's limits (Reset.seed, Reset.step_timeout_s), so the command line takes what the bus
+# carries; from bus_schemas.limits, which loads nothing: `cosim run` parses its flags and starts the
+# participants before it loads the messages, the scenarios and numpy.
+SEED_MAX = MAX_SEED
+STEP_TIMEOUT_MAX_S = MAX_STEP_TIMEOUT_S  # [s]
 
 
 @dataclass(frozen=True)
