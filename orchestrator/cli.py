@@ -14,6 +14,7 @@ import shutil
 import signal
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -242,7 +243,6 @@ def _run(args: argparse.Namespace) -> int:
         raise CliError("--listen and --connect are for --attach (cosim run picks a loopback port for what it starts)")
     if not args.live and (args.live_port is not None or args.live_host is not None):
         raise CliError("--live-port and --live-host go with --live")
-    scenario = _load_scenario(args.scenario, args.dynamics)
     bus = bus_options(args)
     try:
         make_config("orchestrator", bus)  # a bad --zenoh-config fails here, once
@@ -252,14 +252,17 @@ def _run(args: argparse.Namespace) -> int:
     out_path = args.out or DEFAULTS.runs_dir / run_id
     made = _first_missing(out_path)  # what _fresh_dir creates (the directory and maybe its parents)
     out = _fresh_dir(out_path, args.force, "run")
+    # Launching needs none of the scenario: it is loaded (with the messages, the scenarios' rules and
+    # numpy, a third of the orchestrator's start) while the participants start, and goes in below.
     cfg = RunConfig(
-        scenario=scenario, controller=args.controller, controller_options=args.controller_options, seed=args.seed,
+        scenario=None, controller=args.controller, controller_options=args.controller_options, seed=args.seed,
         out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, attach=args.attach, bus=bus,
         wait_s=args.wait, quiet=args.quiet,
     )
     host = Host(cfg, out)
     try:
-        host.launch()  # the participants start (about a second) while the orchestrator sets itself up
+        host.launch()  # the participants start (about half a second) while the orchestrator sets itself up
+        cfg = host.cfg = replace(cfg, scenario=_load_scenario(args.scenario, args.dynamics))
         if not args.attach:
             _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
         live = _live(args, run_id) if args.live else None

@@ -9,23 +9,25 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from bus_schemas import Keys, encode
+from bus_schemas import Keys
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, TransportError, file_endpoints, open_session
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 from orchestrator.procs import Children, free_loopback_port
-from orchestrator.summary import ParticipantFailure
+
+if TYPE_CHECKING:
+    from orchestrator.summary import ParticipantFailure
 
 
 def new_run_id() -> str:
-    return f"r{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(3)}"
+    # os.urandom, as secrets.token_hex does, without loading secrets (hmac, OpenSSL) before the launch
+    return f"r{time.strftime('%Y%m%d-%H%M%S')}-{os.urandom(3).hex()}"
 
 
 # The liveliness history is read until no token arrives for this long. The router sends the history
@@ -71,6 +73,8 @@ class Host:
 
     def publish(self, message: Any) -> None:
         """Put a bus message on its key of this run."""
+        from bus_schemas import encode  # the codec loads the messages and numpy: not before the launch
+
         self.session.put(self.keys.msg(message.TYPE), encode(message))
 
     def launch(self) -> None:
@@ -176,6 +180,8 @@ class Host:
 
     def failed(self) -> dict[str, ParticipantFailure]:
         """The participants started here that failed, by role."""
+        from orchestrator.summary import ParticipantFailure
+
         return {c.role: ParticipantFailure(exit_code=c.exited(), log_tail=c.log_tail(1))
                 for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop
 
