@@ -48,22 +48,28 @@ def _versions() -> dict[str, str]:
 
 
 class Progress:
-    """A live line on the terminal: step, simulated time, active behaviour."""
+    """A live line on the terminal: step, simulated time, active behaviour.
+
+    Only on a terminal (tqdm's ``disable=None``), and made at the first step: tqdm takes tens of
+    milliseconds to load, which would otherwise delay the episode's start."""
 
     def __init__(self, total_steps: int, quiet: bool) -> None:
         self.bar = None
-        if not quiet:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=total_steps, unit="step", file=sys.stderr, dynamic_ncols=True, leave=False,
-                            disable=None)  # None: off when stderr is not a terminal
+        self.total_steps = total_steps
+        isatty = getattr(sys.stderr, "isatty", None)  # as tqdm's disable=None decides
+        self.live = not quiet and (isatty is None or isatty())
         self.last = 0
 
     def update(self, k: int, t: float, behaviour: str | None) -> None:
-        if self.bar is not None and k > self.last:
-            self.bar.update(k - self.last)
-            self.last = k
-            self.bar.set_postfix_str(f"t={t:.1f}s {behaviour or ''}", refresh=False)
+        if not self.live or k <= self.last:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total_steps, unit="step", file=sys.stderr, dynamic_ncols=True, leave=False)
+        self.bar.update(k - self.last)
+        self.last = k
+        self.bar.set_postfix_str(f"t={t:.1f}s {behaviour or ''}", refresh=False)
 
     def close(self) -> None:
         if self.bar is not None:
