@@ -11,10 +11,8 @@ error names the source, the key and the fix. README.md (section Scenarios) docum
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -265,9 +263,13 @@ class Scenario(Table):
 
 
 # ---- loading ------------------------------------------------------------------------------------
+# tomllib and importlib.resources are loaded here, not with the module: the plant and the controller
+# get their scenarios in messages, and start faster without them.
 
 
 def _builtin_folder():
+    from importlib import resources
+
     return resources.files("bus_schemas") / "scenarios"
 
 
@@ -298,6 +300,8 @@ def load(name_or_file: str) -> Scenario:
     else:
         raise ScenarioError(
             f"unknown scenario {name_or_file!r}: use one of {', '.join(builtin_names())} or a .toml file")
+    import tomllib
+
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
