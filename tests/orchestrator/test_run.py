@@ -9,6 +9,7 @@ import signal
 import subprocess
 import time
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
@@ -209,6 +210,29 @@ def test_bad_input_gives_one_line_and_exit_2(tmp_path):
         assert done.returncode == 2, (args, done.stderr)
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and message in lines[0], (args, done.stderr)
+
+
+def _cmdlines_naming(text: str) -> list[str]:
+    """The command lines of this machine's processes that contain text (Linux /proc)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        try:
+            line = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:  # not a process, or gone meanwhile
+            continue
+        if text in line:
+            found.append(line)
+    return found
+
+
+def test_a_scenario_refused_after_the_launch_leaves_no_directory_and_no_process(tmp_path):
+    # cosim run starts the plant and the controller before it loads the scenario: a bad one must still
+    # end in one line and exit 2, with the participants stopped and the directories it made removed
+    out = tmp_path / "deep" / "run"
+    done = cosim("run", "--scenario", "nowhere", "--run-id", "refused-late", "--out", str(out), "--quiet")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "unknown scenario 'nowhere'" in done.stderr
+    assert not (tmp_path / "deep").exists()
+    assert _cmdlines_naming("--run-id refused-late") == []
 
 
 @pytest.mark.parametrize("garbage", [b"\x00\x01garbage", b""])
