@@ -10,7 +10,6 @@ import argparse
 import json
 import os
 import re
-import shutil
 import signal
 import sys
 import time
@@ -219,6 +218,8 @@ def _fresh_dir(path: Path, force: bool, what: str) -> Path:
         if not force:
             raise CliError(f"{path} is not empty (an earlier {what}?): pass --force to write into it anyway, "
                            "or choose another --out")
+        import shutil  # only here (it loads bz2 and lzma): cosim run starts the participants before all else
+
         for old in _earlier_output(path, what):
             try:
                 if old.is_dir():
