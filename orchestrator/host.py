@@ -32,7 +32,8 @@ def new_run_id() -> str:
 
 # The liveliness history is read until no token arrives for this long. The router sends the history
 # in one batch when the subscriber is declared, long before both participants are seen; the query
-# that follows is the second witness. (0.2 s before: a quarter of the start-up budget.)
+# that follows is the second witness. (0.2 s before: a quarter of the start-up budget.) Only when
+# attaching: see Host._refuse_a_second_orchestrator.
 SETTLE_S = 0.05
 
 
