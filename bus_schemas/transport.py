@@ -19,7 +19,13 @@ from pathlib import Path
 from bus_schemas.errors import BusError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-RETRY_S = 0.05  # a client's wait between attempts to reach a plant that is still starting
+# A client's wait between attempts to reach a plant that is still starting: short at first, since the
+# plant of `cosim run` starts listening a fraction of a second after the client is ready and every
+# millisecond of lateness delays the first step (a failed attempt costs about 0.4 ms of CPU: nothing
+# listens, the kernel refuses the connection); after FAST_RETRY_FOR_S, the slower pace of a long wait.
+RETRY_FAST_S = 0.01
+RETRY_S = 0.05
+FAST_RETRY_FOR_S = 2.0
 CLIENT_OPEN_TIMEOUT_MS = 2000  # a zenoh handshake with the plant takes milliseconds, even over TLS
 # Every message of the protocol matters (one per step and kind; a lost end leaves the controller
 # thinking the episode still runs, and it refuses the next run's task), so publications on cosim/**
@@ -34,6 +40,12 @@ BLOCK_ON_CONGESTION = [{"key_exprs": ["cosim/**"], "config": {"congestion_contro
 # median 99 -> 73 us, 99th percentile 3.6 ms -> 0.2 ms, CPU per round trip 73 -> 45 us on the router's
 # side). QoS is negotiated per link: a peer that keeps it on still connects (without it).
 TRANSPORT_QOS = False
+# zenoh.open of a router (the plant) waits ``scouting/delay`` (zenoh's default: 500 ms) for the peers its
+# scouting would find before it returns. With multicast and gossip scouting off there is nobody to find:
+# the router already accepts its clients during that wait, but the plant could declare nothing on the bus
+# until it ended (half the start-up of `cosim run`). So the delay is 0 when scouting is off, unless a
+# config file names it.
+SCOUTING_OFF_DELAY_MS = 0
 
 
 class TransportError(BusError):
@@ -132,7 +144,8 @@ def make_config(role: str, options: BusOptions):
     """Build the zenoh Config of a participant: ``plant`` listens (a router), the others connect (clients).
 
     A config file is applied as written. Where it is silent, the product's defaults fill in: the
-    role's mode, scouting off, publications that block rather than drop (``BLOCK_ON_CONGESTION``),
+    role's mode, scouting off (and with it no scouting delay, ``SCOUTING_OFF_DELAY_MS``), publications
+    that block rather than drop (``BLOCK_ON_CONGESTION``),
     the transport's QoS off (``TRANSPORT_QOS``),
     the plant listening on ``DEFAULT_ENDPOINT`` and the clients connecting to it (and listening
     nowhere). Flags override only what they name.
@@ -152,6 +165,10 @@ def make_config(role: str, options: BusOptions):
         for key in ("scouting/multicast/enabled", "scouting/gossip/enabled"):
             if unset(key):
                 put(key, False)
+        scouting_off = not any(json.loads(conf.get_json(key)) for key in ("scouting/multicast/enabled",
+                                                                           "scouting/gossip/enabled"))
+        if scouting_off and unset("scouting/delay"):
+            put("scouting/delay", SCOUTING_OFF_DELAY_MS)
         if unset("mode"):
             put("mode", "router" if role == "plant" else "client")
         if unset("qos/publication"):
@@ -194,13 +211,14 @@ def open_session(role: str, options: BusOptions, wait_s: float = 0.0, give_up=No
     import zenoh
 
     conf = make_config(role, options)
-    deadline = time.monotonic() + wait_s
+    started = time.monotonic()
+    deadline = started + wait_s
     while True:
         try:
             return zenoh.open(conf)
         except Exception as err:
             if role != "plant" and time.monotonic() < deadline and not (give_up and give_up()):
-                time.sleep(RETRY_S)
+                time.sleep(RETRY_FAST_S if time.monotonic() - started < FAST_RETRY_FOR_S else RETRY_S)
                 conf = make_config(role, options)
                 continue
             where = ", ".join(endpoints(role, options))

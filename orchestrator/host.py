@@ -9,28 +9,31 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from bus_schemas import Keys, encode
+from bus_schemas import Keys
 from bus_schemas.inbox import Inbox
 from bus_schemas.transport import BusOptions, TransportError, file_endpoints, open_session
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 from orchestrator.procs import Children, free_loopback_port
-from orchestrator.summary import ParticipantFailure
+
+if TYPE_CHECKING:
+    from orchestrator.summary import ParticipantFailure
 
 
 def new_run_id() -> str:
-    return f"r{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(3)}"
+    # os.urandom, as secrets.token_hex does, without loading secrets (hmac, OpenSSL) before the launch
+    return f"r{time.strftime('%Y%m%d-%H%M%S')}-{os.urandom(3).hex()}"
 
 
 # The liveliness history is read until no token arrives for this long. The router sends the history
 # in one batch when the subscriber is declared, long before both participants are seen; the query
-# that follows is the second witness. (0.2 s before: a quarter of the start-up budget.)
+# that follows is the second witness. (0.2 s before: a quarter of the start-up budget.) Only when
+# attaching: see Host._refuse_a_second_orchestrator.
 SETTLE_S = 0.05
 
 
@@ -71,6 +74,8 @@ class Host:
 
     def publish(self, message: Any) -> None:
         """Put a bus message on its key of this run."""
+        from bus_schemas import encode  # the codec loads the messages and numpy: not before the launch
+
         self.session.put(self.keys.msg(message.TYPE), encode(message))
 
     def launch(self) -> None:
@@ -121,6 +126,7 @@ class Host:
         self.subs.append(self.session.liveliness().declare_subscriber(keys.alive_all, self.inbox.on_alive,
                                                                       history=True))
         present = {"plant": False, "controller": False}
+        other = False  # another orchestrator's token is there, as seen meanwhile
         deadline = time.monotonic() + cfg.wait_s
         while not all(present.values()):
             if self.cancel.is_set():
@@ -140,20 +146,26 @@ class Host:
                 role = event.key.rsplit("/", 1)[-1]
                 if role in present:
                     present[role] = event.present
-        self._refuse_a_second_orchestrator()
+                elif role == "orchestrator":
+                    other = event.present
+        self._refuse_a_second_orchestrator(other)
         self.token = self.session.liveliness().declare_token(keys.alive("orchestrator"))
 
-    def _refuse_a_second_orchestrator(self) -> None:
-        """RunError if another orchestrator is on this run's bus: two would send resets for each other's
-        episodes. Nothing is published before this check, so the other run is unharmed.
+    def _refuse_a_second_orchestrator(self, seen: bool = False) -> None:
+        """RunError if another orchestrator is on this run's bus (or ``seen``: its token was seen while
+        waiting for the participants): two would send resets for each other's episodes. Nothing is
+        published before this check, so the other run is unharmed.
 
         Two witnesses, since neither alone is certain at once: the liveliness history (the router
         sends every token in one batch, in no fixed order, so the batch is read to its end: until
-        ``SETTLE_S`` passes with no further token) and a liveliness query.
+        ``SETTLE_S`` passes with no further token) and a liveliness query. The history is read only
+        when attaching: a plant started here is this run's own router, new on a port this run picked
+        (or its config file's, which no other plant can hold, since ours would not have started), so
+        no orchestrator can have been on it before ours; the query (and the tokens seen while waiting)
+        still witness one that found it meanwhile. That spares every ``cosim run`` the settle.
         """
         key = self.keys.alive("orchestrator")
-        seen = False
-        quiet_until = time.monotonic() + SETTLE_S
+        quiet_until = time.monotonic() + (SETTLE_S if self.cfg.attach else 0.0)
         while time.monotonic() < quiet_until and not seen:
             event = self.inbox.get(max(quiet_until - time.monotonic(), 0.0))
             if event is not None and event.kind == "alive":
@@ -169,6 +181,8 @@ class Host:
 
     def failed(self) -> dict[str, ParticipantFailure]:
         """The participants started here that failed, by role."""
+        from orchestrator.summary import ParticipantFailure
+
         return {c.role: ParticipantFailure(exit_code=c.exited(), log_tail=c.log_tail(1))
                 for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop
 
