@@ -420,19 +420,57 @@ def cosim_run(sc_arg: str, seed: int, out: Path) -> tuple[float, int, float, flo
     return (ts[-1] - ts[0]) / 1e9, len(ts) - 1, (ts[0] - launched) / 1e9, wall
 
 
-def cosim_batch(sc_arg: str, seeds: int, jobs: int, out: Path) -> tuple[float, list[float], float]:
-    """(wall [s], gaps between consecutive episodes of one worker [s], steps' share of the wall [s])."""
+def cosim_batch(sc_arg: str, seeds: int, jobs: int, out: Path) -> dict[str, Any]:
+    """One ``cosim batch``: its wall time [s] (``wall_s``), the gaps between one worker's consecutive
+    episodes [s] (``gaps_s``, with one worker), the steps' share of the wall [s] (``steps_s``) and the
+    steady-state throughput [steps/s] (``steps_per_s``, see :func:`steady_rate`)."""
     wall = _cosim(["batch", "--scenario", sc_arg, "--controller", CONTROLLER, "--seeds", f"0-{seeds - 1}",
                    "--jobs", str(jobs), "--out", str(out), "--quiet", "--force"])
-    spans = []
+    episodes = []  # (worker's run id, observation log times [ns]) of each episode
     for log in sorted(out.glob("*/run.mcap")):
-        ts = obs_times_ns(log)
+        run_id, ts = obs_times_by_run(log)
         if ts:
-            spans.append((ts[0], ts[-1]))
-    spans.sort()
+            episodes.append((run_id, ts))
+    spans = sorted((ts[0], ts[-1]) for _, ts in episodes)
     steps = sum(b - a for a, b in spans) / 1e9
     gaps = [(nxt[0] - prev[1]) / 1e9 for prev, nxt in zip(spans, spans[1:], strict=False)] if jobs == 1 else []
-    return wall, gaps, steps
+    return {"wall_s": wall, "gaps_s": gaps, "steps_s": steps, "steps_per_s": steady_rate(episodes)}
+
+
+def steady_rate(episodes: list[tuple[str, list[int]]]) -> float:
+    """Steps per second of a batch while every worker was running: the observations logged from the
+    latest first observation of a worker to the earliest last one, over that window.
+
+    The batch's wall time also holds its start-up (every worker starting its plant and controller at
+    once) and its tail (the workers that have run out of episodes wait for the last one; the
+    reference scenario's episodes are 300 to 750 steps long, so with 20 episodes the tail alone moved
+    the wall-time ratio by a tenth from seed set to seed set). Within the window every worker runs
+    episodes and the gaps between them, which is what a long batch does. Workers are told apart by
+    their run id (each worker's hosts have their own); ``[]`` gives NaN."""
+    by_worker: dict[str, list[int]] = {}
+    for run_id, ts in episodes:
+        by_worker.setdefault(run_id, []).extend(ts)
+    if not by_worker:
+        return float("nan")
+    start = max(min(ts) for ts in by_worker.values())
+    end = min(max(ts) for ts in by_worker.values())
+    inside = sum(start <= t <= end for ts in by_worker.values() for t in ts)
+    return (inside - 1) / ((end - start) / 1e9) if end > start and inside > 1 else float("nan")
+
+
+def obs_times_by_run(log: Path) -> tuple[str, list[int]]:
+    """The run id and the observations' log times [ns] of one episode's run.mcap, in step order."""
+    from orchestrator.follow import peek
+    from orchestrator.recorder import read_log
+
+    out, run_id = {}, ""
+    for topic, payload, t in read_log(log).messages:
+        if topic.endswith("/obs"):
+            raw = peek(payload)
+            if raw is not None:
+                out[raw["k"]] = t
+                run_id = topic.split("/")[1]
+    return run_id, [out[k] for k in sorted(out)]
 
 
 # -- the whole bench ---------------------------------------------------------------------------------
@@ -489,12 +527,15 @@ def run_bench(mode: Mode, say=lambda text: None, workdir: Path | None = None) ->
         out["cosim_over_inproc"] = out["inproc_step_us"] / out["cosim_step_us"]
         out["bus_overhead_ratio"] = (out["cosim_step_us"] - out["inproc_step_us"]) / out["zenoh_rtt_us"]
         say("cosim batch, 1 and 2 workers")
-        wall1, gaps, steps1 = cosim_batch(REFERENCE, mode.batch_seeds, 1, base / "batch1")
-        wall2, _, _ = cosim_batch(REFERENCE, mode.batch_seeds, 2, base / "batch2")
-        out.update(batch_episodes=mode.batch_seeds, batch_wall_1_s=wall1, batch_wall_2_s=wall2,
-                   batch_speedup_2=wall1 / wall2,
+        one = cosim_batch(REFERENCE, mode.batch_seeds, 1, base / "batch1")
+        two = cosim_batch(REFERENCE, mode.batch_seeds, 2, base / "batch2")
+        gaps = one["gaps_s"]
+        out.update(batch_episodes=mode.batch_seeds, batch_wall_1_s=one["wall_s"], batch_wall_2_s=two["wall_s"],
+                   batch_steps_per_s_1=one["steps_per_s"], batch_steps_per_s_2=two["steps_per_s"],
+                   batch_speedup_2=two["steps_per_s"] / one["steps_per_s"],
+                   batch_wall_speedup_2=one["wall_s"] / two["wall_s"],
                    episode_overhead_ms=statistics.median(gaps) * 1e3 if gaps else float("nan"),
-                   batch_overhead_per_episode_ms=(wall1 - steps1) / mode.batch_seeds * 1e3)
+                   batch_overhead_per_episode_ms=(one["wall_s"] - one["steps_s"]) / mode.batch_seeds * 1e3)
         say("scaling with obstacles and rays")
         out["scaling"] = _scaling(mode, base)
     return out
@@ -550,7 +591,10 @@ def table(r: dict[str, Any]) -> str:
     row("bus overhead / zenoh round trip", "bus_overhead_ratio", ".2f", "<= 1.3")
     row("start-up to first observation [s]", "startup_s", ".2f", "< 0.8")
     row("episode overhead in a batch [ms]", "episode_overhead_ms", ".0f", "< 50")
-    row(f"batch speed-up, 2 workers ({r['batch_episodes']} episodes)", "batch_speedup_2", ".2f", ">= 1.7")
+    row(f"batch speed-up, 2 workers ({r['batch_episodes']} episodes, steady state)", "batch_speedup_2", ".2f",
+        ">= 1.7")
+    if "batch_wall_speedup_2" in r:
+        row("- the same by wall time (start-up and tail included)", "batch_wall_speedup_2", ".2f")
     lines += ["", "| scaling | obstacles | rays | in-process step [us] | plant [us] | act [us] | co-sim step [us] |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
     for s in r["scaling"]:

@@ -91,3 +91,15 @@ def test_an_unusable_json_path_is_one_line_before_anything_is_measured(tmp_path,
     assert main(["bench", "--tiny", "--json", str(tmp_path / where)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("cosim bench: --json ") and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_steady_rate_counts_only_the_window_where_every_worker_runs():
+    s = 1_000_000_000
+    # worker a: steps at 0..10 s every second; worker b starts at 2 s and ends at 8 s, every half second
+    a = ("a", [i * s for i in range(11)])
+    b1 = ("b", [2 * s + i * s // 2 for i in range(7)])  # 2.0 .. 5.0 s
+    b2 = ("b", [6 * s + i * s // 2 for i in range(5)])  # 6.0 .. 8.0 s (a gap between b's episodes)
+    # window 2 s .. 8 s: a's 7 observations, b's 12, over 6 s
+    assert bench.steady_rate([a, b1, b2]) == pytest.approx((7 + 12 - 1) / 6.0)
+    assert bench.steady_rate([a]) == pytest.approx(10 / 10.0)  # one worker: first to last observation
+    assert math.isnan(bench.steady_rate([]))
