@@ -17,7 +17,10 @@ The plant is also judged: after each of its messages it owes the next within a k
 ``obs`` k: the step timeout, the longest it waits for command k; after ``task``: the ready wait;
 after ``reset``: the ready wait, for building the world), plus ``PLANT_GRACE_S``. A plant that is
 frozen (paused, swapping, its host gone) is named as such within that time, whether or not it ever
-resumes.
+resumes. The silence counts from when the plant's latest message arrived (its receipt time), not
+from when the follower took it: the host's inbox hands messages over in batches
+(``bus_schemas.inbox.BatchingInbox``), waking the follower at once only for the plant's ``end`` and
+for liveliness changes.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ import msgpack
 
 from bus_schemas import READY_TIMEOUT_MIN_S, Keys, SchemaError, StepRecord, decode
 from bus_schemas.codec import MAX_MESSAGE_BYTES, decode_map
-from bus_schemas.inbox import Event, Inbox
+from bus_schemas.inbox import BatchingInbox, Event, Inbox
 from bus_schemas.scenario import Scenario
 from orchestrator.metrics import end_contradiction
 from orchestrator.recorder import Recorder
@@ -127,8 +130,8 @@ class Follower:
     """Reads the run's inbox into one episode's log until the plant ends the episode (or the
     orchestrator has to), then until the log is complete."""
 
-    def __init__(self, keys: Keys, episode: int, inbox: Inbox, recorder: Recorder, step_timeout_s: float,
-                 cancel: threading.Event, plant_exited: Callable[[], int | None],
+    def __init__(self, keys: Keys, episode: int, inbox: Inbox | BatchingInbox, recorder: Recorder,
+                 step_timeout_s: float, cancel: threading.Event, plant_exited: Callable[[], int | None],
                  on_step: Callable[[int, str | None], None] | None = None, scenario: Scenario | None = None,
                  on_message: Callable[[Event], None] | None = None) -> None:
         self.keys = keys
@@ -173,8 +176,8 @@ class Follower:
             if event is not None and event.kind != "alive":  # logged before anything is decided
                 before = log.last_plant
                 kind = self._take(event)
-                if log.last_plant != before or log.ended:
-                    last_heard = now
+                if log.last_plant != before or log.ended:  # silence counts from its arrival, not its turn
+                    last_heard = event.received_s or now
                 if kind == "step" and self.on_step is not None and log.last_step is not None:
                     self.on_step(log.last_step.k, log.last_step.cmd_behaviour)
             verdict = self._verdict(event, now - last_heard)

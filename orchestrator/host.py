@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from bus_schemas import Keys, encode
-from bus_schemas.inbox import Inbox
+from bus_schemas.inbox import BatchingInbox, in_receiving_thread
 from bus_schemas.transport import BusOptions, TransportError, file_endpoints, open_session
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
@@ -47,7 +47,9 @@ class Host:
         self.session = None
         self.subs: list[Any] = []
         self.token = None
-        self.inbox = Inbox()  # every message of the run and the participants' liveliness, as received
+        # every message of the run and the participants' liveliness, as received; the follower is
+        # woken at once only by liveliness changes and the plant's end, else takes them in batches
+        self.inbox = BatchingInbox(urgent=("end",))
         self._next_episode = cfg.episode
         self.broken = False  # a participant failed: the host serves no further episode
 
@@ -117,9 +119,9 @@ class Host:
     def _wait_for_participants(self) -> None:
         cfg, run_id = self.cfg, self.run_id
         keys = self.keys
-        self.subs.append(self.session.declare_subscriber(keys.all, self.inbox.on_sample))
-        self.subs.append(self.session.liveliness().declare_subscriber(keys.alive_all, self.inbox.on_alive,
-                                                                      history=True))
+        self.subs.append(self.session.declare_subscriber(keys.all, in_receiving_thread(self.inbox.on_sample)))
+        self.subs.append(self.session.liveliness().declare_subscriber(
+            keys.alive_all, in_receiving_thread(self.inbox.on_alive), history=True))
         present = {"plant": False, "controller": False}
         deadline = time.monotonic() + cfg.wait_s
         while not all(present.values()):
