@@ -14,10 +14,11 @@ receipt time, so what is measured from it (a silent plant) does not move with th
 from __future__ import annotations
 
 import collections
+import contextlib
 import queue
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 POLL_S = 0.05  # the longest a BatchingInbox holds a message that wakes nobody
@@ -45,6 +46,11 @@ class Inbox:
     def on_alive(self, sample) -> None:
         self._q.put(alive_event(sample))
 
+    @contextlib.contextmanager
+    def eagerly(self) -> Iterator[None]:
+        """Every event wakes the reader at once here anyway (see ``BatchingInbox.eagerly``)."""
+        yield
+
     def wake(self) -> None:
         """Unblock a waiting ``get`` (used on shutdown)."""
         self._q.put(None)
@@ -71,13 +77,24 @@ class BatchingInbox:
         self._events: collections.deque[Event | None] = collections.deque()  # appends and pops are atomic
         self._woken = threading.Event()
         self._urgent = frozenset(urgent)
+        self._eager = False
         self.poll_s = poll_s
 
     def on_sample(self, sample) -> None:
         event = sample_event(sample)
         self._events.append(event)
-        if event.kind in self._urgent:
+        if self._eager or event.kind in self._urgent:
             self._woken.set()
+
+    @contextlib.contextmanager
+    def eagerly(self) -> Iterator[None]:
+        """Within: every event wakes the reader at once (for a reader that waits for particular
+        messages, such as the commands an ended episode's log still lacks)."""
+        self._eager = True
+        try:
+            yield
+        finally:
+            self._eager = False
 
     def on_alive(self, sample) -> None:
         self._events.append(alive_event(sample))

@@ -211,12 +211,15 @@ class Follower:
         return kind
 
     def _until_complete(self, deadline: float) -> None:
-        """Take what is queued, and wait (until deadline at most) for what the ended log still lacks."""
+        """Take what is queued, and wait (until deadline at most) for what the ended log still lacks;
+        the inbox hands each message over as it comes meanwhile (a command that arrives after the
+        plant's end is the one the next episode waits for)."""
         log = self.log
-        while True:
-            waiting = not log.ended or bool(log.missing())
-            event = self.inbox.get(max(deadline - time.monotonic(), 0.0) if waiting else 0.0)
-            if event is not None and event.kind != "alive":
-                self._take(event)
-            if (event is None and not waiting) or time.monotonic() >= deadline:
-                return  # complete, or out of time (also under a flood that never empties the inbox)
+        with self.inbox.eagerly():
+            while True:
+                waiting = not log.ended or bool(log.missing())
+                event = self.inbox.get(max(deadline - time.monotonic(), 0.0) if waiting else 0.0)
+                if event is not None and event.kind != "alive":
+                    self._take(event)
+                if (event is None and not waiting) or time.monotonic() >= deadline:
+                    return  # complete, or out of time (also under a flood that never empties the inbox)

@@ -83,3 +83,13 @@ def test_a_message_that_wakes_nobody_is_handed_over_at_the_next_poll():
 def test_callbacks_run_in_zenohs_receiving_thread():
     handler = in_receiving_thread(print)
     assert isinstance(handler, zenoh.handlers.Callback) and handler.indirect is False
+
+
+def test_eagerly_every_message_wakes_a_waiting_reader():
+    inbox = BatchingInbox(urgent=(), poll_s=60.0)
+    with inbox.eagerly():
+        got, out = _reader(inbox, 120.0)
+        inbox.on_sample(_Sample("cosim/r/cmd", b"c"))
+        assert got.wait(30.0), "a message did not wake the eager reader"
+    assert out[0].kind == "cmd"
+    assert inbox._eager is False  # back to batching after the block
