@@ -230,6 +230,7 @@ class MoverField:
         if self._per_period is None or self._per_period[0] != dt_s:
             n_sub = max(1, math.ceil(self._top_speed_mps * dt_s / SUBMOVE_M))
             self._per_period = (dt_s, n_sub, (self.speeds * (dt_s / n_sub))[:, None], [v * dt_s for v in self._speeds])
+            self._room_m = -math.inf  # measured with another period's reach: measure again
         _, n_sub, step, reach = self._per_period
         return n_sub, step, list(reach)
 

@@ -69,3 +69,20 @@ def test_fixed_clearance_from_neighbours_is_the_full_measure(world, name):
         x = min(max(x + rng.normal(0.0, 0.05), xmin), xmax)
         y = min(max(y + rng.normal(0.0, 0.05), ymin), ymax)
         assert measure(x, y) == fixed_clearance_m(x, y, r, bounds, statics)
+
+
+def test_a_longer_period_measures_the_movers_room_again():
+    """The room between two movers is kept from one period to the next; a period of another length
+    (``advance`` takes dt_s per call) has another reach, so the room is measured again and two
+    movers heading at each other still bounce rather than pass through each other."""
+    from plant.movers import Mover, MoverField, Straight
+    from plant.obstacles import Shapes
+
+    field = MoverField([Mover(Straight, 0.1, 0.5, 0.0, 0.0, 0.0, 0.0), Mover(Straight, 0.1, 0.5, 0.0, 1.0, 0.0, np.pi)],
+                       Shapes.empty(), (-10.0, -10.0, 10.0, 10.0))
+    rng = np.random.default_rng(0)
+    field.advance(0.0, 0.1, rng, (5.0, 5.0), 0.2)
+    field.advance(0.1, 2.0, rng, (5.0, 5.0), 0.2)
+    a, b = field.movers
+    assert a.bounced and b.bounced
+    assert a.x < b.x  # never through each other
