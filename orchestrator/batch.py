@@ -298,22 +298,28 @@ def _run_all(targets: list[Callable[[], None]], cancel: threading.Event) -> None
 
     def run(target: Callable[[], None], event: threading.Event) -> None:
         try:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # started with it held (below)
             target()
         finally:
             event.set()
 
+    # A Ctrl-C or SIGTERM while the threads start is only noted (one raised inside Thread.start
+    # would leave a thread running that nobody waits for), and raised once they all run. A signal
+    # mask would not do: the kernel hands a process's signal to a thread that does not block it.
+    held: list[int] = []
+    here = threading.current_thread() is threading.main_thread()
+    previous = {sig: signal.signal(sig, lambda signum, _frame: held.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)} if here else {}
     started: list[threading.Event] = []
     try:
-        # a Ctrl-C is held back while the threads start (one landing inside Thread.start would leave a
-        # thread running that nobody waits for) and taken in the wait below
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             for target, event in zip(targets, ended, strict=True):
                 threading.Thread(target=run, args=(target, event), daemon=True).start()
                 started.append(event)
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        if held:
+            raise KeyboardInterrupt
         for event in ended:
             event.wait()
     except KeyboardInterrupt:

@@ -68,25 +68,34 @@ def test_batch_reuses_processes_and_matches_single_runs(tmp_path):
 
 
 def test_ctrl_c_waits_for_the_running_episodes_to_end():
-    """Ctrl-C while the batch waits: every thread's running episode ends (as interrupted) before the
-    batch writes its results, however the signal lands in the wait."""
+    """Ctrl-C or SIGTERM to the process while the batch starts its threads or waits: every thread's
+    running episode ends (as interrupted) before the batch writes its results, however the signal
+    lands (the kernel may hand it to a thread that has already started)."""
+    import os
     import signal
     import threading
 
     from orchestrator.batch import _run_all
+    from orchestrator.cli import _interrupt
 
-    cancel, started, ended = threading.Event(), threading.Event(), threading.Event()
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        for trial in range(8):
+            cancel, lock, running = threading.Event(), threading.Lock(), set()
 
-    def episode() -> None:  # ends only once cancelled, and takes a while to wrap up
-        started.set()
-        cancel.wait(30)
-        time.sleep(0.5)
-        ended.set()
+            def episode(i: int, trial: int = trial, cancel=cancel, lock=lock, running=running) -> None:
+                with lock:
+                    running.add(i)
+                if i == trial % 4:  # sent to the process, as a terminal's Ctrl-C is, while others start
+                    os.kill(os.getpid(), signal.SIGINT if trial % 2 else signal.SIGTERM)
+                cancel.wait(30)
+                time.sleep(0.05)  # an episode takes a while to wrap up
+                with lock:
+                    running.discard(i)
 
-    def ctrl_c() -> None:  # as soon as the episode runs: the signal may land anywhere in _run_all
-        started.wait(30)
-        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
-
-    threading.Thread(target=ctrl_c, daemon=True).start()
-    _run_all([episode], cancel)
-    assert cancel.is_set() and ended.is_set()
+            _run_all([lambda i=i: episode(i) for i in range(8)], cancel)
+            assert cancel.is_set()
+            assert not running, f"trial {trial}: episodes {sorted(running)} still running"
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
