@@ -208,27 +208,37 @@ def _earlier_output(path: Path, what: str) -> list[Path]:
     return [path / name for name in RUN_FILES] + list(path.glob(".summary.json.*.tmp"))
 
 
-def _fresh_dir(path: Path, force: bool, what: str) -> Path:
+def _fresh_dir(path: Path, force: bool, what: str, clear: bool = True) -> Path:
     """The output directory of a run or batch: never one that holds an earlier result, unless forced.
 
     With ``force`` what an earlier run or batch wrote there is removed first (nothing else is
-    touched), so the directory holds this one's results only.
+    touched), so the directory holds this one's results only; with ``clear`` False only checked,
+    for :func:`_clear_earlier` once the input is known good.
     """
     if path.is_dir() and any(path.iterdir()):
         if not force:
             raise CliError(f"{path} is not empty (an earlier {what}?): pass --force to write into it anyway, "
                            "or choose another --out")
-        import shutil  # only here (it loads bz2 and lzma): cosim run starts the participants before all else
-
-        for old in _earlier_output(path, what):
-            try:
-                if old.is_dir():
-                    shutil.rmtree(old)
-                else:
-                    old.unlink(missing_ok=True)
-            except OSError as err:
-                raise CliError(f"cannot replace {old}: {err.strerror}") from err
+        if clear:
+            _clear_earlier(path, what)
     return _out_dir(path)
+
+
+def _clear_earlier(path: Path, what: str, keep: tuple[str, ...] = (), only: tuple[str, ...] | None = None) -> None:
+    """Remove what an earlier run or batch wrote in path: all of it but the names in ``keep``, or only
+    the names in ``only``."""
+    import shutil  # only here (it loads bz2 and lzma): cosim run starts the participants before all else
+
+    for old in _earlier_output(path, what):
+        if old.name in keep or (only is not None and old.name not in only):
+            continue
+        try:
+            if old.is_dir():
+                shutil.rmtree(old)
+            else:
+                old.unlink(missing_ok=True)
+        except OSError as err:
+            raise CliError(f"cannot replace {old}: {err.strerror}") from err
 
 
 # --- the commands --------------------------------------------------------------------------------------
@@ -252,7 +262,12 @@ def _run(args: argparse.Namespace) -> int:
     run_id = args.run_id or new_run_id()
     out_path = args.out or DEFAULTS.runs_dir / run_id
     made = _first_missing(out_path)  # what _fresh_dir creates (the directory and maybe its parents)
-    out = _fresh_dir(out_path, args.force, "run")
+    # with --force the earlier run's results go only once the scenario and the controller are known
+    # good (below): a typo must not cost them
+    out = _fresh_dir(out_path, args.force, "run", clear=False)
+    participants_logs = ("plant.log", "controller.log")
+    if args.force:  # the participants append to their logs: the earlier run's go now
+        _clear_earlier(out, "run", only=participants_logs)
     # Launching needs none of the scenario: it is loaded (with the messages, the scenarios' rules and
     # numpy, a third of the orchestrator's start) while the participants start, and goes in below.
     cfg = RunConfig(
@@ -268,6 +283,8 @@ def _run(args: argparse.Namespace) -> int:
             _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
         live = _live(args, run_id) if args.live else None
         import orchestrator.run  # noqa: F401  (the follower, the recorder: loaded while the participants start)
+        if args.force:  # the participants' logs are this run's already
+            _clear_earlier(out, "run", keep=participants_logs)
     except BaseException:
         _abandon(host, out, made)
         raise

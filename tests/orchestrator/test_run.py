@@ -235,6 +235,20 @@ def test_a_scenario_refused_after_the_launch_leaves_no_directory_and_no_process(
     assert _cmdlines_naming("--run-id refused-late") == []
 
 
+def test_a_refused_scenario_with_force_keeps_the_earlier_run(tmp_path):
+    # --force replaces an earlier run's results only once the input is known good: a typo in the
+    # scenario (refused after the launch) must not cost them
+    out = tmp_path / "run"
+    out.mkdir()
+    earlier = {"run.mcap": b"earlier log", "summary.json": b"{}", "view.mcap": b"earlier view"}
+    for name, data in earlier.items():
+        (out / name).write_bytes(data)
+    done = cosim("run", "--scenario", "nowhere", "--run-id", "refused-force", "--out", str(out), "--force", "--quiet")
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "unknown scenario 'nowhere'" in done.stderr
+    assert {name: (out / name).read_bytes() for name in earlier} == earlier
+    assert _cmdlines_naming("--run-id refused-force") == []
+
+
 @pytest.mark.parametrize("garbage", [b"\x00\x01garbage", b""])
 def test_malformed_commands_on_the_bus_are_counted_and_do_not_move_the_simulation(tmp_path, procs, garbage):
     ref = tmp_path / "ref"
