@@ -180,7 +180,10 @@ class Follower:
                     last_heard = event.received_s or now
                 if kind == "step" and self.on_step is not None and log.last_step is not None:
                     self.on_step(log.last_step.k, log.last_step.cmd_behaviour)
-            verdict = self._verdict(event, now - last_heard)
+            # silent up to what has been taken: the queue is in order of receipt, so every plant
+            # message received before this event has been seen (a backlog is no silence)
+            upto = event.received_s if event is not None and event.received_s else now
+            verdict = self._verdict(event, upto - last_heard)
             if verdict is not None:
                 return verdict
         return None
