@@ -139,8 +139,12 @@ def in_receiving_thread(callback: Callable[[object], None]):
     A plain Python callable given to zenoh-python gets a Python thread of its own, fed by a channel
     from zenoh's thread (``zenoh.handlers.Callback``'s ``indirect=True``, the default): one more
     thread to wake per message. For a callback that only queues the sample, running it where the
-    sample arrives saves that wake-up. (``indirect`` is marked unstable in zenoh-python 1.x.)
+    sample arrives saves that wake-up. (``indirect`` is marked unstable in zenoh-python 1.x: a
+    zenoh-python without it gets the plain callable, as before.)
     """
     import zenoh
 
-    return zenoh.handlers.Callback(callback, indirect=False)
+    try:
+        return zenoh.handlers.Callback(callback, indirect=False)
+    except TypeError:
+        return callback
