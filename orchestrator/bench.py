@@ -60,7 +60,8 @@ class Mode:
 MODES = {
     "full": Mode("full", 5000, 1500, 400, 3, 20, True),
     "quick": Mode("quick", 2000, 400, 150, 1, 6, True),
-    "tiny": Mode("tiny", 200, 60, 30, 1, 2, False),  # for tests: seconds, numbers not meaningful
+    # for tests: seconds, numbers not meaningful; 4 episodes, so that both workers of the batch run at once
+    "tiny": Mode("tiny", 200, 60, 30, 1, 4, False),
 }
 
 
