@@ -38,6 +38,7 @@ as in [7]" without giving them. This module fills the gap:
 from __future__ import annotations
 
 import math
+from bisect import bisect
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -89,6 +90,7 @@ RULES: Mapping[tuple[str, str, str], tuple[tuple[int | str, float], float]] = Ma
     ("F", "F", "M"): ((0, 0.0), 0.9),
     ("F", "F", "F"): ((0, 0.0), 1.0),
 })
+BEARING_GUARD_RAD = 1e-9  # math.atan2 and np.arctan2 differ by an ulp (~4e-16) at most: far below this
 REAR_NEAR_V = 1.0  # extra rule: rear NEAR -> v at least this (fraction of max_v), weighted by mu
 
 
@@ -279,6 +281,12 @@ class RangePredictor:
         # group_masks(angles, config, margin_rad) of one bearing, as four comparisons of floats
         fh, sm, m = config.front_half_angle_rad, config.side_max_angle_rad, self.margin_rad
         self._bounds = (fh + m, fh - m, sm + m, -fh + m, -sm - m, sm - m)
+        # The same four tests as a lookup: between two neighbouring bounds (the edges) the groups a
+        # bearing belongs to do not change, so each gap between edges is tested once, here.
+        self._edges = sorted({-fh - m, *self._bounds, -(sm - m)})
+        probes = [self._edges[0] - 1.0] + [0.5 * (lo + hi) for lo, hi in zip(self._edges, self._edges[1:])] + [
+            self._edges[-1] + 1.0]
+        self._regions = tuple(tuple(g for g, inside in enumerate(self._groups_of(a)) if inside) for a in probes)
         tau = config.rate_time_constant_s
         self._smooth = math.exp(-dt_s / tau) if tau > 0.0 else 0.0
         self._set_rate((0.0,) * N_GROUPS)
@@ -286,7 +294,7 @@ class RangePredictor:
     def _set_rate(self, rate: tuple[float, ...]) -> None:
         self._rate = rate
         top = self.max_obstacle_mps
-        self.closing = tuple(min(max(r, 0.0), top) for r in rate)  # clipped once per update
+        self.closing = tuple([min(max(r, 0.0), top) for r in rate])  # clipped once per update (a list: no generator)
 
     def reset(self) -> None:
         self._history.clear()
@@ -297,9 +305,45 @@ class RangePredictor:
         """Current estimate of each group's obstacle closing speed (>= 0); :attr:`closing` as floats."""
         return np.array(self.closing)
 
+    def _groups_of(self, a: float) -> tuple[bool, bool, bool, bool]:
+        """Whether a (wrapped) bearing belongs to the left, front, right and rear groups (widened)."""
+        front_in, left_lo, left_hi, right_hi, right_lo, rear_lo = self._bounds
+        return (left_lo < a <= left_hi, -front_in <= a <= front_in, right_lo <= a < right_hi,
+                a > rear_lo or a < -rear_lo)
+
     def _nearest_before(self, earlier: list[complex], pose: tuple[float, float, float]) -> list[float]:
         """Each group's nearest earlier hit seen from ``pose``, minus the robot radius (NaN for a
-        group without one)."""
+        group without one).
+
+        The bearings come from ``math.atan2``, which is one ulp off ``np.arctan2`` at times; a
+        bearing only decides the groups, so one farther than ``BEARING_GUARD_RAD`` from every
+        edge falls into the same ones. If any lies nearer an edge, numpy's bearings decide, as
+        before (:meth:`_nearest_before_exact`).
+        """
+        x, y, theta = pose
+        robot = complex(x, y)
+        radius = self.robot_radius_m
+        edges, regions, guard = self._edges, self._regions, BEARING_GUARD_RAD
+        last = len(edges)
+        atan2, pi, tau, fmod = math.atan2, math.pi, 2.0 * math.pi, math.fmod
+        nearest: list[list[float]] = [[], [], [], []]  # per group, the distances of its hits
+        for p in earlier:
+            d = p - robot  # (x - x0) + i (y - y0)
+            a = fmod(atan2(d.imag, d.real) - theta, tau)  # wrap_angle(a), inline
+            if a >= pi:
+                a -= tau
+            elif a < -pi:
+                a += tau
+            i = bisect(edges, a)
+            if (i and a - edges[i - 1] < guard) or (i < last and edges[i] - a < guard):
+                return self._nearest_before_exact(earlier, pose)
+            dist = abs(d) - radius  # np.hypot(dx, dy) - radius
+            for g in regions[i]:
+                nearest[g].append(dist)
+        return [min(ds) if ds else math.nan for ds in nearest]
+
+    def _nearest_before_exact(self, earlier: list[complex], pose: tuple[float, float, float]) -> list[float]:
+        """:meth:`_nearest_before` with numpy's bearings (``np.arctan2`` over all hits at once)."""
         x, y, theta = pose
         robot = complex(x, y)
         radius = self.robot_radius_m
@@ -346,14 +390,15 @@ class RangePredictor:
             bound = 2.0 * self.max_obstacle_mps * age_s + 0.05
             s = self._smooth
             rate = []
+            isfinite = math.isfinite
             for b, now, old in zip(before, c, self._rate, strict=True):
                 change = b - now  # > 0: the obstacle came nearer
-                jump = not (math.isfinite(b) and now < free) or abs(change) > bound
+                jump = not (isfinite(b) and now < free) or abs(change) > bound
                 rate.append(0.0 if jump else s * old + (1.0 - s) * (change / age_s))
             self._set_rate(tuple(rate))
         self._history.append(scan.hits)
         horizon = self.config.horizon_s
-        return tuple(max(now - closing * horizon, 0.0) for now, closing in zip(c, self.closing, strict=True))
+        return tuple([max(now - closing * horizon, 0.0) for now, closing in zip(c, self.closing, strict=True)])
 
 
 def memberships(clearance_m: float, config: FlcConfig) -> np.ndarray:
