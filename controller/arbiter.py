@@ -39,7 +39,7 @@ class ArbiterConfig:
             raise ArbiterConfigError("min_dwell_steps must be a whole number >= 0")
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # built every step: not frozen, as a frozen one's __init__ pays an object.__setattr__ per field
 class Decision:
     """Which behaviour commands this step, and whether avoidance just started or ended."""
 

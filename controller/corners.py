@@ -59,7 +59,7 @@ class Corner:
     segment: int  # index of the path segment that starts at the corner point
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # built every step: not frozen, as a frozen one's __init__ pays an object.__setattr__ per field
 class CornerAdvice:
     """What the corner ahead asks of the tracking command at one step."""
 

@@ -138,7 +138,7 @@ def group_masks(
     return np.stack([left, front, right, rear])
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False, slots=True)  # built every step: not frozen (a frozen __init__ pays object.__setattr__ per field)
 class GroupScan:
     """One step's reading of the groups.
 
@@ -284,8 +284,9 @@ class RangePredictor:
         # The same four tests as a lookup: between two neighbouring bounds (the edges) the groups a
         # bearing belongs to do not change, so each gap between edges is tested once, here.
         self._edges = sorted({-fh - m, *self._bounds, -(sm - m)})
-        probes = [self._edges[0] - 1.0] + [0.5 * (lo + hi) for lo, hi in zip(self._edges, self._edges[1:])] + [
-            self._edges[-1] + 1.0]
+        edges = self._edges
+        gaps = [0.5 * (lo + hi) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
+        probes = [edges[0] - 1.0, *gaps, edges[-1] + 1.0]
         self._regions = tuple(tuple(g for g, inside in enumerate(self._groups_of(a)) if inside) for a in probes)
         tau = config.rate_time_constant_s
         self._smooth = math.exp(-dt_s / tau) if tau > 0.0 else 0.0

@@ -59,7 +59,7 @@ def projection_fraction(a: Point, b: Point, p: Point) -> float:
     return (ux * (p[0] - a[0]) + uy * (p[1] - a[1])) / length2
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # built every step: not frozen, as a frozen one's __init__ pays an object.__setattr__ per field
 class TrackState:
     """Where the robot is relative to the path at one step."""
 
@@ -126,15 +126,15 @@ class PathTracker:
         a, b, ux, uy, length, length2, angle = self._segments[self.segment]
         goal_dist = math.dist(p, self.points[-1])
         dx, dy = x_m - a[0], y_m - a[1]
-        return TrackState(
-            segment=self.segment,
-            d_m=(ux * dy - uy * dx) / length,  # signed_distance(a, b, p)
-            heading_err_rad=heading_error(theta_rad, angle),
-            path_angle_rad=angle,
-            fraction=(ux * dx + uy * dy) / length2,  # projection_fraction(a, b, p)
-            goal_dist_m=goal_dist,
-            at_goal=goal_dist <= self.goal_radius_m,
-            final_segment=self.segment == last,
+        return TrackState(  # positional: keywords cost more than the construction itself
+            self.segment,
+            (ux * dy - uy * dx) / length,  # d_m: signed_distance(a, b, p)
+            heading_error(theta_rad, angle),  # heading_err_rad
+            angle,  # path_angle_rad
+            (ux * dx + uy * dy) / length2,  # fraction: projection_fraction(a, b, p)
+            goal_dist,  # goal_dist_m
+            goal_dist <= self.goal_radius_m,  # at_goal
+            self.segment == last,  # final_segment
         )
 
 

@@ -77,7 +77,7 @@ class Track:
     misses: int = 0
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False)  # built every step: not frozen, as a frozen one's __init__ pays an object.__setattr__ per field
 class Tracks:
     """One scan's result: its hit points, the velocity of each, and the tracks.
 

@@ -59,7 +59,7 @@ class VoConfig:
             raise ControllerError("velocity obstacle: need 0 <= margin_m < comfort_m")
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # built every step: not frozen, as a frozen one's __init__ pays an object.__setattr__ per field
 class Choice:
     """The filtered command and how safe the proposal was."""
 
