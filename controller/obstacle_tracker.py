@@ -162,6 +162,8 @@ class ObstacleTracker:
         start = self._sorted[0] if n else 0  # the angle order is usually the caller's, turned round here
         self._turn = start if self._sorted == list(range(start, n)) + list(range(start)) else None
         self._rays_round = int(round(2.0 * math.pi / self.spacing_rad)) if self.spacing_rad > 0 else 0
+        # the filter's settings as plain attributes, read for every track every step
+        self._alpha, self._beta, self._static_m = self.config.alpha, self.config.beta, self.config.static_extent_m
 
     def reset(self) -> None:
         self.tracks = []
@@ -192,16 +194,17 @@ class ObstacleTracker:
                               y + rl[i] * sin(theta + self._raw_angle_list[i])) for i in rays]
         else:
             points, rays = world
-            if any(rl[i] >= limit for i in rays):  # within 1e-6 of max range: no hit for the tracker
+            if rays and max(map(rl.__getitem__, rays)) >= limit:  # within 1e-6 of max range: no hit for the tracker
                 kept = [j for j, i in enumerate(rays) if rl[i] < limit]
                 points, rays = [points[j] for j in kept], [rays[j] for j in kept]
         clusters, label_of = self._segment(rays, points, rl)
-        centroids = [complex(c[0].real / c[1], c[0].imag / c[1]) for c in clusters]
-        extents = [abs(complex(c[3] - c[2], c[5] - c[4])) for c in clusters]  # np.hypot of the box
         gate_m, gate_scale = cfg.gate_m, cfg.gate_rays * self.spacing_rad
         robot = complex(x, y)
-        gates = []
-        for c in centroids:
+        centroids, extents, gates = [], [], []  # of each cluster, in one pass
+        for total, count, x0, x1, y0, y1, _first in clusters:
+            c = complex(total.real / count, total.imag / count)
+            centroids.append(c)
+            extents.append(abs(complex(x1 - x0, y1 - y0)))  # np.hypot of the box
             gate = gate_scale * abs(c - robot)
             gates.append(gate if gate > gate_m else gate_m)
         owner = self._associate(centroids, extents, gates)
@@ -220,111 +223,118 @@ class ObstacleTracker:
         count and bounding box on the way. The clusters, and the cluster of each hit."""
         cfg = self.config
         n = len(rays)
+        rank = self._rank
         # the hits in angle order: the caller's order turned round at the first ray of the angle order
         if self._turn is not None:
             k = bisect_left(rays, self._turn)
-            order = list(range(k, n)) + list(range(k))
+            rays_o, points_o = rays[k:] + rays[:k], points[k:] + points[:k]  # slices: no index loop
         else:
-            order = sorted(range(n), key=lambda j: self._rank[rays[j]])
+            order = sorted(range(n), key=lambda j: rank[rays[j]])
+            rays_o, points_o = [rays[j] for j in order], [points[j] for j in order]
         join_m, reach_scale = cfg.join_m, cfg.join_rays * self.spacing_rad
-        rank = self._rank
-        label_of = [0] * n  # cluster of each hit (caller's order)
+        labels_o = []  # cluster of each hit (angle order)
         clusters: list[list] = []  # [sum, count, min x, max x, min y, max y, first place in order]
-        acc: list = []
-        prev_place = -10
+        # the open cluster in locals (cheaper than list items), stored when the next one starts
+        total, count, x0, x1, y0, y1, first = 0j, 0, 0.0, 0.0, 0.0, 0.0, 0
+        prev_place = -10  # so that the first hit starts a cluster
         prev_r = 0.0
         prev_p = 0j
-        for place_in_order, j in enumerate(order):
-            ray = rays[j]
-            r_m, p = rl[ray], points[j]
+        for place_in_order, (ray, p) in enumerate(zip(rays_o, points_o, strict=True)):
+            r_m = rl[ray]
             place = rank[ray]
             reach = reach_scale * (r_m if r_m < prev_r else prev_r)
-            if acc and abs(p - prev_p) < (reach if reach > join_m else join_m) and place - prev_place <= 2:
-                acc[0] += p
-                acc[1] += 1
-                px, py = p.real, p.imag
-                if px < acc[2]:
-                    acc[2] = px
-                if px > acc[3]:
-                    acc[3] = px
-                if py < acc[4]:
-                    acc[4] = py
-                if py > acc[5]:
-                    acc[5] = py
+            px, py = p.real, p.imag
+            if place - prev_place <= 2 and abs(p - prev_p) < (reach if reach > join_m else join_m):
+                total += p
+                count += 1
+                if px < x0:
+                    x0 = px
+                if px > x1:
+                    x1 = px
+                if py < y0:
+                    y0 = py
+                if py > y1:
+                    y1 = py
             else:
-                px, py = p.real, p.imag
-                acc = [0.0 + p, 1, px, px, py, py, place_in_order]
-                clusters.append(acc)
-            label_of[j] = len(clusters) - 1
+                if count:
+                    clusters.append([total, count, x0, x1, y0, y1, first])
+                total, count, x0, x1, y0, y1, first = 0.0 + p, 1, px, px, py, py, place_in_order
+            labels_o.append(len(clusters))
             prev_place, prev_r, prev_p = place, r_m, p
+        if count:
+            clusters.append([total, count, x0, x1, y0, y1, first])
         if len(clusters) > 1 and self.wraps:  # the last cluster may continue the first across the wrap
-            first, last = order[0], order[-1]
-            near_rays = self._rays_round - (rank[rays[last]] - rank[rays[first]]) <= 2
-            gap = points[first] - points[last]
+            near_rays = self._rays_round - (rank[rays_o[-1]] - rank[rays_o[0]]) <= 2
+            gap = points_o[0] - points_o[-1]
             near = math.hypot(gap.real, gap.imag) < max(  # math.dist(first, last)
-                join_m, reach_scale * min(rl[rays[first]], rl[rays[last]]))
+                join_m, reach_scale * min(rl[rays_o[0]], rl[rays_o[-1]]))
             if near_rays and near:
                 tail, head = clusters.pop(), clusters[0]
-                for j in order[tail[6]:]:  # added after the first cluster's hits, in order
-                    head[0] += points[j]
-                    label_of[j] = 0
+                for place_in_order in range(tail[6], n):  # added after the first cluster's hits, in order
+                    head[0] += points_o[place_in_order]
+                    labels_o[place_in_order] = 0
                 head[1] += tail[1]
                 head[2], head[3] = min(head[2], tail[2]), max(head[3], tail[3])
                 head[4], head[5] = min(head[4], tail[4]), max(head[5], tail[5])
+        if self._turn is not None:  # back to the caller's order
+            return clusters, labels_o[n - k:] + labels_o[:n - k]
+        label_of = [0] * n
+        for j, label in zip(order, labels_o, strict=True):
+            label_of[j] = label
         return clusters, label_of
 
     def _associate(self, centroids: list[complex], extents: list[float], gates: list[float]) -> list[Track]:
         """Match clusters to tracks (greedy nearest neighbour), update, create and drop; the track of
         each cluster, in cluster order."""
         cfg, dt = self.config, self.dt_s
-        predicted = [complex(t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt) for t in self.tracks]
-        n_tracks = len(predicted)
+        tracks = self.tracks
+        predicted = [complex(t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt) for t in tracks]
         owner: list[Track | None] = [None] * len(centroids)
-        used: set[int] = set()
-        if n_tracks and centroids:
-            # the pairs within their cluster's gate, nearest first (the others are never taken)
-            pairs = []
-            for c, (z, gate) in enumerate(zip(centroids, gates, strict=True)):
-                base = c * n_tracks
-                dists = [abs(z - q) for q in predicted]  # np.hypot of the differences
-                pairs += [(dist, base + t) for t, dist in enumerate(dists) if dist <= gate]
+        used = [False] * len(tracks)
+        if tracks and centroids:
+            # the pairs within their cluster's gate, nearest first (the others are never taken);
+            # ties go to the lower cluster, then the lower track
+            pairs = [(dist, c, t) for c, (z, gate) in enumerate(zip(centroids, gates, strict=True))
+                     for t, q in enumerate(predicted) if (dist := abs(z - q)) <= gate]  # np.hypot of the differences
             pairs.sort()
-            left = min(len(centroids), n_tracks)  # pairs that can still be made
-            for _dist, flat in pairs:
-                c, t = divmod(flat, n_tracks)
-                if owner[c] is not None or t in used:
+            left = min(len(centroids), len(tracks))  # pairs that can still be made
+            correct = self._correct
+            for _dist, c, t in pairs:
+                if used[t] or owner[c] is not None:
                     continue
-                owner[c] = self._correct(self.tracks[t], predicted[t], centroids[c], extents[c])
-                used.add(t)
+                owner[c] = correct(tracks[t], predicted[t], centroids[c], extents[c])
+                used[t] = True
                 left -= 1
                 if left == 0:
                     break
         kept = []
-        for t, track in enumerate(self.tracks):
-            if t not in used:
+        max_misses = cfg.max_misses
+        for t, track in enumerate(tracks):
+            if not used[t]:
                 track.misses += 1
                 track.x_m, track.y_m = predicted[t].real, predicted[t].imag
-            if track.misses <= cfg.max_misses:
+            if track.misses <= max_misses:
                 kept.append(track)
-        for c, z in enumerate(centroids):
-            if owner[c] is None:
-                owner[c] = Track(self._next_id, z.real, z.imag, extent_m=extents[c])
-                self._next_id += 1
-                kept.append(owner[c])
+        if None in owner:
+            for c, z in enumerate(centroids):
+                if owner[c] is None:
+                    owner[c] = Track(self._next_id, z.real, z.imag, extent_m=extents[c])
+                    self._next_id += 1
+                    kept.append(owner[c])
         self.tracks = kept
-        return [t for t in owner if t is not None]
+        return owner  # type: ignore[return-value]  # every cluster has its track now
 
     def _correct(self, track: Track, predicted: complex, z: complex, extent_m: float) -> Track:
-        cfg, dt = self.config, self.dt_s
+        alpha, beta, dt, top = self._alpha, self._beta, self.dt_s, self.max_speed_mps
         rx, ry = z.real - predicted.real, z.imag - predicted.imag
-        track.x_m = predicted.real + cfg.alpha * rx
-        track.y_m = predicted.imag + cfg.alpha * ry
-        vx = track.vx_mps + cfg.beta * rx / dt
-        vy = track.vy_mps + cfg.beta * ry / dt
+        track.x_m = predicted.real + alpha * rx
+        track.y_m = predicted.imag + alpha * ry
+        vx = track.vx_mps + beta * rx / dt
+        vy = track.vy_mps + beta * ry / dt
         speed = math.hypot(vx, vy)
-        if speed > self.max_speed_mps:
-            vx, vy = vx * self.max_speed_mps / speed, vy * self.max_speed_mps / speed
-        if extent_m > cfg.static_extent_m:
+        if speed > top:
+            vx, vy = vx * top / speed, vy * top / speed
+        if extent_m > self._static_m:
             vx = vy = 0.0
         track.vx_mps, track.vy_mps = vx, vy
         track.extent_m = extent_m
