@@ -111,6 +111,36 @@ def _arc_xy(pose: tuple[float, float, float], v: float, w: float, times_s: tuple
     return [x + k * (sin(h) - sin_theta) for h in headings], [y + k_neg * (cos(h) - cos_theta) for h in headings]
 
 
+def _arc_points(pose: tuple[float, float, float], v: float, w: float, times_s: tuple[float, ...]) -> list[complex]:
+    """:func:`_arc_xy` as complex numbers x + iy (the same operations, in one pass)."""
+    x, y, theta = pose
+    sin_theta, cos_theta = math.sin(theta), math.cos(theta)
+    if abs(w) < 1e-9:
+        return [complex(x + v * t * cos_theta, y + v * t * sin_theta) for t in times_s]
+    k, k_neg = v / w, -v / w
+    sin, cos = math.sin, math.cos
+    return [complex(x + k * (sin(h) - sin_theta), y + k_neg * (cos(h) - cos_theta))
+            for h in [theta + w * t for t in times_s]]
+
+
+def _clear_of(arc: list[complex], times_s: tuple[float, ...], still: list[complex],
+              moving: list[tuple[complex, complex]], radius_m: float, comfort_m: float) -> bool:
+    """Whether the robot at ``arc`` (at ``times_s``) stays ``comfort_m`` clear of every point.
+
+    The per-time test "nearest point (np.hypot(...).min()) minus radius >= comfort" for all
+    times is the same as the pair by pair test for all (time, point) pairs (x - radius rounds
+    monotonically in x), so the pairs are walked point by point, and the walk stops at the first
+    that is too near.
+    """
+    for p in still:
+        if min([abs(at - p) for at in arc]) - radius_m < comfort_m:
+            return False
+    for p, v in moving:
+        if min([abs(at - (p + v * t)) for at, t in zip(arc, times_s, strict=True)]) - radius_m < comfort_m:
+            return False
+    return True
+
+
 @lru_cache(maxsize=16)
 def _times(step_s: float, horizon_s: float) -> tuple[np.ndarray, tuple[float, ...]]:
     """The roll-out's sample times [s], as an array and as floats."""
@@ -188,34 +218,31 @@ def choose(pose: tuple[float, float, float], proposal: tuple[float, float], poin
     # within comfort_m of each other over the horizon matter
     horizon, comfort = config.horizon_s, config.comfort_m
     reach = 2.0 * max_v_mps * horizon + comfort + radius_m
-    near = []
-    for p, v in zip(points, velocities, strict=True):
-        d = abs(p - robot)  # np.hypot(px - x, py - y)
-        if d < reach:
-            near.append((p, v, d))
-    if not near:
-        return Choice(float(v0), float(w0), False, math.inf)
-    times, times_list = _times(config.step_s, horizon)
     # A point farther than comfort + radius + the two speeds over the horizon cannot make the
     # proposal's clearance fall below comfort (eps covers the rounding, also of a nearly straight arc).
     eps = 1e-6 + 1e-14 * (abs(x) + abs(y))
     speed0 = abs(float(v0))
     far = comfort + radius_m + eps
-    still = [p for p, v, d in near if not v and d - speed0 * horizon < far]
-    moving = [(p, v) for p, v, d in near if v and d - (speed0 + abs(v)) * horizon < far]
+    near = []  # (point, velocity) within reach
+    still, moving = [], []  # those that can come within comfort_m of the proposal
+    for p, v in zip(points, velocities, strict=True):
+        d = abs(p - robot)  # np.hypot(px - x, py - y)
+        if d < reach:
+            near.append((p, v))
+            if not v:
+                if d - speed0 * horizon < far:
+                    still.append(p)
+            elif d - (speed0 + abs(v)) * horizon < far:
+                moving.append((p, v))
     if not (still or moving):
         return Choice(float(v0), float(w0), False, math.inf)
-    rx, ry = _arc_xy(pose, v0, w0, times_list)
-    for t, px, py in zip(times_list, rx, ry, strict=True):
-        at = complex(px, py)
-        # the nearest point at t (np.hypot(...).min()), minus the radius, against comfort
-        nearest = min([abs(at - p) for p in still] + [abs(at - (p + v * t)) for p, v in moving])
-        if nearest - radius_m < comfort:
-            break
-    else:  # comfortably clear throughout, so never within margin_m < comfort_m either: no collision
+    times, times_list = _times(config.step_s, horizon)
+    arc = _arc_points(pose, v0, w0, times_list)
+    if _clear_of(arc, times_list, still, moving, radius_m, comfort):
+        # comfortably clear throughout, so never within margin_m < comfort_m either: no collision
         return Choice(float(v0), float(w0), False, math.inf)
-    near_xy = np.array([p for p, _v, _d in near], dtype=complex).view(float).reshape(-1, 2)
-    near_v = np.array([v for _p, v, _d in near], dtype=complex).view(float).reshape(-1, 2)
+    near_xy = np.array([p for p, _v in near], dtype=complex).view(float).reshape(-1, 2)
+    near_v = np.array([v for _p, v in near], dtype=complex).view(float).reshape(-1, 2)
     mx, my = _moved(near_xy, near_v, times)
     grid_v, grid_w = _grid(config, max_v_mps, max_w_radps, allow_reverse)
     v, w = grid_v.copy(), grid_w.copy()
