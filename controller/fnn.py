@@ -293,6 +293,7 @@ class SingleSample:
                             strict=True))
         self._theta = tuple(zip(params.c_theta.tolist(),
                                 np.maximum(params.delta_theta, params.delta_floor_theta_rad).tolist(), strict=True))
+        self._weights = np.stack([params.w_w, params.w_v])  # (2, 5, 5): w and v
 
     def forward(self, err_d_m: float, err_theta_rad: float) -> tuple[float, float]:
         """Normalised outputs (w, v) of one input (D, Theta), as :func:`forward` gives them."""
@@ -303,8 +304,11 @@ class SingleSample:
         args += [-(z * z) for z in [(x_t - c) / delta for c, delta in self._theta]]
         mu = np.exp(args)
         alpha = np.minimum.outer(mu[:N_SETS], mu[N_SETS:])  # alpha[i, j] = min(muD[i], muTheta[j])
-        alphabar = alpha / max(float(alpha.sum()), 1e-300)
-        return float((alphabar * p.w_w).sum()), float((alphabar * p.w_v).sum())
+        # np.add.reduce is what .sum() calls, without its Python wrapper; both outputs in one call,
+        # each (5, 5) block summed as .sum() sums it
+        alphabar = alpha / max(float(np.add.reduce(alpha, axis=None)), 1e-300)
+        w, v = np.add.reduce(alphabar * self._weights, axis=(1, 2)).tolist()
+        return w, v
 
     def tracking_command(self, d_m: float, heading_err_rad: float,
                          guard_rad: float = math.pi / 2.0) -> tuple[float, float, bool]:
