@@ -168,6 +168,31 @@ def _scan(pose, circle):
     return flc.scan_groups(ranges, TASK.ray_angles_rad, masks, TASK.robot_radius_m, TASK.max_range_m, pose)
 
 
+def test_the_earlier_hits_fall_into_the_groups_numpy_bearings_give():
+    """The predictor's bearings come from math.atan2 and a lookup of the sector edges; hits beside
+    every edge (outside the guard: the lookup decides) and on them (inside it, where math.atan2 and
+    np.arctan2 may round apart: numpy decides) get the same nearest distance per group as numpy's
+    bearings give them."""
+    pred = _predictor()
+    rng = np.random.default_rng(7)
+    edges = [*pred._edges, math.pi, -math.pi]
+
+    def hits(pose, bearings):
+        x, y, theta = pose
+        dists = rng.uniform(0.25, 3.0, len(bearings)).tolist()
+        return [complex(x + r * math.cos(theta + a), y + r * math.sin(theta + a))
+                for a, r in zip(bearings, dists, strict=True)]
+
+    for _ in range(300):
+        pose = (rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-math.pi, math.pi))
+        anywhere = hits(pose, rng.uniform(-math.pi, math.pi, 12).tolist())
+        beside = hits(pose, [e + d for e in rng.choice(edges, 3).tolist() for d in (3e-9, -3e-9, 1e-8, -1e-8)])
+        on = hits(pose, [e + d for e in rng.choice(edges, 2).tolist() for d in (0.0, 1e-12, -1e-12, 5e-10)])
+        for earlier in (anywhere, anywhere + beside, beside + anywhere + on, on[:1]):
+            got, want = pred._nearest_before(earlier, pose), pred._nearest_before_exact(earlier, pose)
+            assert [str(v) for v in got] == [str(v) for v in want]
+
+
 def test_prediction_sees_an_obstacle_coming_at_a_stopped_robot():
     pred = _predictor()
     speed = 0.4
