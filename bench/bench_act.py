@@ -6,6 +6,12 @@ from a fixed seed) several times over; the cost is the wall time of ``act()`` al
 (median and 95th percentile over all calls). Run with ``PYTHONPATH=. python bench/bench_act.py``;
 ``--against REV`` also times the controller package of git revision REV (see ``bench/check_act.py``)
 on the same loops, interleaved run by run, so the two columns share the machine's load.
+
+``--bench-loop REV`` instead times ``act()`` where ``cosim bench`` does (``act_us``): the reference
+scenario's in-process loop (``orchestrator.bench.inproc``: plant world, step record, observation
+through the codec), the default ``fnn_flc`` of the working tree and of REV both fed every
+observation, in alternating order, so both see the caches the plant's step leaves; the working
+tree's command drives, and the two commands must be the same bit for bit.
 """
 
 from __future__ import annotations
@@ -58,7 +64,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--against", metavar="REV", help="also time the controller package of this git revision")
+    parser.add_argument("--bench-loop", metavar="REV", help="time act() in cosim bench's loop against REV instead")
+    parser.add_argument("--steps", type=int, default=1500, help="steps of --bench-loop")
     args = parser.parse_args()
+    if args.bench_loop:
+        bench_loop(args.bench_loop, args.steps)
+        return
     makers = {"": make}
     if args.against:
         import importlib
@@ -87,6 +98,69 @@ def main() -> None:
         for name, spent in times.items():
             q = statistics.quantiles(spent, n=20)
             print(f"| {label}{name} | {statistics.median(spent) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(spent)} |")
+
+
+def _reference_make(rev: str):
+    """``make`` of the controller package of ``rev`` (imported as ``controller_ref``)."""
+    import importlib
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from check_act import reference_package
+
+    tmp = tempfile.mkdtemp()  # kept: the package is imported from it
+    reference_package(rev, Path(tmp))
+    sys.path.insert(0, tmp)
+    return importlib.import_module("controller_ref.base").make
+
+
+def bench_loop(rev: str, steps: int) -> None:
+    """act() of the working tree and of ``rev`` in the loop of ``orchestrator.bench.inproc``."""
+    from bus_schemas import Command, decode, encode
+    from orchestrator.bench import CONTROLLER, RUN_ID, scenario
+    from plant.node import observation, step_record, task
+    from plant.referee import judge
+    from plant.world import World
+
+    sc = scenario()
+    mine, ref = make(CONTROLLER, {}), _reference_make(rev)(CONTROLLER, {})
+    times: dict[str, list[float]] = {"this tree": [], rev: []}
+    dt, done = sc.sim.control_dt_s, 0
+    with World() as world:
+        episode = -1
+        while done < steps:
+            episode, k, applied = episode + 1, 0, None
+            world.reset(sc, episode)
+            mine.reset(task(RUN_ID, episode, world))
+            ref.reset(task(RUN_ID, episode, world))
+            while done < steps:
+                t = k * dt
+                rec = step_record(RUN_ID, episode, k, t, world, applied)
+                outcome, _ = judge(k, t, world.collided_last, world.goal_distance(), sc.sim)
+                if outcome is not None:
+                    break
+                obs = decode(encode(observation(RUN_ID, episode, k, t, world)))
+                order = [("this tree", mine), (rev, ref)]
+                actions = {}
+                for name, controller in order if done % 2 else order[::-1]:  # alternating: neither always first
+                    t0 = time.perf_counter()
+                    actions[name] = controller.act(obs)
+                    if k >= 3:  # warm-up of each episode, as inproc
+                        times[name].append(time.perf_counter() - t0)
+                a, b = actions["this tree"], actions[rev]
+                if (a.v_mps, a.w_radps, a.behaviour) != (b.v_mps, b.w_radps, b.behaviour):
+                    raise SystemExit(f"episode {episode} step {k}: commands differ: {a} vs {b}")
+                applied = decode(encode(Command(RUN_ID, episode, k, float(a.v_mps), float(a.w_radps), a.behaviour)))
+                world.apply(applied.v_mps, applied.w_radps, t)
+                encode(rec)
+                k, done = k + 1, done + 1
+    print("| controller package | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
+    for name, spent in times.items():
+        q = statistics.quantiles(spent, n=20)
+        print(f"| {name} | {statistics.median(spent) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(spent)} |")
+    ratio = statistics.median(x / y for x, y in zip(times["this tree"], times[rev], strict=True))
+    print(f"\nmedian per-step ratio this tree / {rev}: {ratio:.3f} (same commands at every step)")
 
 
 if __name__ == "__main__":
