@@ -291,21 +291,22 @@ class ObstacleTracker:
         predicted = [complex(t.x_m + t.vx_mps * dt, t.y_m + t.vy_mps * dt) for t in tracks]
         owner: list[Track | None] = [None] * len(centroids)
         used = [False] * len(tracks)
+        matched = 0
         if tracks and centroids:
             # the pairs within their cluster's gate, nearest first (the others are never taken);
             # ties go to the lower cluster, then the lower track
             pairs = [(dist, c, t) for c, (z, gate) in enumerate(zip(centroids, gates, strict=True))
                      for t, q in enumerate(predicted) if (dist := abs(z - q)) <= gate]  # np.hypot of the differences
             pairs.sort()
-            left = min(len(centroids), len(tracks))  # pairs that can still be made
+            most = min(len(centroids), len(tracks))  # pairs that can be made
             correct = self._correct
             for _dist, c, t in pairs:
                 if used[t] or owner[c] is not None:
                     continue
                 owner[c] = correct(tracks[t], predicted[t], centroids[c], extents[c])
                 used[t] = True
-                left -= 1
-                if left == 0:
+                matched += 1
+                if matched == most:
                     break
         kept = []
         max_misses = cfg.max_misses
@@ -315,7 +316,7 @@ class ObstacleTracker:
                 track.x_m, track.y_m = predicted[t].real, predicted[t].imag
             if track.misses <= max_misses:
                 kept.append(track)
-        if None in owner:
+        if matched < len(centroids):  # (not `None in owner`: that calls Track.__eq__ per track)
             for c, z in enumerate(centroids):
                 if owner[c] is None:
                     owner[c] = Track(self._next_id, z.real, z.imag, extent_m=extents[c])
