@@ -179,13 +179,12 @@ class RayGroups:
         self._rays = tuple(enumerate(self.angles.tolist()))
         self.robot_radius_m = float(robot_radius_m)
         self.max_range_m = float(max_range_m)
-        self._groups = tuple(_min_getter(np.flatnonzero(m).tolist(), self.max_range_m) for m in masks)
+        self._groups = tuple(_picker(np.flatnonzero(m).tolist(), self.max_range_m) for m in masks)
         wrapped = wrap_angles(self.angles)
         left, right = np.flatnonzero(masks[FRONT] & (wrapped > 0.0)), np.flatnonzero(masks[FRONT] & (wrapped < 0.0))
         self._balance = None
         if left.size and right.size:
-            self._balance = (_min_getter(left.tolist(), self.max_range_m),
-                             _min_getter(right.tolist(), self.max_range_m))
+            self._balance = (_picker(left.tolist(), self.max_range_m), _picker(right.tolist(), self.max_range_m))
 
     def scan(self, ranges_m: Sequence[float], pose: tuple[float, float, float]) -> GroupScan:
         """Group the rays of one reading; ``pose`` = (x, y, theta) of the robot (odometry)."""
@@ -203,7 +202,7 @@ class RayGroups:
             r = np.where(np.isfinite(a), np.minimum(np.maximum(a, 0.0), max_range), max_range).tolist()
         # each group's nearest range (max_range_m for a group without rays)
         radius = self.robot_radius_m
-        clearance = tuple([nearest(r) - radius for nearest in self._groups])
+        clearance = tuple([min(pick(r)) - radius for pick in self._groups])
         x, y, theta = pose
         cos, sin = math.cos, math.sin
         hits, hit_rays = [], []
@@ -215,16 +214,16 @@ class RayGroups:
                 hit_rays.append(i)
         balance = 0.0
         if self._balance is not None:
-            balance = float(self._balance[1](r) - self._balance[0](r))
+            balance = float(min(self._balance[1](r)) - min(self._balance[0](r)))
         return GroupScan(clearance, hits, balance, r, hit_rays, clipped)
 
 
-def _min_getter(indices: list[int], empty: float):
-    """A function of a list of ranges: their minimum at ``indices`` (``empty`` when there are none)."""
+def _picker(indices: list[int], empty: float):
+    """A function of a list of ranges: those at ``indices``, a tuple (``(empty,)`` when there are
+    none), for ``min``. An itemgetter itself where there are some: no Python call per group."""
     if not indices:
-        return lambda ranges: empty
-    pick = itemgetter(*indices, *indices[:1])  # always a tuple, even for one index
-    return lambda ranges: min(pick(ranges))
+        return lambda ranges: (empty,)
+    return itemgetter(*indices, *indices[:1])  # always a tuple, even for one index (the repeat)
 
 
 def scan_groups(

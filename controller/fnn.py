@@ -294,14 +294,15 @@ class SingleSample:
         self._theta = tuple(zip(params.c_theta.tolist(),
                                 np.maximum(params.delta_theta, params.delta_floor_theta_rad).tolist(), strict=True))
         self._weights = np.stack([params.w_w, params.w_v])  # (2, 5, 5): w and v
+        self._sets = tuple((0, c, delta) for c, delta in self._d) + tuple((1, c, delta) for c, delta in self._theta)
 
     def forward(self, err_d_m: float, err_theta_rad: float) -> tuple[float, float]:
         """Normalised outputs (w, v) of one input (D, Theta), as :func:`forward` gives them."""
         p = self.params
         x_d = min(max(float(err_d_m), -p.d_max_m), p.d_max_m)
         x_t = min(max(float(err_theta_rad), -p.theta_max_rad), p.theta_max_rad)
-        args = [-(z * z) for z in [(x_d - c) / delta for c, delta in self._d]]
-        args += [-(z * z) for z in [(x_t - c) / delta for c, delta in self._theta]]
+        xs = (x_d, x_t)
+        args = [-(z * z) for z in [(xs[k] - c) / delta for k, c, delta in self._sets]]  # D's five, then Theta's
         mu = np.exp(args)
         alpha = np.minimum.outer(mu[:N_SETS], mu[N_SETS:])  # alpha[i, j] = min(muD[i], muTheta[j])
         # np.add.reduce is what .sum() calls, without its Python wrapper; both outputs in one call,

@@ -128,17 +128,14 @@ def _clear_of(arc: list[complex], times_s: tuple[float, ...], still: list[comple
     """Whether the robot at ``arc`` (at ``times_s``) stays ``comfort_m`` clear of every point.
 
     The per-time test "nearest point (np.hypot(...).min()) minus radius >= comfort" for all
-    times is the same as the pair by pair test for all (time, point) pairs (x - radius rounds
-    monotonically in x), so the pairs are walked point by point, and the walk stops at the first
-    that is too near.
+    times is the same as the test on the nearest of all (time, point) pairs (x - radius rounds
+    monotonically in x), so each kind of point takes one pass over all its pairs (most steps keep
+    the proposal and must look at every pair anyway).
     """
-    for p in still:
-        if min([abs(at - p) for at in arc]) - radius_m < comfort_m:
-            return False
-    for p, v in moving:
-        if min([abs(at - (p + v * t)) for at, t in zip(arc, times_s, strict=True)]) - radius_m < comfort_m:
-            return False
-    return True
+    if still and min([abs(at - p) for p in still for at in arc]) - radius_m < comfort_m:
+        return False
+    return not (moving and min([abs(at - (p + v * t)) for p, v in moving
+                                for at, t in zip(arc, times_s, strict=True)]) - radius_m < comfort_m)
 
 
 @lru_cache(maxsize=16)
