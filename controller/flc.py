@@ -389,13 +389,16 @@ class RangePredictor:
             free = max_range_m - self.robot_radius_m
             bound = 2.0 * self.max_obstacle_mps * age_s + 0.05
             s = self._smooth
-            rate = []
+            top = self.max_obstacle_mps
+            rate, closing = [], []  # _set_rate's, in the same pass
             isfinite = math.isfinite
             for b, now, old in zip(before, c, self._rate, strict=True):
                 change = b - now  # > 0: the obstacle came nearer
                 jump = not (isfinite(b) and now < free) or abs(change) > bound
-                rate.append(0.0 if jump else s * old + (1.0 - s) * (change / age_s))
-            self._set_rate(tuple(rate))
+                r = 0.0 if jump else s * old + (1.0 - s) * (change / age_s)
+                rate.append(r)
+                closing.append(min(max(r, 0.0), top))
+            self._rate, self.closing = tuple(rate), tuple(closing)
         self._history.append(scan.hits)
         horizon = self.config.horizon_s
         return tuple([max(now - closing * horizon, 0.0) for now, closing in zip(c, self.closing, strict=True)])
