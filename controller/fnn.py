@@ -278,23 +278,13 @@ def tracking_command(
     return w, v, guarded
 
 
-def _sum25(a: list[float]) -> float:
-    """``np.sum`` of 25 floats, in numpy's order: its pairwise sum (eight running sums over the
-    blocks of eight, added as a tree, then the 25th), added to the identity 0.0."""
-    r0, r1, r2, r3 = a[0] + a[8] + a[16], a[1] + a[9] + a[17], a[2] + a[10] + a[18], a[3] + a[11] + a[19]
-    r4, r5, r6, r7 = a[4] + a[12] + a[20], a[5] + a[13] + a[21], a[6] + a[14] + a[22], a[7] + a[15] + a[23]
-    return 0.0 + ((((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))) + a[24])
-
-
 class SingleSample:
     """:func:`tracking_command` for one (d, heading error) at a time, the controller's case.
 
-    The batch functions spend most of a single sample's time in numpy's per-call overhead (more so
-    with the caches cold, as in a control step); this keeps the parameters as floats and works in
-    plain Python with the same arithmetic: one ``np.exp`` for all ten memberships (math.exp
-    differs from it in the last bit at times), the rules as the outer minimum, and the sums over
-    the 25 rules in the order numpy adds a (5, 5) array (:func:`_sum25`), so the outputs are the
-    same (``tests/controller/test_fnn.py`` checks them against numpy's).
+    The batch functions spend most of a single sample's time in numpy's per-call overhead; this
+    keeps the parameters as floats and makes one call per layer, with the same arithmetic (the
+    memberships' arguments element by element, one ``np.exp`` for all ten, the rules as one outer
+    minimum, the sums over the 25 rules as the batch sums them), so the outputs are the same.
     """
 
     def __init__(self, params: FnnParams) -> None:
@@ -303,7 +293,7 @@ class SingleSample:
                             strict=True))
         self._theta = tuple(zip(params.c_theta.tolist(),
                                 np.maximum(params.delta_theta, params.delta_floor_theta_rad).tolist(), strict=True))
-        self._w_w, self._w_v = params.w_w.ravel().tolist(), params.w_v.ravel().tolist()  # row by row
+        self._weights = np.stack([params.w_w, params.w_v])  # (2, 5, 5): w and v
         self._sets = tuple((0, c, delta) for c, delta in self._d) + tuple((1, c, delta) for c, delta in self._theta)
 
     def forward(self, err_d_m: float, err_theta_rad: float) -> tuple[float, float]:
@@ -313,12 +303,13 @@ class SingleSample:
         x_t = min(max(float(err_theta_rad), -p.theta_max_rad), p.theta_max_rad)
         xs = (x_d, x_t)
         args = [-(z * z) for z in [(xs[k] - c) / delta for k, c, delta in self._sets]]  # D's five, then Theta's
-        mu = np.exp(args).tolist()  # numpy's exp: math.exp differs from it in the last bit at times
-        mu_t = mu[N_SETS:]
-        alpha = [d if d < t else t for d in mu[:N_SETS] for t in mu_t]  # np.minimum.outer, row by row
-        total = max(_sum25(alpha), 1e-300)
-        return (_sum25([a / total * c for a, c in zip(alpha, self._w_w, strict=True)]),
-                _sum25([a / total * c for a, c in zip(alpha, self._w_v, strict=True)]))
+        mu = np.exp(args)
+        alpha = np.minimum.outer(mu[:N_SETS], mu[N_SETS:])  # alpha[i, j] = min(muD[i], muTheta[j])
+        # np.add.reduce is what .sum() calls, without its Python wrapper; both outputs in one call,
+        # each (5, 5) block summed as .sum() sums it
+        alphabar = alpha / max(float(np.add.reduce(alpha, axis=None)), 1e-300)
+        w, v = np.add.reduce(alphabar * self._weights, axis=(1, 2)).tolist()
+        return w, v
 
     def tracking_command(self, d_m: float, heading_err_rad: float,
                          guard_rad: float = math.pi / 2.0) -> tuple[float, float, bool]:

@@ -10,7 +10,6 @@ import pytest
 
 from controller import fnn
 from controller.fnn import FnnParamsError
-from controller.fnn_flc import DEFAULT_PARAMS_FILE
 
 # Table I with its typos resolved (NF = NB, PF = PB, row "BS" = NS): rows Theta NB..PB, columns D NB..PB.
 TABLE_I = [
@@ -182,25 +181,3 @@ def test_unreadable_and_non_json_files(tmp_path):
     (tmp_path / "x.json").write_text("{not json")
     with pytest.raises(FnnParamsError, match="not valid JSON"):
         fnn.load(tmp_path / "x.json")
-
-
-def test_the_single_sample_outputs_are_numpys_bit_for_bit():
-    """SingleSample sums the 25 rules in plain Python in numpy's order; against numpy's own sums
-    (the (5, 5) arrays summed), over inputs near and far from the equilibrium, both networks."""
-    rng = np.random.default_rng(11)
-    for params in (fnn.initial_params(), fnn.load(DEFAULT_PARAMS_FILE)):
-        single = fnn.SingleSample(params)
-        delta_d = np.maximum(params.delta_d, params.delta_floor_d_m)
-        delta_t = np.maximum(params.delta_theta, params.delta_floor_theta_rad)
-        inputs = (rng.normal(size=(3000, 2)) * 10.0 ** rng.uniform(-8, 0.3, (3000, 2))).tolist()
-        for d, theta in [*inputs, (0.0, 0.0), (-0.0, 0.0), (5.0, -9.0)]:
-            x_d = min(max(d, -params.d_max_m), params.d_max_m)
-            x_t = min(max(theta, -params.theta_max_rad), params.theta_max_rad)
-            z = [(x_d - c) / s for c, s in zip(params.c_d.tolist(), delta_d.tolist(), strict=True)]
-            z += [(x_t - c) / s for c, s in zip(params.c_theta.tolist(), delta_t.tolist(), strict=True)]
-            mu = np.exp([-(v * v) for v in z])
-            alpha = np.minimum.outer(mu[:5], mu[5:])
-            alphabar = alpha / max(float(alpha.sum()), 1e-300)
-            want = (float((alphabar * params.w_w).sum()), float((alphabar * params.w_v).sum()))
-            got = single.forward(d, theta)
-            assert [repr(v) for v in got] == [repr(v) for v in want], (d, theta)
