@@ -284,7 +284,8 @@ class SingleSample:
     The batch functions spend most of a single sample's time in numpy's per-call overhead; this
     keeps the parameters as floats and makes one call per layer, with the same arithmetic (the
     memberships' arguments element by element, one ``np.exp`` for all ten, the rules as one outer
-    minimum, the sums over the 25 rules as the batch sums them), so the outputs are the same.
+    minimum, the sums over the 25 rules as the batch sums them), so the outputs are the same for
+    finite inputs (a NaN distance gives NaN here; the codec admits no non-finite observation).
     """
 
     def __init__(self, params: FnnParams) -> None:
