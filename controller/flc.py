@@ -282,7 +282,9 @@ class RangePredictor:
         self._bounds = (fh + m, fh - m, sm + m, -fh + m, -sm - m, sm - m)
         # The same four tests as a lookup: between two neighbouring bounds (the edges) the groups a
         # bearing belongs to do not change, so each gap between edges is tested once, here.
-        self._edges = sorted({-fh - m, *self._bounds, -(sm - m)})
+        # (with +-pi among them: side sectors wider than pi - margin wrap there, and math.atan2 and
+        # np.arctan2 may round a bearing next to pi to either side of it)
+        self._edges = sorted({-math.pi, math.pi, -fh - m, *self._bounds, -(sm - m)})
         edges = self._edges
         gaps = [0.5 * (lo + hi) for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
         probes = [edges[0] - 1.0, *gaps, edges[-1] + 1.0]

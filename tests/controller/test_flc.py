@@ -158,8 +158,8 @@ def test_reset_clears_the_latch_and_the_avoidance():
 # --- prediction ----------------------------------------------------------------------------------
 
 
-def _predictor():
-    return flc.RangePredictor(TASK.dt_s, TASK.max_v_mps, TASK.robot_radius_m, TASK.ray_angles_rad, CFG)
+def _predictor(cfg=CFG):
+    return flc.RangePredictor(TASK.dt_s, TASK.max_v_mps, TASK.robot_radius_m, TASK.ray_angles_rad, cfg)
 
 
 def _scan(pose, circle):
@@ -168,12 +168,15 @@ def _scan(pose, circle):
     return flc.scan_groups(ranges, TASK.ray_angles_rad, masks, TASK.robot_radius_m, TASK.max_range_m, pose)
 
 
-def test_the_earlier_hits_fall_into_the_groups_numpy_bearings_give():
+@pytest.mark.parametrize("side_max_rad", [CFG.side_max_angle_rad, math.pi - 0.05, math.pi])
+def test_the_earlier_hits_fall_into_the_groups_numpy_bearings_give(side_max_rad):
     """The predictor's bearings come from math.atan2 and a lookup of the sector edges; hits beside
     every edge (outside the guard: the lookup decides) and on them (inside it, where math.atan2 and
     np.arctan2 may round apart: numpy decides) get the same nearest distance per group as numpy's
-    bearings give them."""
-    pred = _predictor()
+    bearings give them; also with side sectors so wide that they wrap at +-pi."""
+    import dataclasses
+
+    pred = _predictor(dataclasses.replace(CFG, side_max_angle_rad=side_max_rad))
     rng = np.random.default_rng(7)
     edges = [*pred._edges, math.pi, -math.pi]
 
