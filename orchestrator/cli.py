@@ -29,6 +29,7 @@ DYNAMICS = ("kinematic", "wheeled")
 BATCH_EPISODE_DIR = re.compile(r"^\d{4,}_.+__seed\d+$")  # batch.Episode.label: NNNN_<scenario>__<controller>__seed<N>
 BATCH_FILES = ("batch.json", "hosts", "batch-plan.json", "results.csv", "report.md", "success.png",
                "distributions.png")
+PARTICIPANT_LOGS = ("plant.log", "controller.log")
 RUN_FILES = ("run.mcap", "view.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
 LIVE_HOST, LIVE_PORT = "127.0.0.1", 8765  # as orchestrator.live's defaults (not imported: the SDK loads late)
 
@@ -205,7 +206,8 @@ def _earlier_output(path: Path, what: str) -> list[Path]:
     """What an earlier run (its files) or batch (batch.json, its episode directories, hosts/) left in path."""
     if what == "batch":
         return [p for p in path.iterdir() if p.name in BATCH_FILES or BATCH_EPISODE_DIR.match(p.name)]
-    return [path / name for name in RUN_FILES] + list(path.glob(".summary.json.*.tmp"))
+    return ([path / name for name in RUN_FILES] + [path / _aside(name) for name in PARTICIPANT_LOGS]
+            + list(path.glob(".summary.json.*.tmp")))
 
 
 def _fresh_dir(path: Path, force: bool, what: str, clear: bool = True) -> Path:
@@ -224,13 +226,17 @@ def _fresh_dir(path: Path, force: bool, what: str, clear: bool = True) -> Path:
     return _out_dir(path)
 
 
-def _clear_earlier(path: Path, what: str, keep: tuple[str, ...] = (), only: tuple[str, ...] | None = None) -> None:
-    """Remove what an earlier run or batch wrote in path: all of it but the names in ``keep``, or only
-    the names in ``only``."""
+def _aside(name: str) -> str:
+    """Where ``cosim run --force`` keeps an earlier run's participant log until the input is known good."""
+    return f".{name}.earlier"
+
+
+def _clear_earlier(path: Path, what: str, keep: tuple[str, ...] = ()) -> None:
+    """Remove what an earlier run or batch wrote in path, but the names in ``keep``."""
     import shutil  # only here (it loads bz2 and lzma): cosim run starts the participants before all else
 
     for old in _earlier_output(path, what):
-        if old.name in keep or (only is not None and old.name not in only):
+        if old.name in keep:
             continue
         try:
             if old.is_dir():
@@ -265,9 +271,10 @@ def _run(args: argparse.Namespace) -> int:
     # with --force the earlier run's results go only once the scenario and the controller are known
     # good (below): a typo must not cost them
     out = _fresh_dir(out_path, args.force, "run", clear=False)
-    participants_logs = ("plant.log", "controller.log")
-    if args.force:  # the participants append to their logs: the earlier run's go now
-        _clear_earlier(out, "run", only=participants_logs)
+    if args.force:  # the participants append to their logs: the earlier run's are put aside until then
+        for name in PARTICIPANT_LOGS:
+            if (out / name).exists():
+                (out / name).replace(out / _aside(name))
     # Launching needs none of the scenario: it is loaded (with the messages, the scenarios' rules and
     # numpy, a third of the orchestrator's start) while the participants start, and goes in below.
     cfg = RunConfig(
@@ -284,7 +291,7 @@ def _run(args: argparse.Namespace) -> int:
         live = _live(args, run_id) if args.live else None
         import orchestrator.run  # noqa: F401  (the follower, the recorder: loaded while the participants start)
         if args.force:  # the participants' logs are this run's already
-            _clear_earlier(out, "run", keep=participants_logs)
+            _clear_earlier(out, "run", keep=PARTICIPANT_LOGS)
     except BaseException:
         _abandon(host, out, made)
         raise
@@ -305,8 +312,10 @@ def _abandon(host, out: Path, made: Path | None) -> None:
     """Undo a launch when the input turned out bad: stop the participants, remove their logs and the
     directories this run made, as if nothing had started."""
     host.close()
-    for name in ("plant.log", "controller.log"):
+    for name in PARTICIPANT_LOGS:
         (out / name).unlink(missing_ok=True)
+        if (out / _aside(name)).exists():  # an earlier run's, put aside by --force: back in its place
+            (out / _aside(name)).replace(out / name)
     if made is None:
         return
     for d in (out, *out.parents):

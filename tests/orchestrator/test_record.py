@@ -104,6 +104,8 @@ def test_an_earlier_run_is_never_silently_overwritten(tmp_path):
     forced = cosim("run", "--scenario", "straight", "--seed", "3", "--out", str(out), "--quiet", "--force")
     assert forced.returncode == 0, forced.stderr
     assert read_summary(out)["seed"] == 3
+    assert not list(out.glob(".*"))  # the earlier participants' logs, put aside, are gone
+    assert (out / "plant.log").read_text().count("episode 0 ended") == 1  # this run's log only
     # the default directory runs/<run-id>, a re-used run id
     assert cosim("run", "--scenario", "straight", "--run-id", "same", "--quiet", cwd=tmp_path).returncode == 0
     reused = cosim("run", "--scenario", "straight", "--run-id", "same", "--quiet", cwd=tmp_path)

@@ -240,12 +240,13 @@ def test_a_refused_scenario_with_force_keeps_the_earlier_run(tmp_path):
     # scenario (refused after the launch) must not cost them
     out = tmp_path / "run"
     out.mkdir()
-    earlier = {"run.mcap": b"earlier log", "summary.json": b"{}", "view.mcap": b"earlier view"}
+    earlier = {"run.mcap": b"earlier log", "summary.json": b"{}", "view.mcap": b"earlier view",
+               "plant.log": b"earlier plant\n", "controller.log": b"earlier controller\n"}
     for name, data in earlier.items():
         (out / name).write_bytes(data)
     done = cosim("run", "--scenario", "nowhere", "--run-id", "refused-force", "--out", str(out), "--force", "--quiet")
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "unknown scenario 'nowhere'" in done.stderr
-    assert {name: (out / name).read_bytes() for name in earlier} == earlier
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == earlier  # nothing else left either
     assert _cmdlines_naming("--run-id refused-force") == []
 
 
