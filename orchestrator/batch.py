@@ -303,12 +303,26 @@ def _run_all(targets: list[Callable[[], None]], cancel: threading.Event) -> None
             event.set()
 
     # A Ctrl-C or SIGTERM while the threads start is only noted (one raised inside Thread.start
-    # would leave a thread running that nobody waits for), and raised once they all run. A signal
-    # mask would not do: the kernel hands a process's signal to a thread that does not block it.
+    # would leave a thread running that nobody waits for), and handed to its handler once they all
+    # run. A signal mask would not do: the kernel hands a process's signal to a thread that does not
+    # block it. Only Python handlers are stood in for (an ignored or default signal is left as it is);
+    # a stand-in left behind by a signal during the restore forwards, as the handler would.
     held: list[int] = []
-    here = threading.current_thread() is threading.main_thread()
-    previous = {sig: signal.signal(sig, lambda signum, _frame: held.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)} if here else {}
+    starting = [True]
+    previous: dict[int, Callable] = {}
+
+    def note(signum: int, frame) -> None:
+        if starting[0]:
+            held.append(signum)
+        else:
+            previous[signum](signum, frame)
+
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            handler = signal.getsignal(sig)
+            if callable(handler):
+                previous[sig] = handler
+                signal.signal(sig, note)
     started: list[threading.Event] = []
     try:
         try:
@@ -316,10 +330,11 @@ def _run_all(targets: list[Callable[[], None]], cancel: threading.Event) -> None
                 threading.Thread(target=run, args=(target, event), daemon=True).start()
                 started.append(event)
         finally:
+            starting[0] = False
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-        if held:
-            raise KeyboardInterrupt
+        for sig in held:
+            previous[sig](sig, None)  # cosim's handlers raise KeyboardInterrupt
         for event in ended:
             event.wait()
     except KeyboardInterrupt:
