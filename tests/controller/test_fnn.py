@@ -181,3 +181,20 @@ def test_unreadable_and_non_json_files(tmp_path):
     (tmp_path / "x.json").write_text("{not json")
     with pytest.raises(FnnParamsError, match="not valid JSON"):
         fnn.load(tmp_path / "x.json")
+
+
+@pytest.mark.parametrize("which", ["initial", "trained"])
+def test_single_sample_gives_the_batch_outputs_bit_for_bit(which):
+    """The controller's one-sample network (one call per layer) and the batch forward pass give the
+    same bits: commands must not move with the code path (the sums are numpy's in both)."""
+    from controller.fnn_flc import DEFAULT_PARAMS_FILE
+
+    params = fnn.initial_params() if which == "initial" else fnn.load(DEFAULT_PARAMS_FILE)
+    one = fnn.SingleSample(params)
+    rng = np.random.default_rng(11)
+    d = rng.uniform(-1.5, 1.5, 3000)
+    theta = rng.uniform(-2.0, 2.0, 3000)
+    w, v = fnn.forward(params, d, theta)
+    got = [one.forward(a, b) for a, b in zip(d.tolist(), theta.tolist(), strict=True)]
+    assert [g[0] for g in got] == w.tolist()
+    assert [g[1] for g in got] == v.tolist()
