@@ -30,7 +30,7 @@ BATCH_EPISODE_DIR = re.compile(r"^\d{4,}_.+__seed\d+$")  # batch.Episode.label: 
 BATCH_FILES = ("batch.json", "hosts", "batch-plan.json", "results.csv", "report.md", "success.png",
                "distributions.png")
 PARTICIPANT_LOGS = ("plant.log", "controller.log")
-RUN_FILES = ("run.mcap", "view.mcap", "summary.json", "plant.log", "controller.log", "trajectory.png", "errors.png")
+RUN_FILES = ("run.mcap", "view.mcap", "summary.json", *PARTICIPANT_LOGS, "trajectory.png", "errors.png")
 LIVE_HOST, LIVE_PORT = "127.0.0.1", 8765  # as orchestrator.live's defaults (not imported: the SDK loads late)
 
 
