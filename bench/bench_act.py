@@ -72,17 +72,9 @@ def main() -> None:
         return
     makers = {"": make}
     if args.against:
-        import importlib
-        import sys
-        import tempfile
-        from pathlib import Path
+        from check_act import reference_make
 
-        from check_act import reference_package
-
-        tmp = tempfile.TemporaryDirectory()
-        reference_package(args.against, Path(tmp.name))
-        sys.path.insert(0, tmp.name)
-        makers = {"": make, f" ({args.against})": importlib.import_module("controller_ref.base").make}
+        makers = {"": make, f" ({args.against})": reference_make(args.against)}
     task = km.make_task(km.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25), time_limit_s=60.0)
     variants = [("paper", {"preset": "paper"})] + [
         (f"paper + {a}", {"preset": "paper", a: True, **({"vo_filter": True} if a in NEEDS_VO else {})})
@@ -100,23 +92,10 @@ def main() -> None:
             print(f"| {label}{name} | {statistics.median(spent) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(spent)} |")
 
 
-def _reference_make(rev: str):
-    """``make`` of the controller package of ``rev`` (imported as ``controller_ref``)."""
-    import importlib
-    import sys
-    import tempfile
-    from pathlib import Path
-
-    from check_act import reference_package
-
-    tmp = tempfile.mkdtemp()  # kept: the package is imported from it
-    reference_package(rev, Path(tmp))
-    sys.path.insert(0, tmp)
-    return importlib.import_module("controller_ref.base").make
-
-
 def bench_loop(rev: str, steps: int) -> None:
     """act() of the working tree and of ``rev`` in the loop of ``orchestrator.bench.inproc``."""
+    from check_act import reference_make
+
     from bus_schemas import Command, decode, encode
     from orchestrator.bench import CONTROLLER, RUN_ID, scenario
     from plant.node import observation, step_record, task
@@ -124,7 +103,7 @@ def bench_loop(rev: str, steps: int) -> None:
     from plant.world import World
 
     sc = scenario()
-    mine, ref = make(CONTROLLER, {}), _reference_make(rev)(CONTROLLER, {})
+    mine, ref = make(CONTROLLER, {}), reference_make(rev)(CONTROLLER, {})
     times: dict[str, list[float]] = {"this tree": [], rev: []}
     dt, done = sc.sim.control_dt_s, 0
     with World() as world:

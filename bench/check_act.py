@@ -48,6 +48,18 @@ def reference_package(rev: str, into: Path) -> None:
         py.write_text(text.replace('"controller.', '"controller_ref.'), encoding="utf-8")
 
 
+_KEPT: list[tempfile.TemporaryDirectory] = []  # the extracted packages, removed at exit
+
+
+def reference_make(rev: str):
+    """``make`` of the controller package of ``rev``, imported as ``controller_ref``."""
+    tmp = tempfile.TemporaryDirectory()
+    _KEPT.append(tmp)
+    reference_package(rev, Path(tmp.name))
+    sys.path.insert(0, tmp.name)
+    return importlib.import_module("controller_ref.base").make
+
+
 def episode(sc, seed: int, drivers, shadow=None):
     """One episode driven by ``drivers`` (a made controller); ``shadow`` (optional) gets every
     observation too. Returns (outcome, steps, max |dv|, max |dw|, behaviour mismatches, first
@@ -95,10 +107,7 @@ def main() -> int:
     from bus_schemas.scenario import builtin_names, load
     from controller.base import make
 
-    tmp = tempfile.TemporaryDirectory()
-    reference_package(args.ref, Path(tmp.name))
-    sys.path.insert(0, tmp.name)
-    make_ref = importlib.import_module("controller_ref.base").make
+    make_ref = reference_make(args.ref)
     names = args.scenario or builtin_names()
     print(f"reference: controller/ of {args.ref}; controller {args.controller}; seeds 0..{args.seeds - 1}")
     print("| scenario | seed | outcome ref | outcome new | steps ref | steps new | max abs dv | max abs dw "
