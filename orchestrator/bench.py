@@ -393,18 +393,19 @@ def _cosim(args: list[str]) -> float:
     return wall
 
 
-def obs_times_ns(log: Path) -> list[int]:
-    """The log times [ns] of the observations in a run.mcap, in step order."""
+def obs_times_by_run(log: Path) -> tuple[str, list[int]]:
+    """The run id and the observations' log times [ns] of one episode's run.mcap, in step order."""
     from orchestrator.follow import peek
     from orchestrator.recorder import read_log
 
-    out = {}
+    out, run_id = {}, ""
     for topic, payload, t in read_log(log).messages:
         if topic.endswith("/obs"):
             raw = peek(payload)
             if raw is not None:
                 out[raw["k"]] = t
-    return [out[k] for k in sorted(out)]
+                run_id = topic.split("/")[1]
+    return run_id, [out[k] for k in sorted(out)]
 
 
 def cosim_run(sc_arg: str, seed: int, out: Path) -> tuple[float, int, float, float]:
@@ -417,7 +418,7 @@ def cosim_run(sc_arg: str, seed: int, out: Path) -> tuple[float, int, float, flo
     launched = time.time_ns()
     wall = _cosim(["run", "--scenario", sc_arg, "--seed", str(seed), "--controller", CONTROLLER, "--out", str(out),
                    "--quiet", "--force"])
-    ts = obs_times_ns(out / "run.mcap")
+    _, ts = obs_times_by_run(out / "run.mcap")
     return (ts[-1] - ts[0]) / 1e9, len(ts) - 1, (ts[0] - launched) / 1e9, wall
 
 
@@ -457,21 +458,6 @@ def steady_rate(episodes: list[tuple[str, list[int]]]) -> float:
     end = min(max(ts) for ts in by_worker.values())
     inside = sum(start <= t <= end for ts in by_worker.values() for t in ts)
     return (inside - 1) / ((end - start) / 1e9) if end > start and inside > 1 else float("nan")
-
-
-def obs_times_by_run(log: Path) -> tuple[str, list[int]]:
-    """The run id and the observations' log times [ns] of one episode's run.mcap, in step order."""
-    from orchestrator.follow import peek
-    from orchestrator.recorder import read_log
-
-    out, run_id = {}, ""
-    for topic, payload, t in read_log(log).messages:
-        if topic.endswith("/obs"):
-            raw = peek(payload)
-            if raw is not None:
-                out[raw["k"]] = t
-                run_id = topic.split("/")[1]
-    return run_id, [out[k] for k in sorted(out)]
 
 
 # -- the whole bench ---------------------------------------------------------------------------------
