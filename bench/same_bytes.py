@@ -4,8 +4,9 @@ trees, every channel of run.mcap compared message by message (payload bytes; log
     python bench/same_bytes.py --before /work/main [--after .] [--cases bench:0,1 crowd:3 ...]
 
 Each case is SCENARIO:SEEDS[:DYNAMICS]; the runs of a case alternate between the trees. Prints one
-line per run pair and exits 1 if any channel differs. The one field that names the tree (the
-controller's ``params_file`` in ``ready``) is compared with the tree's path taken out.
+line per run pair and exits 1 if any channel differs. Trees of schema version 4 and earlier named
+the controller's ``params_file`` in ``ready`` by its absolute path; it is compared with the tree's
+path taken out (from version 5 it is the file's name, beside its sha256).
 """
 
 from __future__ import annotations

@@ -17,8 +17,10 @@ from bus_schemas.errors import SchemaError
 from bus_schemas.messages import MESSAGE_TYPES
 from bus_schemas.spec import check_problems, field_names, fields_of, plain, shallow_map, table_fields
 
-SCHEMA_VERSION = 4  # 2: step records carry the applied command; 3: and the kind of a collision;
-# 4: the behaviour "follow" (boundary following) and the task's arena
+SCHEMA_VERSION = 5  # 2: step records carry the applied command; 3: and the kind of a collision;
+# 4: the behaviour "follow" (boundary following) and the task's arena; 5: a controller's ready names its
+# parameters file by name and sha256, not by absolute path, so the record no longer depends on where
+# cosim is installed
 MAX_MESSAGE_BYTES = 16 * 1024 * 1024
 
 __all__ = ["MAX_MESSAGE_BYTES", "SCHEMA_VERSION", "SchemaError", "decode", "decode_map", "encode"]

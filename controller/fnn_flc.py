@@ -56,6 +56,7 @@ change and the distance to the corner, and just past a corner by the heading err
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 from pathlib import Path
 from typing import Any
@@ -107,7 +108,7 @@ class _Cooperative:
     def __init__(
         self,
         network: fnn.FnnParams,
-        source: str | None,
+        source: Path | None,
         *,
         guard_angle_rad: float = math.pi / 2.0,
         reach_radius_m: float | None = None,
@@ -150,6 +151,7 @@ class _Cooperative:
         self.min_dwell_s = float(min_dwell_s)
         self.network = network
         self.source = source
+        self.source_sha256 = hashlib.sha256(source.read_bytes()).hexdigest() if source else None
         self.guard_angle_rad = float(guard_angle_rad)
         self.reach_radius_m = reach_radius_m
         self.arbiter = Arbiter(self.arbiter_config)
@@ -356,7 +358,9 @@ class _Cooperative:
         """Options and network as given (``min_dwell_steps`` None: ceil(min_dwell_s / dt) at reset)."""
         return {
             "controller": self.name,
-            "params_file": self.source,
+            # the file's name and digest, not its path: the record must not depend on where cosim is installed
+            "params_file": self.source.name if self.source else None,
+            "params_sha256": self.source_sha256,
             "guard_angle_rad": self.guard_angle_rad,
             "reach_radius_m": self.reach_radius_m,
             "min_dwell_steps": self.min_dwell_steps,
@@ -376,7 +380,7 @@ class FnnFlc(_Cooperative):
 
     def __init__(self, params_file: str | None = None, **options: Any) -> None:
         path = DEFAULT_PARAMS_FILE if params_file is None else Path(params_file)
-        super().__init__(fnn.load(path), str(path), **options)
+        super().__init__(fnn.load(path), path, **options)
 
 
 class Flc(_Cooperative):

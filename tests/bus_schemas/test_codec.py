@@ -44,7 +44,7 @@ EXAMPLES = [
 
 def test_every_message_type_has_an_example():
     assert {type(m) for m in EXAMPLES} == set(MESSAGE_TYPES.values())
-    assert SCHEMA_VERSION == 4
+    assert SCHEMA_VERSION == 5
 
 
 @pytest.mark.parametrize(("collision", "kind"), [(True, None), (False, "static"), (True, "sideways")])
@@ -118,7 +118,7 @@ STEP, STEP0 = EXAMPLES[6], EXAMPLES[7]
         (_pack({**_raw(EXAMPLES[1]), "path": [[0.0, 0.0]]}), "'path' needs at least 2 items"),
         (_pack({**_raw(EXAMPLES[1]), "arena": [0.0, 0.0]}), "'arena' must be [] or [xmin, ymin, xmax, ymax]"),
         (_pack({**_raw(EXAMPLES[1]), "arena": [0.0, 0.0, -1.0, 5.0]}), "'arena' must be [] or [xmin, ymin, xmax"),
-        (_pack({**_raw(EXAMPLES[1]), "v": 3}), "schema version 3 is not supported (this build speaks 4)"),
+        (_pack({**_raw(EXAMPLES[1]), "v": 4}), "schema version 4 is not supported (this build speaks 5)"),
         (_pack({**_raw(EXAMPLES[1]), "path": [[0.0, 0.0], [1.0]]}), "'path[1]' must be an array of 2 numbers"),
     ],
 )

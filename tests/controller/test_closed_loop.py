@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 
@@ -91,7 +92,10 @@ def test_registry_names_and_options():
     assert isinstance(make("fnn_flc").inner, FnnFlc)
     assert isinstance(make("flc").inner, Flc)
     params = make("fnn_flc", {"on_front_m": 0.4, "off_front_m": 0.9}).params()
-    assert params["arbiter"]["on_front_m"] == 0.4 and params["params_file"] == str(DEFAULT_PARAMS_FILE)
+    assert params["arbiter"]["on_front_m"] == 0.4 and params["params_file"] == DEFAULT_PARAMS_FILE.name
+    # the file by name and digest, never by where it is installed
+    assert params["params_sha256"] == hashlib.sha256(DEFAULT_PARAMS_FILE.read_bytes()).hexdigest()
+    assert str(DEFAULT_PARAMS_FILE.parent) not in json.dumps(params)
     assert json.loads(json.dumps(params)) == params
     assert make("flc").params()["network"]["w_scale_radps"] is None
     with pytest.raises(ControllerError, match="unknown option"):
