@@ -1,12 +1,13 @@
 """The shared layer: every message and the scenario, defined once (typed frozen dataclasses, one
-validator), the msgpack codec, key expressions, the zenoh session set-up and shared geometry.
+validator), the msgpack codec, key expressions and shared geometry: what goes on the wire. The zenoh
+runtime (sessions, configuration, the inbox) is `bus_runtime`.
 
 See docs/protocol.md for the wire format, written for someone implementing a participant in
 another language.
 
 The names below are loaded on first use (PEP 562), not when the package is: the messages pull in
 the scenario and with it numpy, and ``cosim run`` reads its flags and starts the plant and the
-controller (``bus_schemas.transport``, ``bus_schemas.limits``) before it needs any of them.
+controller (``bus_runtime.transport``, ``bus_schemas.limits``) before it needs any of them.
 """
 
 from __future__ import annotations

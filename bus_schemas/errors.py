@@ -5,7 +5,8 @@
     the field or key and what is wrong). Also a :class:`ValueError`.
     - :class:`ScenarioError`: a scenario that cannot be used; the line starts with its source
       (a file name, ``reset message``, ``command line``).
-  - ``bus_schemas.transport.TransportError``: a zenoh session that cannot be opened or configured.
+  - ``bus_runtime.transport.TransportError`` (the bus runtime's, on this base): a zenoh session that
+    cannot be opened or configured.
 """
 
 from __future__ import annotations

@@ -12,6 +12,8 @@ import json
 import sys
 import threading
 
+from bus_runtime.inbox import Inbox
+from bus_runtime.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
 from bus_schemas import (
     Command,
     End,
@@ -25,8 +27,6 @@ from bus_schemas import (
     encode,
     validate_run_id,
 )
-from bus_schemas.inbox import Inbox
-from bus_schemas.transport import BusOptions, add_bus_flags, add_participant_flags, bus_options, orphaned, serve_node
 from controller.base import REGISTRY, Controller, ControllerError, make
 
 

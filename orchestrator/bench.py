@@ -4,7 +4,7 @@ Everything is measured in one invocation, so the ratios compare numbers taken un
 
 - the floor: the bare zenoh round trip between two processes with the lock-step's own session
   configuration and topology (the plant's router session, a controller client), primitives (a
-  publisher each way, a callback subscriber feeding an :class:`~bus_schemas.inbox.Inbox` read by the
+  publisher each way, a callback subscriber feeding an :class:`~bus_runtime.inbox.Inbox` read by the
   main thread) and payload sizes (one observation, one command); a plain TCP ping-pong beside it;
 - in-process: the plant's ``World`` and the controller object of the reference scenario called in
   one process with no bus, split into its parts (rays, physics substeps, movers, clearance,
@@ -266,9 +266,9 @@ def payloads(sc) -> tuple[bytes, bytes]:
 def zenoh_rtt(n: int, obs: bytes, cmd: bytes) -> list[float]:
     """Round trips [s]: an observation from a plant-configured router session, the command back from a
     controller-configured client session in another process (``python -m orchestrator.bench echo``)."""
+    from bus_runtime.inbox import Inbox
+    from bus_runtime.transport import BusOptions, open_session
     from bus_schemas import Keys
-    from bus_schemas.inbox import Inbox
-    from bus_schemas.transport import BusOptions, open_session
     from orchestrator.procs import free_loopback_port
 
     endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
@@ -308,9 +308,9 @@ def zenoh_rtt(n: int, obs: bytes, cmd: bytes) -> list[float]:
 
 def echo(endpoint: str, cmd_bytes: int) -> None:
     """The controller's side of :func:`zenoh_rtt`, as controller/node.py does it: answer each observation."""
+    from bus_runtime.inbox import Inbox
+    from bus_runtime.transport import BusOptions, open_session
     from bus_schemas import Keys
-    from bus_schemas.inbox import Inbox
-    from bus_schemas.transport import BusOptions, open_session
 
     keys = Keys(RUN_ID)
     session = open_session("controller", BusOptions(connect=(endpoint,), no_listen=True), wait_s=10.0)

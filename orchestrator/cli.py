@@ -17,7 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bus_schemas.transport import add_bus_flags
+from bus_runtime.transport import add_bus_flags
 from orchestrator.args import Parser, json_object, port, positive_int, run_id, seconds, seed, seed_list
 from orchestrator.config import DEFAULTS, STEP_TIMEOUT_MAX_S, RunConfig
 from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, CliError, CosimError, LogError, RunError
@@ -251,7 +251,7 @@ def _clear_earlier(path: Path, what: str, keep: tuple[str, ...] = ()) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from bus_schemas.transport import TransportError, bus_options, make_config
+    from bus_runtime.transport import TransportError, bus_options, make_config
     from orchestrator.host import Host, new_run_id
 
     if args.attach and not args.run_id:
@@ -328,7 +328,7 @@ def _abandon(host, out: Path, made: Path | None) -> None:
 
 
 def _run_with(args: argparse.Namespace, cfg: RunConfig, host, live, out: Path) -> int:
-    from bus_schemas.transport import TransportError
+    from bus_runtime.transport import TransportError
     from orchestrator.run import INTERRUPTED_REASON, run
 
     try:

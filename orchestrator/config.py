@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from bus_runtime.transport import BusOptions
 from bus_schemas.limits import MAX_SEED, MAX_STEP_TIMEOUT_S
-from bus_schemas.transport import BusOptions
 
 if TYPE_CHECKING:
     from bus_schemas.scenario import Scenario

@@ -19,7 +19,7 @@ after ``reset``: the ready wait, for building the world), plus ``PLANT_GRACE_S``
 frozen (paused, swapping, its host gone) is named as such within that time, whether or not it ever
 resumes. The silence counts from when the plant's latest message arrived (its receipt time), not
 from when the follower took it: the host's inbox hands messages over in batches
-(``bus_schemas.inbox.BatchingInbox``), waking the follower at once only for the plant's ``end`` and
+(``bus_runtime.inbox.BatchingInbox``), waking the follower at once only for the plant's ``end`` and
 for liveliness changes.
 """
 
@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 
 import msgpack
 
+from bus_runtime.inbox import BatchingInbox, Event, Inbox
 from bus_schemas import READY_TIMEOUT_MIN_S, Keys, SchemaError, StepRecord, decode
 from bus_schemas.codec import MAX_MESSAGE_BYTES, decode_map
-from bus_schemas.inbox import BatchingInbox, Event, Inbox
 from bus_schemas.scenario import Scenario
 from orchestrator.metrics import end_contradiction
 from orchestrator.recorder import Recorder

@@ -14,9 +14,9 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from bus_runtime.inbox import BatchingInbox, in_receiving_thread
+from bus_runtime.transport import BusOptions, TransportError, file_endpoints, open_session
 from bus_schemas import Keys
-from bus_schemas.inbox import BatchingInbox, in_receiving_thread
-from bus_schemas.transport import BusOptions, TransportError, file_endpoints, open_session
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 from orchestrator.procs import Children, free_loopback_port

@@ -16,8 +16,8 @@ import threading
 import foxglove
 from foxglove.websocket import Capability
 
+from bus_runtime.inbox import Event
 from bus_schemas import SchemaError, decode
-from bus_schemas.inbox import Event
 from orchestrator import view
 from orchestrator.errors import CliError
 from orchestrator.viewlog import Channels

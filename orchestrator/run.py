@@ -17,8 +17,8 @@ from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
 
+from bus_runtime.inbox import Event
 from bus_schemas import Reset
-from bus_schemas.inbox import Event
 from bus_schemas.scenario import Scenario
 from orchestrator.config import RunConfig
 from orchestrator.errors import LogError, NoEpisodeError, RunError

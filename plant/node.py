@@ -17,6 +17,16 @@ import threading
 import time
 from dataclasses import dataclass
 
+from bus_runtime.inbox import Event, Inbox
+from bus_runtime.transport import (
+    BusOptions,
+    add_bus_flags,
+    add_participant_flags,
+    bus_options,
+    endpoints,
+    orphaned,
+    serve_node,
+)
 from bus_schemas import (
     READY_TIMEOUT_MIN_S,
     Command,
@@ -34,17 +44,7 @@ from bus_schemas import (
 )
 from bus_schemas import World as WorldMsg
 from bus_schemas.geometry import wrap_angle
-from bus_schemas.inbox import Event, Inbox
 from bus_schemas.scenario import Scenario, ScenarioError
-from bus_schemas.transport import (
-    BusOptions,
-    add_bus_flags,
-    add_participant_flags,
-    bus_options,
-    endpoints,
-    orphaned,
-    serve_node,
-)
 from plant.errors import PlantError
 from plant.referee import judge
 from plant.world import World

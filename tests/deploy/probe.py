@@ -14,8 +14,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
+from bus_runtime.transport import BusOptions, open_session  # noqa: E402
 from bus_schemas import SchemaError, decode  # noqa: E402
-from bus_schemas.transport import BusOptions, open_session  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

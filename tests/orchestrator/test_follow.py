@@ -7,8 +7,8 @@ from __future__ import annotations
 import threading
 import time
 
+from bus_runtime.inbox import Event
 from bus_schemas import Keys, Observation, encode
-from bus_schemas.inbox import Event
 from orchestrator.follow import PLANT_GRACE_S, Follower
 from orchestrator.recorder import Recorder
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from bus_runtime.transport import BusOptions, open_session
 from bus_schemas import Command, End, Keys, Observation, decode, encode
-from bus_schemas.transport import BusOptions, open_session
 from orchestrator.logview import inspect_log
 from orchestrator.recorder import read_messages
 from tests.helpers import REPO, cosim, free_port, read_summary, wait_for, wait_for_step

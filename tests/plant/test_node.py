@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from bus_runtime.transport import BusOptions, open_session
 from bus_schemas import Keys
-from bus_schemas.transport import BusOptions, open_session
 from plant.node import PlantNode
 from tests.helpers import free_port, wait_for
 

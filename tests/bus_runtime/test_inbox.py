@@ -9,7 +9,7 @@ import time
 
 import zenoh
 
-from bus_schemas.inbox import BatchingInbox, in_receiving_thread
+from bus_runtime.inbox import BatchingInbox, in_receiving_thread
 
 
 class _Payload:

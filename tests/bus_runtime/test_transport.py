@@ -6,8 +6,8 @@ import json
 
 import pytest
 
+from bus_runtime.transport import DEFAULT_ENDPOINT, BusOptions, TransportError, endpoints, make_config, open_session
 from bus_schemas import Keys
-from bus_schemas.transport import DEFAULT_ENDPOINT, BusOptions, TransportError, endpoints, make_config, open_session
 from tests.helpers import free_port, wait_for
 
 
