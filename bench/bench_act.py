@@ -98,7 +98,7 @@ def bench_loop(rev: str, steps: int) -> None:
 
     from bus_schemas import Command, decode, encode
     from orchestrator.bench import CONTROLLER, RUN_ID, scenario
-    from plant.node import observation, step_record, task
+    from plant.lockstep import observation, step_record, task
     from plant.referee import judge
     from plant.world import World
 

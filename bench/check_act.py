@@ -65,7 +65,7 @@ def episode(sc, seed: int, drivers, shadow=None):
     observation too. Returns (outcome, steps, max |dv|, max |dw|, behaviour mismatches, first
     mismatch step or None)."""
     from bus_schemas import Command, decode, encode
-    from plant.node import observation, task
+    from plant.lockstep import observation, task
     from plant.referee import judge
     from plant.world import World
 

@@ -27,7 +27,7 @@ from bus_schemas import (
     encode,
     validate_run_id,
 )
-from controller.base import REGISTRY, Controller, ControllerError, make
+from controller.base import REGISTRY, Action, Controller, ControllerError, make
 
 
 class ControllerNode:
@@ -117,21 +117,25 @@ class ControllerNode:
                 self.running = True
                 self.controller.reset(msg)
                 self.episode, self.next_k = msg.episode, 0
-                self.pub_ready.put(encode(Ready(
-                    run_id=self.keys.run_id, episode=msg.episode, k=0,
-                    controller=self.name, params=self.controller.params(),
-                )))
+                self.pub_ready.put(encode(ready(self.keys.run_id, msg, self.name, self.controller)))
                 continue
             if msg.episode != self.episode or msg.k != self.next_k:
                 self._reject(f"an observation for episode {msg.episode} step {msg.k}"
                              f" (expected episode {self.episode} step {self.next_k})")
                 continue
-            action = self.controller.act(msg)
-            self.pub_cmd.put(encode(Command(
-                run_id=self.keys.run_id, episode=msg.episode, k=msg.k,
-                v_mps=float(action.v_mps), w_radps=float(action.w_radps), behaviour=action.behaviour,
-            )))
+            self.pub_cmd.put(encode(command(self.keys.run_id, msg, self.controller.act(msg))))
             self.next_k += 1
+
+
+def ready(run_id: str, task: Task, name: str, controller: Controller) -> Ready:
+    """The ``ready`` of a controller just reset for ``task``: its name and resolved parameters."""
+    return Ready(run_id=run_id, episode=task.episode, k=0, controller=name, params=controller.params())
+
+
+def command(run_id: str, obs: Observation, action: Action) -> Command:
+    """The ``cmd`` answering ``obs``: the controller's action as plain floats."""
+    return Command(run_id=run_id, episode=obs.episode, k=obs.k, v_mps=float(action.v_mps),
+                   w_radps=float(action.w_radps), behaviour=action.behaviour)
 
 
 def _warm_up() -> None:

@@ -152,7 +152,7 @@ def inproc(sc, steps: int, seed: int = 0, split: bool = True) -> dict[str, float
     """
     from bus_schemas import Command, decode, encode
     from controller.base import make
-    from plant.node import observation, step_record, task
+    from plant.lockstep import observation, step_record, task
     from plant.referee import judge
     from plant.world import World
 

@@ -5,8 +5,8 @@ For every control step k it asks the referee (plant/referee.py) for the outcome,
 observation (``obs``) unless the episode ended, then the ground truth (``step``; it costs the
 controller nothing there, since it computes meanwhile), then waits for the command for k. It never
 advances without it: a missing, late or departed controller ends the episode as ``aborted`` with
-the robot stopped, never a frozen plant. The episode's collisions are counted
-from its step records, here and nowhere else.
+the robot stopped, never a frozen plant. The lock-step itself (the referee, each step's messages,
+the collision count) is :mod:`plant.lockstep`'s; this is its bus shell.
 """
 
 from __future__ import annotations
@@ -32,22 +32,16 @@ from bus_schemas import (
     Command,
     End,
     Keys,
-    Observation,
     Ready,
     Reset,
     SchemaError,
-    StepRecord,
-    Task,
     decode,
     encode,
     validate_run_id,
 )
-from bus_schemas import World as WorldMsg
-from bus_schemas.geometry import wrap_angle
-from bus_schemas.scenario import Scenario, ScenarioError
+from bus_schemas.scenario import ScenarioError
 from plant.errors import PlantError
-from plant.referee import judge
-from plant.world import World
+from plant.lockstep import LockstepPlant
 
 WAIT_CHUNK_S = 0.5  # the longest single wait on the inbox (a pause is measured against it)
 PAUSE_TOLERANCE_S = 0.25  # a wait that overran by more than this means the process itself was paused
@@ -59,11 +53,9 @@ class Abort(PlantError):
 
 @dataclass
 class _Episode:
-    """What the node keeps of the episode it runs."""
+    """What the node keeps of the episode it runs (its steps are the lock-step plant's)."""
 
     reset: Reset
-    collisions: int = 0  # steps whose record reports a collision: the one count, sent in ``end``
-    rejected: int = 0  # messages rejected while it ran (and between the episodes before it)
     superseding: Reset | None = None  # a newer reset that ended it
 
 
@@ -79,7 +71,7 @@ class PlantNode:
         self.stopping = threading.Event()
         self.present = {"controller": False, "orchestrator": False}
         self.rejected_idle = 0
-        self.world = World()
+        self.plant = LockstepPlant(run_id)
         k = self.keys
         self.pubs = {kind: session.declare_publisher(k.msg(kind)) for kind in ("task", "world", "obs", "step", "end")}
         self.subs = [
@@ -95,7 +87,7 @@ class PlantNode:
         self.token.undeclare()
         for pub in self.pubs.values():
             pub.undeclare()
-        self.world.close()
+        self.plant.close()
 
     def _publish(self, kind: str, msg) -> None:
         self.pubs[kind].put(encode(msg))
@@ -114,7 +106,7 @@ class PlantNode:
 
     def serve(self) -> None:
         """Answer resets until stopped (or after one episode with ``once``)."""
-        self.world.warm_up()  # while the orchestrator gets ready to send the first reset
+        self.plant.world.warm_up()  # while the orchestrator gets ready to send the first reset
         while not self.stopping.is_set():
             event = self.inbox.get(0.5)
             if orphaned(self.parent_pid):
@@ -152,51 +144,37 @@ class PlantNode:
 
     def run_episode(self, reset: Reset) -> Reset | None:
         """Run one episode to its end; returns a newer reset that superseded it, if any."""
-        ep = _Episode(reset, rejected=self.rejected_idle)  # what was rejected between episodes counts here
-        self.rejected_idle = 0
-        k, dt, built = 0, 0.0, False
-        applied: Command | None = None  # the command applied over the period before step k
+        ep, plant = _Episode(reset), self.plant
+        rejected, self.rejected_idle = self.rejected_idle, 0  # what was rejected between episodes counts here
         try:
             try:
-                scenario = reset.scenario  # validated with the message
-                self.world.reset(scenario, reset.seed)
+                plant.build(reset.scenario, reset.seed, reset.episode, rejected)  # validated with the message
             except ScenarioError as err:
                 raise Abort(f"plant rejected the scenario: {err}") from err
-            world, dt, built = self.world, scenario.sim.control_dt_s, True
             try:
-                self._start(ep, scenario)
+                self._start(ep)
             except SchemaError as err:  # a world the protocol cannot describe: end the episode, keep serving
                 raise Abort(f"plant cannot describe this world on the bus: {err}") from err
-            while True:
-                t = k * dt  # simulated time is k * dt, never accumulated
-                outcome, reason = judge(k, t, world.collided_last, world.goal_distance(), scenario.sim)
-                if outcome is not None:
-                    self._record(ep, k, t, applied)
-                    self._end(ep, k, t, outcome, reason)
-                    return None
-                self._publish("obs", observation(self.keys.run_id, reset.episode, k, t, world))
+            step = plant.judge()
+            while step.end is None:
+                self._publish("obs", step.obs)
                 # the step record (the ground truth, the referee's measures) goes out after the
                 # observation, while the controller computes: nothing changes the state before the command
-                self._record(ep, k, t, applied)
-                applied = self._wait_for(ep, k, Command, f"valid command for step {k}")
-                world.apply(applied.v_mps, applied.w_radps, t)
-                k += 1
+                self._publish("step", step.record)
+                step = plant.step(self._wait_for(ep, plant.k, Command, f"valid command for step {plant.k}"))
+            self._publish("step", step.record)
+            self._end(step.end)
+            return None
         except Abort as err:
-            if built:
-                self.world.stop()
-            self._end(ep, k, k * dt, "aborted", str(err))
+            self._end(plant.abort(str(err)))
             return ep.superseding
 
-    def _start(self, ep: _Episode, sc: Scenario) -> None:
-        w, episode = self.world, ep.reset.episode
-        self._publish("world", WorldMsg(
-            run_id=self.keys.run_id, episode=episode, k=0, arena=tuple(sc.arena.bounds),
-            obstacles=tuple(o.as_map() for o in w.obstacles), start=(w.truth.x, w.truth.y, w.truth.theta),
-            config=sc,
-        ))
+    def _start(self, ep: _Episode) -> None:
+        plant = self.plant
+        self._publish("world", plant.world_message)
         if not (self.present["controller"] or self._alive_now("controller")):
             raise Abort("controller is not on the bus (no liveliness token) at the start of the episode")
-        self._publish("task", task(self.keys.run_id, episode, w))
+        self._publish("task", plant.task)
         # a controller may need a while to reset (load parameters, warm up): never less than READY_TIMEOUT_MIN_S
         self._wait_for(ep, 0, Ready, "ready message", max(ep.reset.step_timeout_s, READY_TIMEOUT_MIN_S))
 
@@ -210,18 +188,9 @@ class PlantNode:
         self.present[role] = self.present[role] or found
         return found
 
-    def _record(self, ep: _Episode, k: int, t: float, applied: Command | None) -> None:
-        """Publish the ground truth of step k and count its collision."""
-        w = self.world
-        self._publish("step", step_record(self.keys.run_id, ep.reset.episode, k, t, w, applied))
-        ep.collisions += w.collided_last
-
-    def _end(self, ep: _Episode, k: int, t: float, outcome: str, reason: str) -> None:
-        self._publish("end", End(
-            run_id=self.keys.run_id, episode=ep.reset.episode, k=k, sim_time_s=t, outcome=outcome, reason=reason,
-            collisions=ep.collisions, rejected_messages=ep.rejected,
-        ))
-        print(f"plant: episode {ep.reset.episode} ended at step {k}: {outcome} ({reason})", file=self.log)
+    def _end(self, end: End) -> None:
+        self._publish("end", end)
+        print(f"plant: episode {end.episode} ended at step {end.k}: {end.outcome} ({end.reason})", file=self.log)
 
     def _wait_for(self, ep: _Episode, k: int, cls: type, what: str, timeout: float | None = None):
         """Block until the message of kind ``cls`` for (episode, k) arrives; Abort otherwise.
@@ -258,66 +227,25 @@ class PlantNode:
         if event.kind == "reset":
             newer = self._own_reset(event)
             if newer is None:
-                ep.rejected += 1
+                self.plant.rejected += 1
                 return None
             ep.superseding = newer
             raise Abort(f"superseded by a reset for episode {newer.episode} at step {k}")
         if event.kind != cls.TYPE:
-            ep.rejected += 1  # a ready during the steps, or a command before ready
+            self.plant.rejected += 1  # a ready during the steps, or a command before ready
             return None
         try:
             msg = decode(event.payload, expect=cls)
         except SchemaError as err:
-            ep.rejected += 1
+            self.plant.rejected += 1
             print(f"plant: rejected a {event.kind} message at step {k}: {err}", file=self.log)
             return None
         if msg.run_id != self.keys.run_id or msg.episode != reset.episode or msg.k != k:
-            ep.rejected += 1
+            self.plant.rejected += 1
             print(f"plant: rejected a {event.kind} for run {msg.run_id} episode {msg.episode} step {msg.k}"
                   f" while waiting for episode {reset.episode} step {k}", file=self.log)
             return None
         return msg
-
-
-# -- the messages the plant builds from its world (also used in-process by ``cosim bench``) ----------
-
-
-def task(run_id: str, episode: int, w: World) -> Task:
-    """The task of an episode from the world just built."""
-    sc = w.scenario
-    r = sc.robot
-    return Task(
-        run_id=run_id, episode=episode, k=0, dt_s=sc.sim.control_dt_s,
-        path=tuple((float(x), float(y)) for x, y in w.path), path_spacing_m=sc.path.spacing_m,
-        goal_radius_m=sc.sim.goal_radius_m, time_limit_s=sc.sim.time_limit_s, robot_radius_m=r.radius_m,
-        max_v_mps=r.max_v_mps, max_w_radps=r.max_w_radps, max_acc_v_mps2=r.max_acc_v_mps2,
-        max_acc_w_radps2=r.max_acc_w_radps2, ray_angles_rad=w.angles_tuple,
-        max_range_m=sc.sensor.max_range_m, arena=tuple(sc.arena.bounds),
-    )
-
-
-def observation(run_id: str, episode: int, k: int, t: float, w: World) -> Observation:
-    """What the robot senses at step k (odometry and one batch of rays)."""
-    s = w.state
-    return Observation(
-        run_id=run_id, episode=episode, k=k, t_s=t, x_m=s.x, y_m=s.y, theta_rad=wrap_angle(s.theta), v_mps=s.v,
-        w_radps=s.w, ranges_m=tuple(w.ranges().tolist()), ray_angles_rad=w.angles_tuple,
-    )
-
-
-def step_record(run_id: str, episode: int, k: int, t: float, w: World, applied: Command | None) -> StepRecord:
-    """The ground truth of step k and the command applied over the period before it."""
-    s = w.truth
-    d, heading, seg = w.tracking()
-    collided = w.collided_last
-    return StepRecord(
-        run_id=run_id, episode=episode, k=k, t_s=t, x_m=s.x, y_m=s.y,
-        theta_rad=wrap_angle(s.theta), v_mps=s.v, w_radps=s.w, cross_track_m=d, heading_err_rad=heading,
-        segment=seg, min_clearance_m=w.min_clearance(), collision=collided, movers=tuple(w.movers()),
-        cmd_v_mps=applied.v_mps if applied else None, cmd_w_radps=applied.w_radps if applied else None,
-        cmd_behaviour=applied.behaviour if applied else None,
-        collision_kind=w.collision_kind_last if collided else None,
-    )
 
 
 def build_parser() -> argparse.ArgumentParser:

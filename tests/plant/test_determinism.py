@@ -11,9 +11,9 @@ import sys
 
 import pytest
 
-from bus_schemas import Observation, encode
-from bus_schemas.geometry import wrap_angle
+from bus_schemas import Command, encode
 from bus_schemas.scenario import Scenario, builtin_names, load
+from plant.lockstep import LockstepPlant
 from plant.world import World
 from tests.helpers import REPO
 
@@ -25,18 +25,19 @@ def command(k: int) -> tuple[float, float]:
     return 0.4 + 0.1 * math.sin(k / 7.0), 0.6 * math.sin(k / 11.0)
 
 
-def stream(world: World, sc: Scenario, seed: int, steps: int = STEPS) -> bytes:
-    """The encoded observations of an episode driven by a fixed command sequence (as plant/node.py)."""
-    world.reset(sc, seed)
+def stream(plant: LockstepPlant, sc: Scenario, seed: int, steps: int = STEPS) -> bytes:
+    """The encoded observations and step records of an episode driven by a fixed command sequence,
+    through the lock-step plant the node runs (the referee may end it early)."""
     out = []
+    obs = plant.reset(sc, seed)
+    step = plant.first
     for k in range(steps):
-        s = world.state
-        out.append(encode(Observation(
-            "det", 0, k, k * sc.sim.control_dt_s, s.x, s.y, wrap_angle(s.theta), s.v, s.w,
-            tuple(world.ranges().tolist()), tuple(world.angles.tolist()),
-        )))
-        out.append(repr((world.movers(), world.min_clearance(), world.collided_last)).encode())
-        world.apply(*command(k), t_s=k * sc.sim.control_dt_s)
+        out += [encode(step.obs) if obs is not None else b"", encode(step.record)]
+        if obs is None:
+            break
+        v, w = command(k)
+        step = plant.step(Command("det", 0, k, v, w, "track"))
+        obs = step.obs
     return b"".join(out)
 
 
@@ -49,7 +50,7 @@ def noisy(sc: Scenario) -> Scenario:
 @pytest.mark.parametrize("name", builtin_names())
 def test_same_seed_gives_identical_observation_bytes(name, dynamics):
     sc = load(name).with_overrides(robot={"dynamics": dynamics}, sim={"end_on_collision": False})
-    with World() as a, World() as b:
+    with LockstepPlant("det") as a, LockstepPlant("det") as b:
         first = stream(a, sc, seed=11)
         assert stream(b, sc, seed=11) == first  # a fresh client
         stream(a, load("random_dynamic"), seed=5, steps=10)  # another episode in between
@@ -59,14 +60,14 @@ def test_same_seed_gives_identical_observation_bytes(name, dynamics):
 @pytest.mark.parametrize("dynamics", MODES)
 def test_another_seed_changes_a_random_scenario(dynamics):
     sc = load("random_dynamic").with_overrides(robot={"dynamics": dynamics})
-    with World() as w:
+    with LockstepPlant("det") as w:
         assert stream(w, sc, seed=1, steps=30) != stream(w, sc, seed=2, steps=30)
 
 
 @pytest.mark.parametrize("dynamics", MODES)
 def test_noise_follows_the_seed(dynamics):
     sc = noisy(load("fig4_static").with_overrides(robot={"dynamics": dynamics}))
-    with World() as w:
+    with LockstepPlant("det") as w:
         one = stream(w, sc, seed=1, steps=30)
         assert stream(w, sc, seed=1, steps=30) == one
         assert stream(w, sc, seed=2, steps=30) != one
@@ -77,16 +78,16 @@ import hashlib, sys
 sys.path.insert(0, {repo!r})
 from tests.plant.test_determinism import noisy, stream
 from bus_schemas.scenario import load
-from plant.world import World
+from plant.lockstep import LockstepPlant
 sc = noisy(load("random_dynamic").with_overrides(robot={{"dynamics": "wheeled"}}))
-with World() as w:
+with LockstepPlant("det") as w:
     print(hashlib.sha256(stream(w, sc, seed=9, steps=60)).hexdigest())
 """
 
 
 def test_identical_across_processes():
     sc = noisy(load("random_dynamic").with_overrides(robot={"dynamics": "wheeled"}))
-    with World() as w:
+    with LockstepPlant("det") as w:
         here = hashlib.sha256(stream(w, sc, seed=9, steps=60)).hexdigest()
     child = subprocess.run([sys.executable, "-c", _CHILD.format(repo=str(REPO))], capture_output=True, text=True,
                            timeout=60, cwd=REPO, check=True)

@@ -1,0 +1,89 @@
+"""The one in-process master: the plant and a controller in one process, in the bus's lock-step order.
+
+In the spirit of FMPy's simulation loop (t = k * dt, each participant stepped in turn), and the
+only module that imports both ``plant`` and ``controller``. Two layers:
+
+- :class:`plant.lockstep.LockstepPlant`, the steppable plant: ``reset(scenario, seed) -> obs``, then
+  ``step(cmd) -> (obs, record, end)``, each message as the bus carries it (the FMU plant and the
+  Gymnasium environment step it from outside);
+- :func:`run_inprocess`, the loop over it with a controller object.
+
+Every message goes through the codec as it would on the bus: the controller gets the decoded
+observation, the plant the decoded command, so an episode here gives the commands, the step
+records and the end of the same episode co-simulated. ``on_message`` sees every message of the
+episode in the order the plant's stream has them, with its payload bytes: ``world``, ``task``,
+``ready``, then per step ``obs``, ``step``, ``cmd``, and at the end the last ``step`` and ``end``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from bus_schemas import Command, End, Observation, decode, encode
+from bus_schemas.scenario import Scenario
+from controller.base import Controller
+from controller.node import command, ready
+from plant.lockstep import LockstepPlant, Step
+
+RUN_ID = "inprocess"
+
+OnMessage = Callable[[Any, bytes], None]
+OnStep = Callable[[Step, Command | None], None]
+
+
+def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name: str = "controller",
+                  run_id: str = RUN_ID, episode: int = 0, plant: LockstepPlant | None = None,
+                  on_message: OnMessage | None = None, on_step: OnStep | None = None) -> End:
+    """Run one episode of ``controller`` (a made controller object) on ``scenario`` and ``seed``.
+
+    ``plant``: a lock-step plant to reuse (its pybullet world is rebuilt by the reset; one is made
+    and closed here otherwise). ``on_step(step, cmd)``: after each step k, with the command that
+    answered it (None for the last step). ``name`` is the controller's name in ``ready``. A controller
+    that raises ends the episode as ``aborted``, naming the step. Returns the ``end``.
+    """
+    own = plant is None
+    plant = LockstepPlant(run_id) if own else plant
+    say = on_message or (lambda msg, payload: None)
+    try:
+        plant.build(scenario, seed, episode)
+        say(plant.world_message, encode(plant.world_message))
+        task = decode(_said(say, plant.task))
+        try:
+            controller.reset(task)
+            _said(say, ready(run_id, task, name, controller))
+        except Exception as err:  # noqa: BLE001 - a participant's failure ends its episode, named
+            return _abort(plant, say, f"controller {name} failed to reset: {type(err).__name__}: {err}")
+        step = plant.judge()
+        while step.end is None:
+            obs: Observation = decode(_said(say, step.obs))
+            _said(say, step.record)
+            try:
+                cmd = decode(_said(say, command(run_id, obs, controller.act(obs))))
+            except Exception as err:  # noqa: BLE001
+                if on_step:
+                    on_step(step, None)
+                return _abort(plant, say, f"controller {name} failed at step {plant.k}: {type(err).__name__}: {err}")
+            if on_step:
+                on_step(step, cmd)
+            step = plant.step(cmd)
+        _said(say, step.record)
+        _said(say, step.end)
+        if on_step:
+            on_step(step, None)
+        return step.end
+    finally:
+        if own:
+            plant.close()
+
+
+def _said(say: OnMessage, msg) -> bytes:
+    payload = encode(msg)
+    say(msg, payload)
+    return payload
+
+
+def _abort(plant: LockstepPlant, say: OnMessage, reason: str) -> End:
+    end = plant.abort(reason)
+    _said(say, end)
+    return end
