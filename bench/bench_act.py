@@ -8,8 +8,8 @@ from a fixed seed) several times over; the cost is the wall time of ``act()`` al
 on the same loops, interleaved run by run, so the two columns share the machine's load.
 
 ``--bench-loop REV`` instead times ``act()`` where ``cosim bench`` does (``act_us``): the reference
-scenario's in-process loop (``orchestrator.bench.inproc``: plant world, step record, observation
-through the codec), the default ``fnn_flc`` of the working tree and of REV both fed every
+scenario's loop through the in-process master (``orchestrator.inprocess``: plant step, step record,
+every message through the codec), the default ``fnn_flc`` of the working tree and of REV both fed every
 observation, in alternating order, so both see the caches the plant's step leaves; the working
 tree's command drives, and the two commands must be the same bit for bit.
 """
@@ -92,48 +92,53 @@ def main() -> None:
             print(f"| {label}{name} | {statistics.median(spent) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(spent)} |")
 
 
+class Alternating:
+    """The working tree's controller and ``rev``'s both fed every observation, timed in alternating
+    order (neither always first); the working tree's command drives, and the two must agree bit for bit."""
+
+    def __init__(self, mine, ref, rev: str) -> None:
+        self.order = [("this tree", mine), (rev, ref)]
+        self.times: dict[str, list[float]] = {"this tree": [], rev: []}
+        self.calls = 0
+
+    def params(self):
+        return {}
+
+    def reset(self, task) -> None:
+        for _, controller in self.order:
+            controller.reset(task)
+
+    def act(self, obs):
+        actions = {}
+        for name, controller in self.order if self.calls % 2 else self.order[::-1]:
+            t0 = time.perf_counter()
+            actions[name] = controller.act(obs)
+            if obs.k >= 3:  # warm-up of each episode, as cosim bench's loop
+                self.times[name].append(time.perf_counter() - t0)
+        self.calls += 1
+        (_, a), (_, b) = actions.items()
+        if (a.v_mps, a.w_radps, a.behaviour) != (b.v_mps, b.w_radps, b.behaviour):
+            raise SystemExit(f"episode {obs.episode} step {obs.k}: commands differ: {a} vs {b}")
+        return a
+
+
 def bench_loop(rev: str, steps: int) -> None:
-    """act() of the working tree and of ``rev`` in the loop of ``orchestrator.bench.inproc``."""
+    """act() of the working tree and of ``rev`` in the in-process master's loop, whole episodes
+    of the bench scenario until at least ``steps`` steps."""
     from check_act import reference_make
 
-    from bus_schemas import Command, decode, encode
     from orchestrator.bench import CONTROLLER, RUN_ID, scenario
-    from plant.lockstep import observation, step_record, task
-    from plant.referee import judge
-    from plant.world import World
+    from orchestrator.inprocess import run_inprocess
+    from plant.lockstep import LockstepPlant
 
     sc = scenario()
-    mine, ref = make(CONTROLLER, {}), reference_make(rev)(CONTROLLER, {})
-    times: dict[str, list[float]] = {"this tree": [], rev: []}
-    dt, done = sc.sim.control_dt_s, 0
-    with World() as world:
-        episode = -1
-        while done < steps:
-            episode, k, applied = episode + 1, 0, None
-            world.reset(sc, episode)
-            mine.reset(task(RUN_ID, episode, world))
-            ref.reset(task(RUN_ID, episode, world))
-            while done < steps:
-                t = k * dt
-                rec = step_record(RUN_ID, episode, k, t, world, applied)
-                outcome, _ = judge(k, t, world.collided_last, world.goal_distance(), sc.sim)
-                if outcome is not None:
-                    break
-                obs = decode(encode(observation(RUN_ID, episode, k, t, world)))
-                order = [("this tree", mine), (rev, ref)]
-                actions = {}
-                for name, controller in order if done % 2 else order[::-1]:  # alternating: neither always first
-                    t0 = time.perf_counter()
-                    actions[name] = controller.act(obs)
-                    if k >= 3:  # warm-up of each episode, as inproc
-                        times[name].append(time.perf_counter() - t0)
-                a, b = actions["this tree"], actions[rev]
-                if (a.v_mps, a.w_radps, a.behaviour) != (b.v_mps, b.w_radps, b.behaviour):
-                    raise SystemExit(f"episode {episode} step {k}: commands differ: {a} vs {b}")
-                applied = decode(encode(Command(RUN_ID, episode, k, float(a.v_mps), float(a.w_radps), a.behaviour)))
-                world.apply(applied.v_mps, applied.w_radps, t)
-                encode(rec)
-                k, done = k + 1, done + 1
+    pair = Alternating(make(CONTROLLER, {}), reference_make(rev)(CONTROLLER, {}), rev)
+    with LockstepPlant(RUN_ID) as plant:
+        episode = 0
+        while pair.calls < steps:
+            run_inprocess(sc, episode, pair, run_id=RUN_ID, episode=episode, plant=plant)
+            episode += 1
+    times = pair.times
     print("| controller package | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
     for name, spent in times.items():
         q = statistics.quantiles(spent, n=20)

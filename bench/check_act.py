@@ -5,8 +5,8 @@ change behaviour beyond the last bits of a float (a different summation order, s
 is the ``controller`` package of a git revision (default ``main``), extracted to a temporary
 directory and imported as ``controller_ref`` beside the working tree's ``controller``.
 
-Per built-in scenario and seed, two in-process episodes on the plant's ``World`` (the loop of
-``orchestrator/bench.py``'s ``inproc``, no bus, each observation through the codec as a node gets it):
+Per built-in scenario and seed, two episodes through the in-process master
+(``orchestrator.inprocess.run_inprocess``: no bus, each message through the codec as a node gets it):
 
 1. the reference controller drives; the working tree's controller is fed the very same
    observations (same task, same order) and its command is compared with the reference's at every
@@ -60,41 +60,43 @@ def reference_make(rev: str):
     return importlib.import_module("controller_ref.base").make
 
 
-def episode(sc, seed: int, drivers, shadow=None):
-    """One episode driven by ``drivers`` (a made controller); ``shadow`` (optional) gets every
-    observation too. Returns (outcome, steps, max |dv|, max |dw|, behaviour mismatches, first
-    mismatch step or None)."""
-    from bus_schemas import Command, decode, encode
-    from plant.lockstep import observation, task
-    from plant.referee import judge
-    from plant.world import World
+class Shadowed:
+    """Drives with ``drivers``; ``shadow`` gets every task and observation too, its commands compared."""
 
-    dv_max = dw_max = 0.0
-    labels, first = 0, None
-    with World() as world:
-        world.reset(sc, seed)
-        t0 = task(RUN_ID, 0, world)
-        drivers.reset(t0)
-        if shadow is not None:
-            shadow.reset(t0)
-        dt, k = sc.sim.control_dt_s, 0
-        while True:
-            t = k * dt
-            outcome, _ = judge(k, t, world.collided_last, world.goal_distance(), sc.sim)
-            if outcome is not None:
-                return outcome, k, dv_max, dw_max, labels, first
-            obs = decode(encode(observation(RUN_ID, 0, k, t, world)))
-            a = drivers.act(obs)
-            if shadow is not None:
-                b = shadow.act(obs)
-                dv, dw = abs(float(a.v_mps) - float(b.v_mps)), abs(float(a.w_radps) - float(b.w_radps))
-                if (dv or dw or a.behaviour != b.behaviour) and first is None:
-                    first = k
-                dv_max, dw_max = max(dv_max, dv), max(dw_max, dw)
-                labels += a.behaviour != b.behaviour
-            cmd = decode(encode(Command(RUN_ID, 0, k, float(a.v_mps), float(a.w_radps), a.behaviour)))
-            world.apply(cmd.v_mps, cmd.w_radps, t)
-            k += 1
+    def __init__(self, drivers, shadow) -> None:
+        self.drivers, self.shadow = drivers, shadow
+        self.dv_max = self.dw_max = 0.0
+        self.labels, self.first = 0, None
+
+    def params(self):
+        return self.drivers.params()
+
+    def reset(self, task) -> None:
+        self.drivers.reset(task)
+        if self.shadow is not None:
+            self.shadow.reset(task)
+
+    def act(self, obs):
+        a = self.drivers.act(obs)
+        if self.shadow is not None:
+            b = self.shadow.act(obs)
+            dv, dw = abs(float(a.v_mps) - float(b.v_mps)), abs(float(a.w_radps) - float(b.w_radps))
+            if (dv or dw or a.behaviour != b.behaviour) and self.first is None:
+                self.first = obs.k
+            self.dv_max, self.dw_max = max(self.dv_max, dv), max(self.dw_max, dw)
+            self.labels += a.behaviour != b.behaviour
+        return a
+
+
+def episode(sc, seed: int, drivers, shadow=None):
+    """One episode driven by ``drivers`` (a made controller) through the in-process master;
+    ``shadow`` (optional) gets every observation too. Returns (outcome, steps, max |dv|, max |dw|,
+    behaviour mismatches, first mismatch step or None)."""
+    from orchestrator.inprocess import run_inprocess
+
+    pair = Shadowed(drivers, shadow)
+    end = run_inprocess(sc, seed, pair, run_id=RUN_ID)
+    return end.outcome, end.k, pair.dv_max, pair.dw_max, pair.labels, pair.first
 
 
 def main() -> int:
