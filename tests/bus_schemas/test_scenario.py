@@ -180,18 +180,18 @@ def test_a_file_copied_from_a_builtin_can_switch_to_wheeled(tmp_path):
 
 
 def _doc() -> str:
+    """docs/scenarios.md, the reference for the file format."""
     from tests.helpers import REPO
 
-    """The README's Scenarios section, the reference for the file format."""
-    return (REPO / "README.md").read_text().split("\n## Scenarios\n", 1)[1].split("\n## ", 1)[0]
+    return (REPO / "docs" / "scenarios.md").read_text()
 
 
-def test_readme_documents_every_scenario_key():
+def test_docs_document_every_scenario_key():
     import dataclasses
 
     from bus_schemas.scenario import MovingObstacle, StaticObstacle
 
-    doc = _doc()
+    doc = _doc().split("\n## Keys\n", 1)[1]  # the keys' tables, not the prose around them
     missing = []
     for cls in (Scenario, StaticObstacle, MovingObstacle):
         for f in dataclasses.fields(cls):
