@@ -9,7 +9,7 @@ from orchestrator.metrics import episode_summary
 from orchestrator.summary import ParticipantFailure
 from tests.orchestrator.test_metrics import BEHAVIOURS, DS, _episode
 
-# summary.json's keys, as the README lists them
+# summary.json's keys, as docs/cli.md lists them (tests/test_docs.py checks that it names each)
 KEYS = {
     "run_id", "scenario", "controller", "seed", "episode", "schema_version",
     "outcome", "reason", "steps", "sim_time_s", "time_to_goal_s",
