@@ -24,7 +24,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestrator.recorder import read_messages  # noqa: E402
+from orchestrator.record.recorder import read_messages  # noqa: E402
 from tests.helpers import free_port  # noqa: E402
 
 
@@ -76,7 +76,7 @@ def one(base: Path, name: str, scenario: str, live: bool) -> tuple[float, int, f
     if done.returncode != 0:
         raise SystemExit(f"{name}: cosim run exited {done.returncode}: {done.stderr.strip()}")
     ms, steps = step_wall_ms(out / "run.mcap")
-    from orchestrator.viewlog import write_view
+    from orchestrator.view.foxglove_log import write_view
 
     start = time.perf_counter()
     write_view(out / "run.mcap", base / f"{name}.view.mcap")

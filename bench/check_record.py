@@ -27,8 +27,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestrator.logview import decode_all, episode_problems  # noqa: E402
-from orchestrator.recorder import read_log  # noqa: E402
+from orchestrator.record.inspect import decode_all, episode_problems  # noqa: E402
+from orchestrator.record.recorder import read_log  # noqa: E402
 
 
 def cosim(*args: str) -> subprocess.CompletedProcess:

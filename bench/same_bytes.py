@@ -24,7 +24,7 @@ import msgpack
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from orchestrator.recorder import read_log  # noqa: E402
+from orchestrator.record.recorder import read_log  # noqa: E402
 
 CASES = ("bench:0,1,2", "random_dynamic:0,1,2,3", "crowd:0,1,2", "fig6_crossing:0,1", "trap_u:104,1",
          "trap_wall:0", "head_on:0", "crossing_pair:0", "overtake:0", "fig4_static:0", "polyline:0",

@@ -23,7 +23,7 @@ from orchestrator.config import DEFAULTS, STEP_TIMEOUT_MAX_S, RunConfig
 from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, CliError, CosimError, LogError, RunError
 
 if TYPE_CHECKING:
-    from orchestrator.summary import Summary
+    from orchestrator.record.summary import Summary
 
 DYNAMICS = ("kinematic", "wheeled")
 BATCH_EPISODE_DIR = re.compile(r"^\d{4,}_.+__seed\d+$")  # batch.Episode.label: NNNN_<scenario>__<controller>__seed<N>
@@ -31,7 +31,7 @@ BATCH_FILES = ("batch.json", "hosts", "batch-plan.json", "results.csv", "report.
                "distributions.png")
 PARTICIPANT_LOGS = ("plant.log", "controller.log")
 RUN_FILES = ("run.mcap", "view.mcap", "summary.json", *PARTICIPANT_LOGS, "trajectory.png", "errors.png")
-LIVE_HOST, LIVE_PORT = "127.0.0.1", 8765  # as orchestrator.live's defaults (not imported: the SDK loads late)
+LIVE_HOST, LIVE_PORT = "127.0.0.1", 8765  # as orchestrator.view.live's defaults (not imported: the SDK loads late)
 
 
 def build_parser() -> Parser:
@@ -252,7 +252,7 @@ def _clear_earlier(path: Path, what: str, keep: tuple[str, ...] = ()) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from bus_runtime.transport import TransportError, bus_options, make_config
-    from orchestrator.host import Host, new_run_id
+    from orchestrator.episode.host import Host, new_run_id
 
     if args.attach and not args.run_id:
         raise CliError("--attach needs --run-id, the id the plant and the controller were started with")
@@ -289,7 +289,7 @@ def _run(args: argparse.Namespace) -> int:
         if not args.attach:
             _check_controller(args.controller, args.controller_options)  # fail here, not in a child process
         live = _live(args, run_id) if args.live else None
-        import orchestrator.run  # noqa: F401  (the follower, the recorder: loaded while the participants start)
+        import orchestrator.episode.run  # noqa: F401  (the follower, the recorder: loaded while the participants start)
         if args.force:  # the participants' logs are this run's already
             _clear_earlier(out, "run", keep=PARTICIPANT_LOGS)
     except BaseException:
@@ -329,7 +329,7 @@ def _abandon(host, out: Path, made: Path | None) -> None:
 
 def _run_with(args: argparse.Namespace, cfg: RunConfig, host, live, out: Path) -> int:
     from bus_runtime.transport import TransportError
-    from orchestrator.run import INTERRUPTED_REASON, run
+    from orchestrator.episode.run import INTERRUPTED_REASON, run
 
     try:
         summary = run(cfg, on_message=live.feed if live else None, host=host)
@@ -350,7 +350,7 @@ def _run_with(args: argparse.Namespace, cfg: RunConfig, host, live, out: Path) -
 
 def _live(args: argparse.Namespace, run_id: str):
     """cosim run --live: the view's WebSocket server, listening before the run starts."""
-    from orchestrator.live import LiveView
+    from orchestrator.view.live import LiveView
 
     live = LiveView(run_id, args.live_host or LIVE_HOST, LIVE_PORT if args.live_port is None else args.live_port)
     print(f"cosim run: live view on {live.url} (in Foxglove: Open connection > Foxglove WebSocket > {live.url})",
@@ -360,7 +360,7 @@ def _live(args: argparse.Namespace, run_id: str):
 
 def _figures(out: Path) -> None:
     """cosim run --plot: the figures of the run just logged; a log that cannot be drawn is only reported."""
-    from orchestrator.plot import plot_run
+    from orchestrator.record.plot import plot_run
 
     try:
         for path in plot_run(out / "run.mcap", out):
@@ -384,7 +384,7 @@ def _one_line(s: Summary, out: Path) -> str:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    from orchestrator.batch import Plan, format_table, resumable, run_batch, write_plan
+    from orchestrator.batch.plan import Plan, format_table, resumable, run_batch, write_plan
 
     sources = args.scenario or [DEFAULTS.scenario]
     scenarios = [_load_scenario(s, args.dynamics) for s in sources]
@@ -419,10 +419,10 @@ def _log_path(arg: str) -> Path:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from orchestrator.plot import plot_run
+    from orchestrator.record.plot import plot_run
 
     if any((Path(args.log) / name).is_file() for name in ("results.csv", "batch.json")):  # a batch directory
-        from orchestrator.batchplot import plot_batch
+        from orchestrator.batch.figures import plot_batch
 
         for p in plot_batch(Path(args.log), _out_dir(args.out) if args.out else Path(args.log)):
             print(p)
@@ -435,7 +435,7 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from orchestrator.viewlog import write_view
+    from orchestrator.view.foxglove_log import write_view
 
     path = _log_path(args.log)
     out = args.out or path.parent / "view.mcap"
@@ -447,7 +447,7 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _inspect(args: argparse.Namespace) -> int:
-    from orchestrator.logview import inspect_log
+    from orchestrator.record.inspect import inspect_log
 
     path = _log_path(args.log)
     report = inspect_log(path)  # a log that cannot be read is a LogError: exit 2
@@ -492,7 +492,7 @@ def _scenarios(_args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from orchestrator import bench
+    from orchestrator.bench import inproc as bench
 
     mode = bench.MODES["tiny" if args.tiny else "quick" if args.quick else "full"]
     if args.json is not None:  # before minutes of measuring, not after

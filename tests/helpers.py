@@ -50,7 +50,7 @@ def cosim(*args: str, timeout: float = 120, cwd: Path = REPO) -> subprocess.Comp
 
 
 def free_port() -> int:
-    from orchestrator.procs import free_loopback_port
+    from orchestrator.episode.procs import free_loopback_port
 
     return free_loopback_port()
 
@@ -77,7 +77,7 @@ def wait_for(predicate, timeout_s: float, what: str) -> None:
 def logged_step(log: Path) -> int:
     """The highest step k of a ground-truth record in a (possibly still growing) run.mcap; -1 if none."""
     from bus_schemas import SchemaError, StepRecord, decode
-    from orchestrator.recorder import LogError, read_log
+    from orchestrator.record.recorder import LogError, read_log
 
     try:
         messages = read_log(log).messages

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orchestrator.recorder import read_messages
+from orchestrator.record.recorder import read_messages
 from tests.deploy.common import EPISODE_ARGS, RUN_ID
 from tests.deploy.netns import PLANT_ADDR, PORT, TwoHosts
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from orchestrator.recorder import read_messages
+from orchestrator.record.recorder import read_messages
 from tests.helpers import REPO, read_summary
 
 DEPLOY = REPO / "docs" / "deploy"

@@ -14,7 +14,7 @@ import zenoh
 from bus_runtime.transport import BusOptions, make_config
 from bus_schemas import Command, End, Observation, Reset, StepRecord, encode
 from bus_schemas.scenario import load
-from orchestrator.recorder import read_messages
+from orchestrator.record.recorder import read_messages
 from tests.deploy.common import CHANNELS, EPISODE_ARGS, RUN_ID, assert_same_episode, make_certs, recipe_config
 from tests.helpers import free_port, wait_for
 

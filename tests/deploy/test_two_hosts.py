@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from bus_schemas import decode
-from orchestrator.recorder import read_messages
+from orchestrator.record.recorder import read_messages
 from tests.deploy.across import attach, run_across, serve_controller, serve_plant
 from tests.deploy.common import CHANNELS, RUN_ID, assert_same_episode, channel, recipe_config
 from tests.deploy.netns import NetnsUnavailable

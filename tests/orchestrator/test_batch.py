@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.batch import format_seeds, parse_seeds
+from orchestrator.batch.plan import format_seeds, parse_seeds
 from tests.helpers import cosim
 
 
@@ -49,7 +49,7 @@ def test_batch_bad_input(tmp_path):
 
 @pytest.mark.slow
 def test_batch_reuses_processes_and_matches_single_runs(tmp_path):
-    from orchestrator.logview import inspect_log
+    from orchestrator.record.inspect import inspect_log
     from tests.orchestrator.test_run import RESULT_KEYS
 
     out = tmp_path / "batch"
@@ -75,7 +75,7 @@ def test_ctrl_c_waits_for_the_running_episodes_to_end():
     import signal
     import threading
 
-    from orchestrator.batch import _run_all
+    from orchestrator.batch.plan import _run_all
     from orchestrator.cli import _interrupt
 
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}

@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 from bus_schemas.scenario import load
-from orchestrator.batch import Plan, resumable
+from orchestrator.batch.plan import Plan, resumable
+from orchestrator.batch.report import percentile, wilson
 from orchestrator.config import DEFAULTS
 from orchestrator.errors import CliError
-from orchestrator.report import percentile, wilson
 from tests.helpers import REPO, assert_figures, cosim
 
 SHORT = """description = "straight, with too little time to reach the goal (every episode times out)"
@@ -38,9 +38,9 @@ def test_wilson_interval_and_percentile():
 
 
 def test_the_rerun_command_gives_the_step_timeout_to_the_last_digit():
-    from orchestrator.batch import Episode, Result
+    from orchestrator.batch.plan import Episode, Result
+    from orchestrator.batch.report import rerun_command
     from orchestrator.config import RunConfig
-    from orchestrator.report import rerun_command
 
     ep = Episode(load("straight"), "pure_pursuit", 7)
     base = RunConfig(scenario=ep.scenario, step_timeout_s=1.2345678)
@@ -50,9 +50,9 @@ def test_the_rerun_command_gives_the_step_timeout_to_the_last_digit():
 
 
 def test_the_rerun_command_names_a_built_in_scenario_even_beside_a_file_of_that_name(tmp_path, monkeypatch):
-    from orchestrator.batch import Episode, Result
+    from orchestrator.batch.plan import Episode, Result
+    from orchestrator.batch.report import rerun_command
     from orchestrator.config import RunConfig
-    from orchestrator.report import rerun_command
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "straight").write_text(SHORT)  # load("straight") is still the built-in

@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from bus_schemas.scenario import load
-from orchestrator import bench
+from orchestrator.bench import inproc as bench
 
 KEYS = ("zenoh_rtt_us", "zenoh_rtt_p99_us", "tcp_rtt_us", "inproc_step_us", "plant_step_us", "act_us", "codec_us",
         "ray_batch_us", "cosim_step_us", "cosim_over_inproc", "bus_overhead_ratio", "startup_s",

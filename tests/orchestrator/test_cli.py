@@ -70,7 +70,7 @@ def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_1(tmp_path):
 
 def test_force_on_a_batch_directory_replaces_the_episode_directories_only(tmp_path):
     from bus_schemas.scenario import load
-    from orchestrator.batch import Episode
+    from orchestrator.batch.plan import Episode
     from orchestrator.cli import _earlier_output
 
     ep = Episode(load("straight"), "controller.faults:Delayed", 3)

@@ -15,8 +15,8 @@ import time
 import pytest
 
 from bus_schemas import StepRecord, decode
-from orchestrator.logview import decode_all, episode_problems
-from orchestrator.recorder import read_log
+from orchestrator.record.inspect import decode_all, episode_problems
+from orchestrator.record.recorder import read_log
 from tests.helpers import cosim, free_port, logged_step, read_summary, wait_for, wait_for_step
 
 pytestmark = pytest.mark.slow

@@ -9,8 +9,8 @@ import time
 
 from bus_runtime.inbox import Event
 from bus_schemas import Keys, Observation, encode
-from orchestrator.follow import PLANT_GRACE_S, Follower
-from orchestrator.recorder import Recorder
+from orchestrator.episode.follow import PLANT_GRACE_S, Follower
+from orchestrator.record.recorder import Recorder
 
 
 class _Inbox:

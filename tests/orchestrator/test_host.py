@@ -5,11 +5,11 @@ import socket
 import pytest
 
 from bus_schemas.scenario import load
-from orchestrator import host as host_module
 from orchestrator.config import RunConfig
-from orchestrator.host import Host
-from orchestrator.procs import free_loopback_port
-from orchestrator.run import run_episode
+from orchestrator.episode import host as host_module
+from orchestrator.episode.host import Host
+from orchestrator.episode.procs import free_loopback_port
+from orchestrator.episode.run import run_episode
 
 pytestmark = pytest.mark.slow  # real processes, whole episodes
 

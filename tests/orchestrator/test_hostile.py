@@ -13,8 +13,8 @@ import pytest
 from bus_runtime.transport import BusOptions, open_session
 from bus_schemas import Command, End, Keys, Observation, Ready, Reset, StepRecord, Task, encode
 from bus_schemas.scenario import RandomStatic, Scenario, load
-from orchestrator.logview import decode_all
-from orchestrator.recorder import read_log
+from orchestrator.record.inspect import decode_all
+from orchestrator.record.recorder import read_log
 from tests.helpers import cosim, free_port, read_summary, wait_for, wait_for_step
 
 pytestmark = pytest.mark.slow

@@ -8,7 +8,7 @@ import pytest
 
 from bus_schemas import Command, End, Observation, Ready, Reset, StepRecord, World
 from bus_schemas.scenario import PathSpec, Scenario, SimSpec
-from orchestrator.metrics import summarize
+from orchestrator.record.metrics import summarize
 
 # control_dt_s 0.1 s; the robot ends 0.3 m short of the 1 m path's end, within the goal radius
 SCENARIO = Scenario(path=PathSpec(vertices=((0.0, 0.0), (1.0, 0.0))), sim=SimSpec(goal_radius_m=0.35))

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from bus_schemas import Observation, StepRecord
-from orchestrator.logview import decode_all, episode_problems
-from orchestrator.recorder import read_log
+from orchestrator.record.inspect import decode_all, episode_problems
+from orchestrator.record.recorder import read_log
 from tests.helpers import cosim, free_port, logged_step, read_summary
 from tests.orchestrator.test_run import kill_a_slowed_run
 

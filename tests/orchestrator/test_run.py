@@ -15,8 +15,8 @@ import pytest
 
 from bus_runtime.transport import BusOptions, open_session
 from bus_schemas import Command, End, Keys, Observation, decode, encode
-from orchestrator.logview import inspect_log
-from orchestrator.recorder import read_messages
+from orchestrator.record.inspect import inspect_log
+from orchestrator.record.recorder import read_messages
 from tests.helpers import REPO, cosim, free_port, read_summary, wait_for, wait_for_step
 
 pytestmark = pytest.mark.slow  # real processes, whole episodes

@@ -5,8 +5,8 @@ from dataclasses import replace
 
 from bus_schemas.scenario import load
 from orchestrator.config import RunConfig
-from orchestrator.metrics import episode_summary
-from orchestrator.summary import ParticipantFailure
+from orchestrator.record.metrics import episode_summary
+from orchestrator.record.summary import ParticipantFailure
 from tests.orchestrator.test_metrics import BEHAVIOURS, DS, _episode
 
 # summary.json's keys, as the README lists them

@@ -11,12 +11,12 @@ import pytest
 
 from bus_schemas import Command, End, Observation, StepRecord, Task, World, encode
 from bus_schemas.scenario import load
-from orchestrator import view
 from orchestrator.errors import LogError
-from orchestrator.layout import LAYOUT_FILE, layout_json
-from orchestrator.logview import load_log
-from orchestrator.recorder import Recorder
-from orchestrator.viewlog import episode_order, write_view
+from orchestrator.record.inspect import load_log
+from orchestrator.record.recorder import Recorder
+from orchestrator.view import translate
+from orchestrator.view.foxglove_log import episode_order, write_view
+from orchestrator.view.panels import LAYOUT_FILE, layout_json
 from tests.foxglove_wire import read_view, seconds
 from tests.helpers import cosim
 
@@ -158,11 +158,11 @@ def _plant_order(messages: list) -> list:
 
 def test_observations_sent_before_their_step_records_are_drawn_live(run_log):
     """Live, the plant's order (obs k, then step k) gives the file's view: every scene with its rays."""
-    from_file = view.build(episode_order(load_log(run_log).messages))
+    from_file = translate.build(episode_order(load_log(run_log).messages))
     messages = _plant_order(load_log(run_log).messages)
     first = [type(m).__name__ for m in messages if getattr(m, "k", None) == 0 and m.episode == 0]
     assert first.index("Observation") < first.index("StepRecord")
-    arrival = view.ViewBuilder()
+    arrival = translate.ViewBuilder()
     live = [o for m in messages for o in arrival.feed(m)] + arrival.finish()
     assert sum(1 for o in live if o.topic == "/scene") == N + 1
 
@@ -176,8 +176,8 @@ def test_observations_sent_before_their_step_records_are_drawn_live(run_log):
 def test_the_live_order_gives_the_same_view_as_the_file(run_log):
     """The live view is fed in arrival order (here step k, obs k, cmd k, ..., as earlier plants sent
     them); the file in episode order."""
-    from_file = view.build(episode_order(load_log(run_log).messages))
-    arrival = view.ViewBuilder()
+    from_file = translate.build(episode_order(load_log(run_log).messages))
+    arrival = translate.ViewBuilder()
     live = [o for m in load_log(run_log).messages for o in arrival.feed(m)] + arrival.finish()
     assert [(o.topic, o.t_ns, json.dumps(o.message) if isinstance(o.message, dict) else o.message.encode())
             for o in live] == [(o.topic, o.t_ns, json.dumps(o.message) if isinstance(o.message, dict)
@@ -193,7 +193,7 @@ def test_a_log_without_an_episode_has_no_view(tmp_path):
 
 
 def test_the_shipped_layout_is_current_and_names_only_view_topics():
-    assert LAYOUT_FILE.read_text() == layout_json(), "run python -m orchestrator.layout"
+    assert LAYOUT_FILE.read_text() == layout_json(), "run python -m orchestrator.view.panels"
     text = LAYOUT_FILE.read_text()
     used = {t for t in EXPECTED if f'"{t}' in text}
     assert {"/scene", "/tracking", "/command", "/robot/trajectory"} <= used
@@ -201,7 +201,7 @@ def test_the_shipped_layout_is_current_and_names_only_view_topics():
     panels = set(layout["configById"])
     assert {p.split("!")[0] for p in panels} == {"3D", "Plot", "StateTransitions"}
     series = [p["value"] for c in layout["configById"].values() for p in c.get("paths", [])]
-    fields = {f"{t}.{f}" for t, s in view.JSON_SCHEMAS.items() for f in s["properties"]}
+    fields = {f"{t}.{f}" for t, s in translate.JSON_SCHEMAS.items() for f in s["properties"]}
     assert set(series) <= fields and {"/tracking.cross_track_m", "/tracking.heading_err_rad", "/command.v_mps",
                                       "/command.w_radps", "/command.behaviour"} <= set(series)
 
@@ -243,7 +243,8 @@ def test_the_foxglove_sdk_is_imported_only_when_a_view_is_asked_for():
     import subprocess
     import sys
 
-    code = ("import sys, orchestrator.cli, orchestrator.run, orchestrator.batch, orchestrator.follow; "
+    code = ("import sys, orchestrator.cli, orchestrator.episode.run, orchestrator.batch.plan, "
+            "orchestrator.episode.follow; "
             "print('foxglove' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.stdout.strip() == "False", done.stderr

@@ -11,7 +11,7 @@ import pytest
 from websockets.sync.client import connect
 
 from bus_schemas import StepRecord, decode
-from orchestrator.recorder import read_messages
+from orchestrator.record.recorder import read_messages
 from tests.foxglove_wire import Schema, read_view, seconds
 from tests.helpers import cosim, free_port, wait_for
 

@@ -3,7 +3,7 @@
 Log times and message timestamps are simulated time (t = k * dt), so Foxglove plays the episode
 at its own pace; run.mcap stays the raw record with wall-clock log times. The view is made after
 the episode from the raw log (``cosim view`` makes it again, equal in content), never on the
-lock-step's path. The messages are ``orchestrator.view``'s.
+lock-step's path. The messages are ``orchestrator.view.translate``'s.
 """
 
 from __future__ import annotations
@@ -18,12 +18,12 @@ import foxglove
 from foxglove.channels import FrameTransformChannel, PoseInFrameChannel, PosesInFrameChannel, SceneUpdateChannel
 
 from bus_schemas import End, Observation, StepRecord, World
-from orchestrator import view
 from orchestrator.errors import LogError, NoEpisodeError
-from orchestrator.logview import load_log
+from orchestrator.record.inspect import load_log
+from orchestrator.view import translate
 
-TYPED_CHANNELS = {view.SCENE: SceneUpdateChannel, view.TF: FrameTransformChannel, view.POSE: PoseInFrameChannel,
-                  view.TRAJECTORY: PosesInFrameChannel}
+TYPED_CHANNELS = {translate.SCENE: SceneUpdateChannel, translate.TF: FrameTransformChannel,
+                  translate.POSE: PoseInFrameChannel, translate.TRAJECTORY: PosesInFrameChannel}
 
 
 class Channels:
@@ -31,13 +31,13 @@ class Channels:
 
     def __init__(self, context: foxglove.Context) -> None:
         self._by_topic: dict[str, Any] = {topic: cls(topic, context=context) for topic, cls in TYPED_CHANNELS.items()}
-        for topic, schema in view.JSON_SCHEMAS.items():
+        for topic, schema in translate.JSON_SCHEMAS.items():
             self._by_topic[topic] = foxglove.Channel(
                 topic, message_encoding="json", context=context,
                 schema=foxglove.Schema(name=schema["title"], encoding="jsonschema",
                                        data=json.dumps(schema, sort_keys=True).encode()))
 
-    def log(self, out: view.Out) -> None:
+    def log(self, out: translate.Out) -> None:
         self._by_topic[out.topic].log(out.message, log_time=out.t_ns)
 
     def close(self) -> None:
@@ -67,12 +67,12 @@ def episode_order(messages: Iterable[Any]) -> list[Any]:
     return [m for m in out if m is not None] + ([end] if end is not None else [])
 
 
-def view_messages(log: Path) -> tuple[list[view.Out], World]:
+def view_messages(log: Path) -> tuple[list[translate.Out], World]:
     """The view of the episode in a run.mcap; LogError if it holds none."""
     ordered = episode_order(load_log(log).messages)
     if not ordered or not any(isinstance(m, StepRecord) for m in ordered):
         raise NoEpisodeError(f"{log} holds no episode to view (no world or step messages)")
-    return view.build(ordered), ordered[0]
+    return translate.build(ordered), ordered[0]
 
 
 def write_view(log: Path, out: Path) -> int:
@@ -94,4 +94,4 @@ def write_view(log: Path, out: Path) -> int:
         raise LogError(f"cannot write {out}: {getattr(err, 'strerror', None) or err}") from err
     finally:
         tmp.unlink(missing_ok=True)
-    return sum(1 for o in outs if o.topic == view.SCENE)
+    return sum(1 for o in outs if o.topic == translate.SCENE)

@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING, Any
 from bus_schemas.messages import COLLISION_KINDS
 from bus_schemas.scenario import builtin_names
 from orchestrator.config import DEFAULTS, RunConfig
-from orchestrator.summary import Metrics
+from orchestrator.record.summary import Metrics
 
 if TYPE_CHECKING:
-    from orchestrator.batch import Result
+    from orchestrator.batch.plan import Result
 
 Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 IDENTITY = ["run_id", "scenario", "controller", "seed", "episode", "schema_version"]
@@ -127,7 +127,7 @@ def _rate(k: int, n: int) -> str:
 
 def group_rows(results: list[Result]) -> list[dict[str, Any]]:
     """Per (scenario, controller as given to the batch): counts, rates with intervals and the statistics."""
-    from orchestrator.batch import groups
+    from orchestrator.batch.plan import groups
 
     rows = []
     for (scenario, controller), rs in groups(results, key=lambda r: (r.episode.scenario.name,

@@ -269,7 +269,7 @@ def zenoh_rtt(n: int, obs: bytes, cmd: bytes) -> list[float]:
     from bus_runtime.inbox import Inbox
     from bus_runtime.transport import BusOptions, open_session
     from bus_schemas import Keys
-    from orchestrator.procs import free_loopback_port
+    from orchestrator.episode.procs import free_loopback_port
 
     endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
     keys = Keys(RUN_ID)
@@ -395,8 +395,8 @@ def _cosim(args: list[str]) -> float:
 
 def obs_times_by_run(log: Path) -> tuple[str, list[int]]:
     """The run id and the observations' log times [ns] of one episode's run.mcap, in step order."""
-    from orchestrator.follow import peek
-    from orchestrator.recorder import read_log
+    from orchestrator.episode.follow import peek
+    from orchestrator.record.recorder import read_log
 
     out, run_id = {}, ""
     for topic, payload, t in read_log(log).messages:
@@ -487,7 +487,7 @@ def machine() -> dict[str, Any]:
 
 def run_bench(mode: Mode, say=lambda text: None, workdir: Path | None = None) -> dict[str, Any]:
     """Measure everything; returns the JSON-able result (medians in microseconds unless named otherwise)."""
-    from orchestrator.run import versions
+    from orchestrator.episode.run import versions
 
     sc = scenario()
     out: dict[str, Any] = {"scenario": REFERENCE, "mode": mode.name, "controller": CONTROLLER,

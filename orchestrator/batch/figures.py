@@ -11,8 +11,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from orchestrator.batch.report import wilson
 from orchestrator.errors import LogError
-from orchestrator.report import wilson
 
 
 def _rows(batch_dir: Path) -> list[dict[str, str]]:

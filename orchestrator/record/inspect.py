@@ -11,9 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from bus_schemas import Command, End, Observation, SchemaError, StepRecord, decode
-from orchestrator.metrics import summarize
-from orchestrator.recorder import read_log
-from orchestrator.summary import Metrics
+from orchestrator.record.metrics import summarize
+from orchestrator.record.recorder import read_log
+from orchestrator.record.summary import Metrics
 
 
 def decode_all(payloads: Iterable[bytes]) -> list[Any]:

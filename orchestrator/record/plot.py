@@ -15,7 +15,7 @@ from pathlib import Path
 
 from bus_schemas import End, StepRecord, World
 from orchestrator.errors import LogError
-from orchestrator.logview import load_log
+from orchestrator.record.inspect import load_log
 
 
 def plot_run(log: Path, out_dir: Path) -> list[Path]:

@@ -9,8 +9,8 @@ controller pair per controller and runs its episodes through it one after the ot
 participant failed is replaced before the next episode.
 
 The episodes run on this machine (``jobs`` threads, each with its hosts) or on a Dask cluster
-(``orchestrator.cluster``); either way the results, the table, results.csv and report.md
-(``orchestrator.report``) are written here. A batch directory holds its plan (batch-plan.json:
+(``orchestrator.batch.cluster``); either way the results, the table, results.csv and report.md
+(``orchestrator.batch.report``) are written here. A batch directory holds its plan (batch-plan.json:
 everything that decides the episodes' results); run again with the same plan it runs only the
 episodes without a finished summary.
 """
@@ -32,9 +32,9 @@ from typing import Any
 from bus_schemas.messages import COLLISION_KINDS
 from bus_schemas.scenario import Scenario
 from orchestrator.config import SEED_MAX, RunConfig
+from orchestrator.episode.host import Host
+from orchestrator.episode.run import run_episode
 from orchestrator.errors import CliError, RunError
-from orchestrator.host import Host
-from orchestrator.run import run_episode
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 PLAN_FILE = "batch-plan.json"
@@ -231,7 +231,7 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
     """Run every episode without a finished summary in out, ``jobs`` at a time here or on the Dask
     cluster at ``scheduler``; returns (and writes out/batch.json, results.csv, report.md) the results
     of all of them and the table."""
-    from orchestrator.report import write_reports
+    from orchestrator.batch.report import write_reports
 
     out.mkdir(parents=True, exist_ok=True)
     results: dict[int, Result] = {}
@@ -260,7 +260,7 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
         if todo and scheduler is None:
             interrupted = _run_here(base, todo, out, jobs, done)
         elif todo:
-            from orchestrator.cluster import run_on_cluster
+            from orchestrator.batch.cluster import run_on_cluster
 
             interrupted = run_on_cluster(scheduler, base, todo, out, done, quiet)
     finally:

@@ -2,7 +2,7 @@
 
 ``Summary.to_dict()`` is summary.json (written with sorted keys, README "summary.json");
 ``Metrics.to_dict()`` is what ``cosim inspect`` recomputes from run.mcap alone. The metrics are
-computed in ``orchestrator.metrics``; these classes only hold them.
+computed in ``orchestrator.record.metrics``; these classes only hold them.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 zenoh session to them, their liveliness, and stopping what was started.
 
 Starting the processes costs about a second; a batch reuses one host for many episodes
-(``orchestrator.run.run_episode``), numbered 0, 1, 2, ... on the host's run id.
+(``orchestrator.episode.run.run_episode``), numbered 0, 1, 2, ... on the host's run id.
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ from bus_runtime.inbox import BatchingInbox, in_receiving_thread
 from bus_runtime.transport import BusOptions, TransportError, file_endpoints, open_session
 from bus_schemas import Keys
 from orchestrator.config import RunConfig
+from orchestrator.episode.procs import Children, free_loopback_port
 from orchestrator.errors import RunError
-from orchestrator.procs import Children, free_loopback_port
 
 if TYPE_CHECKING:
-    from orchestrator.summary import ParticipantFailure
+    from orchestrator.record.summary import ParticipantFailure
 
 
 def new_run_id() -> str:
@@ -183,7 +183,7 @@ class Host:
 
     def failed(self) -> dict[str, ParticipantFailure]:
         """The participants started here that failed, by role."""
-        from orchestrator.summary import ParticipantFailure
+        from orchestrator.record.summary import ParticipantFailure
 
         return {c.role: ParticipantFailure(exit_code=c.exited(), log_tail=c.log_tail(1))
                 for c in self.children.items if c.exited() not in (None, 0)}  # they exit 0 when asked to stop

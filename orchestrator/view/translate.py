@@ -1,8 +1,8 @@
 """The view of an episode for Foxglove: the run's own bus messages turned into Foxglove's
 well-known messages (``foxglove.messages``), stamped with simulated time t = k * dt.
 
-Pure: no file, socket or clock. The same translation feeds the view log (``orchestrator.viewlog``,
-after the episode, from run.mcap) and the live view (``orchestrator.live``, during it). What it
+Pure: no file, socket or clock. The same translation feeds the view log (``orchestrator.view.foxglove_log``,
+after the episode, from run.mcap) and the live view (``orchestrator.view.live``, during it). What it
 makes of an episode, per step k of the plant's step records (t = k * control_dt_s):
 
 ==================== ===================== ===============================================================

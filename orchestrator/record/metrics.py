@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
 from bus_schemas import SCHEMA_VERSION, End, Ready, Reset, StepRecord, World
-from orchestrator.summary import ControllerConfig, Metrics, ResolvedConfig, Summary
+from orchestrator.record.summary import ControllerConfig, Metrics, ResolvedConfig, Summary
 
 if TYPE_CHECKING:
     from bus_schemas.scenario import Scenario

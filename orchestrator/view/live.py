@@ -2,7 +2,7 @@
 WebSocket server (protocol ``foxglove.websocket.v1``), on 127.0.0.1 unless asked.
 
 The follower hands over each message of the episode (``feed``: a queue put, nothing more); a
-thread of its own decodes it, translates it (``orchestrator.view``) and logs it to the server,
+thread of its own decodes it, translates it (``orchestrator.view.translate``) and logs it to the server,
 with log times in simulated time, and tells the clients the simulated time (``time``
 capability). So the lock-step never waits for the view, and a client that is slow, or none,
 changes nothing in the run.
@@ -18,9 +18,9 @@ from foxglove.websocket import Capability
 
 from bus_runtime.inbox import Event
 from bus_schemas import SchemaError, decode
-from orchestrator import view
 from orchestrator.errors import CliError
-from orchestrator.viewlog import Channels
+from orchestrator.view import translate
+from orchestrator.view.foxglove_log import Channels
 
 DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8765
 _STOP = object()
@@ -39,7 +39,7 @@ class LiveView:
             raise CliError(f"--live cannot listen on {host}:{port}: {why}") from err
         self.host, self.port = host, self.server.port
         self.channels = Channels(self.context)
-        self.builder = view.ViewBuilder()
+        self.builder = translate.ViewBuilder()
         self.sent = 0  # view messages logged to the server
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._serve, name="cosim-live-view", daemon=True)
@@ -67,7 +67,7 @@ class LiveView:
                 continue  # logged in run.mcap as evidence; nothing to show
             self._publish(self.builder.feed(msg))
 
-    def _publish(self, outs: list[view.Out]) -> None:
+    def _publish(self, outs: list[translate.Out]) -> None:
         for out in outs:
             self.channels.log(out)
             self.sent += 1

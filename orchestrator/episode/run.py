@@ -1,7 +1,7 @@
 """One run: drive an episode through a host (reset, follow, summary), log it and judge it.
 
-The processes are the host's (``orchestrator.host``), following the episode on the bus is the
-follower's (``orchestrator.follow``), the numbers are the metrics' (``orchestrator.metrics``).
+The processes are the host's (``orchestrator.episode.host``), following the episode on the bus is the
+follower's (``orchestrator.episode.follow``), the numbers are the metrics' (``orchestrator.record.metrics``).
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ from bus_runtime.inbox import Event
 from bus_schemas import Reset
 from bus_schemas.scenario import Scenario
 from orchestrator.config import RunConfig
+from orchestrator.episode.follow import INTERRUPTED_REASON, Follower, Outcome
+from orchestrator.episode.host import Host
 from orchestrator.errors import LogError, NoEpisodeError, RunError
-from orchestrator.follow import INTERRUPTED_REASON, Follower, Outcome
-from orchestrator.host import Host
-from orchestrator.metrics import episode_summary
-from orchestrator.recorder import Recorder
-from orchestrator.summary import Summary
+from orchestrator.record.metrics import episode_summary
+from orchestrator.record.recorder import Recorder
+from orchestrator.record.summary import Summary
 
 
 def versions() -> dict[str, str]:
@@ -122,7 +122,7 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
 def write_view_beside(log: Path) -> None:
     """view.mcap beside a run.mcap, after the episode; a view that cannot be made is only reported."""
     try:
-        from orchestrator.viewlog import write_view  # the Foxglove SDK, only when a view is written
+        from orchestrator.view.foxglove_log import write_view  # the Foxglove SDK, only when a view is written
 
         write_view(log, log.with_name("view.mcap"))
     except NoEpisodeError:

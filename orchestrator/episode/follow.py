@@ -36,8 +36,8 @@ from bus_runtime.inbox import BatchingInbox, Event, Inbox
 from bus_schemas import READY_TIMEOUT_MIN_S, Keys, SchemaError, StepRecord, decode
 from bus_schemas.codec import MAX_MESSAGE_BYTES, decode_map
 from bus_schemas.scenario import Scenario
-from orchestrator.metrics import end_contradiction
-from orchestrator.recorder import Recorder
+from orchestrator.record.metrics import end_contradiction
+from orchestrator.record.recorder import Recorder
 
 INTERRUPTED_REASON = "interrupted by the user (Ctrl-C or SIGTERM)"
 PLANT_GRACE_S = 1.0  # beyond what the plant may wait itself, before it is judged not responding

@@ -1,0 +1,2 @@
+"""``cosim bench``: what one lock-step costs.
+"""

@@ -1,0 +1,6 @@
+"""The episode for Foxglove.
+
+Doors: ``translate`` (``build``, ``ViewBuilder``: the episode as Foxglove messages, pure),
+``foxglove_log`` (``write_view``: view.mcap from run.mcap, ``cosim view``), ``live`` (``LiveView``:
+``cosim run --live``'s WebSocket server), ``panels`` (``layout_json``: docs/foxglove-layout.json).
+"""
