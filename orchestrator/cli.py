@@ -384,7 +384,9 @@ def _one_line(s: Summary, out: Path) -> str:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    from orchestrator.batch.plan import Plan, format_table, resumable, run_batch, write_plan
+    from orchestrator.batch.plan import Plan, resumable, write_plan
+    from orchestrator.batch.runner import run_batch
+    from orchestrator.batch.table import format_table
 
     sources = args.scenario or [DEFAULTS.scenario]
     scenarios = [_load_scenario(s, args.dynamics) for s in sources]

@@ -27,7 +27,8 @@ from distributed import Client, as_completed, get_worker
 from distributed.diagnostics.plugin import WorkerPlugin
 from distributed.scheduler import KilledWorker
 
-from orchestrator.batch.plan import Episode, Hosts, Result
+from orchestrator.batch.hosts import Hosts
+from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 

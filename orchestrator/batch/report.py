@@ -13,15 +13,14 @@ import shlex
 import statistics
 from dataclasses import fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from bus_schemas.messages import COLLISION_KINDS
 from bus_schemas.scenario import builtin_names
+from orchestrator.batch.plan import Result
+from orchestrator.batch.table import groups
 from orchestrator.config import DEFAULTS, RunConfig
 from orchestrator.record.summary import Metrics
-
-if TYPE_CHECKING:
-    from orchestrator.batch.plan import Result
 
 Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 IDENTITY = ["run_id", "scenario", "controller", "seed", "episode", "schema_version"]
@@ -127,8 +126,6 @@ def _rate(k: int, n: int) -> str:
 
 def group_rows(results: list[Result]) -> list[dict[str, Any]]:
     """Per (scenario, controller as given to the batch): counts, rates with intervals and the statistics."""
-    from orchestrator.batch.plan import groups
-
     rows = []
     for (scenario, controller), rs in groups(results, key=lambda r: (r.episode.scenario.name,
                                                                       r.episode.controller)).items():

@@ -75,7 +75,7 @@ def test_ctrl_c_waits_for_the_running_episodes_to_end():
     import signal
     import threading
 
-    from orchestrator.batch.plan import _run_all
+    from orchestrator.batch.local import _run_all
     from orchestrator.cli import _interrupt
 
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}

@@ -243,7 +243,7 @@ def test_the_foxglove_sdk_is_imported_only_when_a_view_is_asked_for():
     import subprocess
     import sys
 
-    code = ("import sys, orchestrator.cli, orchestrator.episode.run, orchestrator.batch.plan, "
+    code = ("import sys, orchestrator.cli, orchestrator.episode.run, orchestrator.batch.runner, "
             "orchestrator.episode.follow; "
             "print('foxglove' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
