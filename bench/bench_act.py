@@ -97,7 +97,7 @@ def bench_loop(rev: str, steps: int) -> None:
     from check_act import reference_make
 
     from bus_schemas import Command, decode, encode
-    from orchestrator.bench import CONTROLLER, RUN_ID, scenario
+    from orchestrator.bench.reference import CONTROLLER, RUN_ID, scenario
     from plant.node import observation, step_record, task
     from plant.referee import judge
     from plant.world import World

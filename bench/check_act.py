@@ -6,7 +6,7 @@ is the ``controller`` package of a git revision (default ``main``), extracted to
 directory and imported as ``controller_ref`` beside the working tree's ``controller``.
 
 Per built-in scenario and seed, two in-process episodes on the plant's ``World`` (the loop of
-``orchestrator/bench.py``'s ``inproc``, no bus, each observation through the codec as a node gets it):
+``orchestrator/bench/inproc.py``'s ``inproc``, no bus, each observation through the codec as a node gets it):
 
 1. the reference controller drives; the working tree's controller is fed the very same
    observations (same task, same order) and its command is compared with the reference's at every

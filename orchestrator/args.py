@@ -99,7 +99,7 @@ def json_object(text: str) -> dict[str, Any]:
 
 def seed_list(text: str) -> list[int]:
     """Seeds as ranges and lists: '0-9', '1,5,7' or '0-4,10'."""
-    from orchestrator.batch.plan import parse_seeds
+    from orchestrator.batch.plan import parse_seeds  # only for cosim batch: the plan loads the scenarios and numpy
 
     try:
         return parse_seeds(text)

@@ -17,6 +17,7 @@ if TYPE_CHECKING:
 # participants before it loads the messages, the scenarios and numpy.
 SEED_MAX = MAX_SEED
 STEP_TIMEOUT_MAX_S = MAX_STEP_TIMEOUT_S  # [s]
+LIVE_HOST, LIVE_PORT = "127.0.0.1", 8765  # as orchestrator.view.live's defaults (not imported: the SDK loads late)
 
 
 @dataclass(frozen=True)

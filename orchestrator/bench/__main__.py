@@ -1,5 +1,5 @@
 import sys
 
-from orchestrator.bench.inproc import main
+from orchestrator.bench.round_trips import main
 
 sys.exit(main(sys.argv[1:]))

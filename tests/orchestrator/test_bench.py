@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from bus_schemas.scenario import load
-from orchestrator.bench import inproc as bench
+from orchestrator.bench import bus_runs, inproc, reference, round_trips, suite
 
 KEYS = ("zenoh_rtt_us", "zenoh_rtt_p99_us", "tcp_rtt_us", "inproc_step_us", "plant_step_us", "act_us", "codec_us",
         "ray_batch_us", "cosim_step_us", "cosim_over_inproc", "bus_overhead_ratio", "startup_s",
@@ -22,29 +22,29 @@ PARTS = ("plant_step_us", "act_us", "codec_us", "ray_batch_us", "rays_us", "phys
 
 
 def test_reference_scenario_has_30_obstacles_5_moving_and_32_rays():
-    sc = bench.scenario()
+    sc = reference.scenario()
     assert sc.name == "bench"
     assert (sc.random_static.count + sc.random_moving.count, sc.random_moving.count, sc.sensor.rays) == (30, 5, 32)
     assert sc.sim.control_dt_s == load("straight").sim.control_dt_s  # the default control period
 
 
-@pytest.mark.parametrize("obstacles", bench.OBSTACLE_COUNTS)
+@pytest.mark.parametrize("obstacles", reference.OBSTACLE_COUNTS)
 def test_obstacle_points_have_a_sixth_moving(obstacles):
-    sc = bench.scenario(obstacles=obstacles)
+    sc = reference.scenario(obstacles=obstacles)
     assert sc.random_static.count + sc.random_moving.count == obstacles
     assert sc.random_moving.count == obstacles // 6
 
 
 def test_scenario_toml_reads_back_equal(tmp_path):
-    sc = bench.scenario(obstacles=96, rays=128)
+    sc = reference.scenario(obstacles=96, rays=128)
     path = tmp_path / "s.toml"
-    path.write_text(bench.scenario_toml(sc))
+    path.write_text(reference.scenario_toml(sc))
     assert load(str(path)) == sc
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"obstacles": 96}, {"rays": 512}])
 def test_inproc_parts_are_positive_and_finite(kwargs):
-    out = bench.inproc(bench.scenario(**kwargs), steps=12)
+    out = inproc.inproc(reference.scenario(**kwargs), steps=12)
     for key in PARTS:
         assert math.isfinite(out[key]) and out[key] > 0.0, key
     assert out["ray_batch_us"] <= out["rays_us"]  # the batch alone is part of the sensor's read
@@ -53,14 +53,14 @@ def test_inproc_parts_are_positive_and_finite(kwargs):
 def test_payloads_are_an_observation_and_a_command_of_the_scenario():
     from bus_schemas import Command, Observation, decode
 
-    obs, cmd = bench.payloads(bench.scenario())
+    obs, cmd = round_trips.payloads(reference.scenario())
     assert len(decode(obs, expect=Observation).ranges_m) == 32
     assert decode(cmd, expect=Command).behaviour == "track"
 
 
 def test_round_trips_are_measured_against_a_child():
-    obs, cmd = bench.payloads(bench.scenario())
-    for times in (bench.zenoh_rtt(20, obs, cmd), bench.tcp_rtt(20, obs, cmd)):
+    obs, cmd = round_trips.payloads(reference.scenario())
+    for times in (round_trips.zenoh_rtt(20, obs, cmd), round_trips.tcp_rtt(20, obs, cmd)):
         assert len(times) == 20 and all(t > 0.0 for t in times)
 
 
@@ -76,7 +76,7 @@ def test_tiny_bench_writes_every_key(tmp_path):
         assert isinstance(result[key], float) and math.isfinite(result[key]), key
         assert result[key] > 0.0 or key == "bus_overhead_ratio", key  # a difference: noise can make it <= 0
     axes = {(row["axis"], row["n"]) for row in result["scaling"]}
-    assert axes == {("obstacles", n) for n in bench.OBSTACLE_COUNTS} | {("rays", n) for n in bench.RAY_COUNTS}
+    assert axes == {("obstacles", n) for n in reference.OBSTACLE_COUNTS} | {("rays", n) for n in reference.RAY_COUNTS}
     assert "| bus overhead / zenoh round trip |" in done.stdout
 
 
@@ -87,7 +87,7 @@ def test_an_unusable_json_path_is_one_line_before_anything_is_measured(tmp_path,
     def measured(*args, **kwargs):
         raise AssertionError("measured before the --json path was checked")
 
-    monkeypatch.setattr(bench, "run_bench", measured)
+    monkeypatch.setattr(suite, "run_bench", measured)
     assert main(["bench", "--tiny", "--json", str(tmp_path / where)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("cosim bench: --json ") and err.count("\n") == 1 and "Traceback" not in err
@@ -100,6 +100,6 @@ def test_steady_rate_counts_only_the_window_where_every_worker_runs():
     b1 = ("b", [2 * s + i * s // 2 for i in range(7)])  # 2.0 .. 5.0 s
     b2 = ("b", [6 * s + i * s // 2 for i in range(5)])  # 6.0 .. 8.0 s (a gap between b's episodes)
     # window 2 s .. 8 s: a's 7 observations, b's 12, over 6 s
-    assert bench.steady_rate([a, b1, b2]) == pytest.approx((7 + 12 - 1) / 6.0)
-    assert bench.steady_rate([a]) == pytest.approx(10 / 10.0)  # one worker: first to last observation
-    assert math.isnan(bench.steady_rate([]))
+    assert bus_runs.steady_rate([a, b1, b2]) == pytest.approx((7 + 12 - 1) / 6.0)
+    assert bus_runs.steady_rate([a]) == pytest.approx(10 / 10.0)  # one worker: first to last observation
+    assert math.isnan(bus_runs.steady_rate([]))

@@ -71,11 +71,11 @@ def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_1(tmp_path):
 def test_force_on_a_batch_directory_replaces_the_episode_directories_only(tmp_path):
     from bus_schemas.scenario import load
     from orchestrator.batch.plan import Episode
-    from orchestrator.cli import _earlier_output
+    from orchestrator.outdir import earlier_output
 
     ep = Episode(load("straight"), "controller.faults:Delayed", 3)
     ours = [ep.label(0), ep.label(12345), "batch.json", "hosts"]
     theirs = ["2024_notes", "0001_draft", "notes.txt"]
     for name in ours + theirs:
         (tmp_path / name).mkdir()
-    assert sorted(p.name for p in _earlier_output(tmp_path, "batch")) == sorted(ours)
+    assert sorted(p.name for p in earlier_output(tmp_path, "batch")) == sorted(ours)
