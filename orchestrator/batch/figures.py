@@ -49,7 +49,13 @@ def plot_batch(batch_dir: Path, out_dir: Path) -> list[Path]:
     colours = {c: plt.get_cmap("tab10")(i % 10) for i, c in enumerate(controllers)}
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "success.png", out_dir / "distributions.png"]
+    _success(plt, scenarios, controllers, cell, colours, paths[0])
+    _distributions(plt, cell, colours, paths[1])
+    return paths
 
+
+def _success(plt, scenarios: list[str], controllers: list[str], cell: dict, colours: dict, path: Path) -> None:
+    """success.png: a bar per scenario and controller, with its Wilson interval and n."""
     width = 0.8 / len(controllers)
     fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(scenarios) * max(1, len(controllers)) ** 0.5), 4.5))
     for j, c in enumerate(controllers):
@@ -73,9 +79,12 @@ def plot_batch(batch_dir: Path, out_dir: Path) -> list[Path]:
     ax.legend(fontsize=8, loc="best")
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(paths[0], dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
+
+def _distributions(plt, cell: dict, colours: dict, path: Path) -> None:
+    """distributions.png: cross-track RMS and time to goal over seeds, per scenario and controller."""
     fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.9 * len(cell) + 2), 7), sharex=True)
     labels = [f"{s}\n{c}" for s, c in cell]
     for ax, column, title, reached_only in [
@@ -95,6 +104,5 @@ def plot_batch(batch_dir: Path, out_dir: Path) -> list[Path]:
         ax.grid(axis="y", alpha=0.3)
     axes[1].set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
     fig.tight_layout()
-    fig.savefig(paths[1], dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
-    return paths

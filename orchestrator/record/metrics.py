@@ -35,31 +35,7 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
     (outcome, reason) for an episode that has no ``end`` message (the orchestrator aborted it
     because the plant was gone).
     """
-    steps: dict[int, StepRecord] = {}
-    last: StepRecord | None = None  # the latest step record in log order
-    end: End | None = None
-    rejected_ends = 0
-    ready: Ready | None = None
-    messages = list(messages)
-    first = next((m for m in messages if isinstance(m, (Reset, End))), None)
-    if first is not None:  # one episode: leave out anything late from an earlier one
-        messages = [m for m in messages if m.episode == first.episode]
-    config = next((m.config for m in messages if isinstance(m, World)), None) or next(
-        (m.scenario for m in messages if isinstance(m, Reset)), None)
-    for msg in messages:
-        if isinstance(msg, StepRecord) and msg.k == (last.k + 1 if last else 0):  # the plant's come in order
-            steps[msg.k] = msg
-            last = msg
-        elif isinstance(msg, End):
-            if end is None and end_contradiction(msg.k, msg.outcome, last, config) is None:
-                end = msg
-            else:
-                rejected_ends += 1
-        elif isinstance(msg, Ready):
-            ready = ready or msg
-    if end is not None:
-        steps = {k: r for k, r in steps.items() if k <= end.k}
-    records = [steps[k] for k in sorted(steps)]
+    records, end, rejected_ends, ready, config = _plant_record(messages)
     dt = config.sim.control_dt_s if config else 0.0
     # the command for step k, as the plant applied it, is carried by its step record k + 1
     cmds = [(r.cmd_v_mps, r.cmd_w_radps, r.cmd_behaviour) for r in records if r.k > 0]
@@ -110,6 +86,37 @@ def summarize(messages: Iterable[Any], fallback_outcome: tuple[str, str] | None 
         controller=ready.controller if ready else None,
         controller_params=ready.params if ready else None,
     )
+
+
+def _plant_record(messages: Iterable[Any]) -> tuple[list[StepRecord], End | None, int, Ready | None,
+                                                    Scenario | None]:
+    """The plant's record of one episode: its step records in order (up to its end), its end (None if
+    it has none that fits them), the ends left out, the controller's ready, and the scenario."""
+    steps: dict[int, StepRecord] = {}
+    last: StepRecord | None = None  # the latest step record in log order
+    end: End | None = None
+    rejected_ends = 0
+    ready: Ready | None = None
+    messages = list(messages)
+    first = next((m for m in messages if isinstance(m, (Reset, End))), None)
+    if first is not None:  # one episode: leave out anything late from an earlier one
+        messages = [m for m in messages if m.episode == first.episode]
+    config = next((m.config for m in messages if isinstance(m, World)), None) or next(
+        (m.scenario for m in messages if isinstance(m, Reset)), None)
+    for msg in messages:
+        if isinstance(msg, StepRecord) and msg.k == (last.k + 1 if last else 0):  # the plant's come in order
+            steps[msg.k] = msg
+            last = msg
+        elif isinstance(msg, End):
+            if end is None and end_contradiction(msg.k, msg.outcome, last, config) is None:
+                end = msg
+            else:
+                rejected_ends += 1
+        elif isinstance(msg, Ready):
+            ready = ready or msg
+    if end is not None:
+        steps = {k: r for k, r in steps.items() if k <= end.k}
+    return [steps[k] for k in sorted(steps)], end, rejected_ends, ready, config
 
 
 def end_contradiction(k: int, outcome: str, last: StepRecord | None, scenario: Scenario | None) -> str | None:

@@ -23,8 +23,27 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle, Rectangle
 
+    steps, applied, world, title = _episode(log)
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    path = _draw_world(ax, world, steps)
+    avoid, follow = _draw_robot(ax, steps, applied, path)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "trajectory.png", out_dir / "errors.png"]
+    fig.tight_layout()
+    fig.savefig(paths[0], dpi=120)
+    plt.close(fig)
+    _errors(plt, steps, avoid, follow, title, paths[1])
+    return paths
+
+
+def _episode(log: Path) -> tuple[list[StepRecord], dict[int, str | None], World, str]:
+    """The episode's step records, the behaviour of each applied command, its world and the figures' title."""
     messages = load_log(log).messages
     steps = sorted((m for m in messages if isinstance(m, StepRecord)), key=lambda m: m.k)
     applied = {m.k - 1: m.cmd_behaviour for m in steps if m.k > 0}  # the plant's record of command k
@@ -35,9 +54,13 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
     outcome = end.outcome if end else "no end"
     if end is not None and end.outcome == "collision" and steps[-1].collision_kind:
         outcome = f"collision ({steps[-1].collision_kind})"
-    title = f"{world.config.name}: {outcome} at step {end.k if end else '-'}"
+    return steps, applied, world, f"{world.config.name}: {outcome} at step {end.k if end else '-'}"
 
-    fig, ax = plt.subplots(figsize=(9, 5.5))
+
+def _draw_world(ax, world: World, steps: list[StepRecord]):
+    """The arena, the specified path, the static obstacles and the movers' tracks; returns the path."""
+    from matplotlib.patches import Circle, Rectangle
+
     xmin, ymin, xmax, ymax = world.arena
     ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, lw=2, color="0.3"))
     path = world.config.path.vertices
@@ -58,6 +81,12 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
         if track:
             ax.plot([p[0] for p in track], [p[1] for p in track], ":", color="tab:red", lw=1)
             ax.add_patch(Circle(track[-1], o["size"][0], color="tab:red", alpha=0.5))
+    return path
+
+
+def _draw_robot(ax, steps: list[StepRecord], applied: dict[int, str | None], path) -> tuple[list, list]:
+    """The robot's trajectory, where it avoided and followed a boundary, its collisions, start and goal;
+    returns the avoiding and the following steps."""
     xs, ys = [s.x_m for s in steps], [s.y_m for s in steps]
     ax.plot(xs, ys, "--", color="tab:blue", lw=1.5, label="robot")
     avoid = [s for s in steps if applied.get(s.k) == "avoid"]
@@ -74,17 +103,11 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
                         xytext=(6, 6), fontsize=8)
     ax.plot(xs[0], ys[0], "o", color="tab:green", label="start")
     ax.plot(path[-1][0], path[-1][1], "*", color="tab:red", ms=12, label="goal")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(title)
-    ax.legend(loc="best", fontsize=8)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "trajectory.png", out_dir / "errors.png"]
-    fig.tight_layout()
-    fig.savefig(paths[0], dpi=120)
-    plt.close(fig)
+    return avoid, follow
 
+
+def _errors(plt, steps: list[StepRecord], avoid: list, follow: list, title: str, out: Path) -> None:
+    """errors.png: cross-track and heading error over simulated time, shaded where avoiding or following."""
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     t = [s.t_s for s in steps]
     a1.plot(t, [s.cross_track_m for s in steps], color="tab:blue")
@@ -100,6 +123,5 @@ def plot_run(log: Path, out_dir: Path) -> list[Path]:
         a.grid(alpha=0.3)
     a1.set_title(f"tracking errors ({title}); shaded: avoidance{', boundary following' if follow else ''} active")
     fig.tight_layout()
-    fig.savefig(paths[1], dpi=120)
+    fig.savefig(out, dpi=120)
     plt.close(fig)
-    return paths

@@ -93,37 +93,45 @@ class Log:
 def read_log(path: Path) -> Log:
     """Every message that can be read, in log order; a log cut short gives its whole-chunk prefix."""
     log = Log()
-    topics: dict[int, str] = {}
-    header = False
+    with _open(path) as f:
+        _read_records(f, path, log)
+    if not log.complete and not log.problem:
+        log.problem = f"cut short after {len(log.messages)} messages (the file ends before the MCAP footer)"
+    return log
+
+
+def _open(path: Path):
     try:
-        f = open(path, "rb")
+        return open(path, "rb")
     except FileNotFoundError as err:
         raise LogError(f"log file {path} does not exist") from err
     except OSError as err:
         raise LogError(f"cannot open {path}: {err.strerror}") from err
-    with f:
-        try:
-            for record in StreamReader(f).records:
-                if isinstance(record, Header):
-                    header = True
-                elif isinstance(record, Channel):
-                    topics[record.id] = record.topic
-                elif isinstance(record, Message):
-                    log.messages.append((topics.get(record.channel_id, "?"), record.data, record.log_time))
-                elif isinstance(record, Metadata):
-                    log.metadata[record.name] = dict(record.metadata)
-                elif isinstance(record, Footer):
-                    log.complete = True
-        except (EndOfFile, struct.error) as err:  # cut short: keep the whole chunks before the cut
-            if not header:
-                raise LogError(f"cannot read {path} as MCAP: the file is empty or cut inside its header") from err
-        except Exception as err:  # the mcap reader raises many types on a damaged file
-            if not header:
-                raise LogError(f"cannot read {path} as MCAP: {type(err).__name__}: {err}") from err
-            log.problem = f"damaged after {len(log.messages)} messages ({type(err).__name__}: {err})"
-    if not log.complete and not log.problem:
-        log.problem = f"cut short after {len(log.messages)} messages (the file ends before the MCAP footer)"
-    return log
+
+
+def _read_records(f, path: Path, log: Log) -> None:
+    """The records of the open file into log; LogError if not even its header can be read."""
+    topics: dict[int, str] = {}
+    header = False
+    try:
+        for record in StreamReader(f).records:
+            if isinstance(record, Header):
+                header = True
+            elif isinstance(record, Channel):
+                topics[record.id] = record.topic
+            elif isinstance(record, Message):
+                log.messages.append((topics.get(record.channel_id, "?"), record.data, record.log_time))
+            elif isinstance(record, Metadata):
+                log.metadata[record.name] = dict(record.metadata)
+            elif isinstance(record, Footer):
+                log.complete = True
+    except (EndOfFile, struct.error) as err:  # cut short: keep the whole chunks before the cut
+        if not header:
+            raise LogError(f"cannot read {path} as MCAP: the file is empty or cut inside its header") from err
+    except Exception as err:  # the mcap reader raises many types on a damaged file
+        if not header:
+            raise LogError(f"cannot read {path} as MCAP: {type(err).__name__}: {err}") from err
+        log.problem = f"damaged after {len(log.messages)} messages ({type(err).__name__}: {err})"
 
 
 def read_messages(path: Path) -> Iterator[tuple[str, bytes, int]]:
