@@ -1,9 +1,12 @@
 """The orchestrator: the cosim CLI that starts, supervises and logs runs.
 
-- ``cli``: the commands; ``args``: the parser and argument types; ``config``: RunConfig, defaults, bounds
-- ``host``: the participant processes and the session to them; ``procs``: starting and ending processes
-- ``run``: one episode through a host (reset, follow, summary); ``follow``: the episode on the bus
-- ``metrics``: the numbers, from the plant's record; ``summary``: summary.json as types
-- ``recorder``: run.mcap; ``logview``: what a run.mcap holds (``cosim inspect``); ``plot``: its figures
-- ``batch``: many episodes in parallel and their table; ``errors``: the error hierarchy
+The front door: ``cli`` (the commands), ``args`` (argument types), ``config`` (RunConfig, defaults,
+bounds), ``errors`` (the error hierarchy and exit codes), ``checks`` (the scenario and the controller
+checked before a run), ``outdir`` (the output directories). Each job in its subpackage:
+
+- ``episode``: start or attach to the participants, supervise them, one episode, follow it on the bus
+- ``record``: run.mcap written and read, the metrics, summary.json, ``cosim inspect``, a run's figures
+- ``batch``: the plan, the local and the cluster runner, the table and reports, the batch figures
+- ``view``: the episode for Foxglove (view.mcap, the live server, the panel layout)
+- ``bench``: ``cosim bench``
 """

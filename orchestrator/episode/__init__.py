@@ -3,5 +3,5 @@
 Doors: ``host`` (``Host``: the plant and controller processes and the session to them),
 ``run`` (``run``: one ``cosim run``; ``run_episode``: one episode through a host), ``follow``
 (``Follower``: the episode on the bus, what enters its log), ``procs`` (starting and ending
-processes, ``free_loopback_port``).
+processes, ``free_loopback_port``); ``command`` (``cosim run``).
 """
