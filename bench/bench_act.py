@@ -8,7 +8,7 @@ from a fixed seed) several times over; the cost is the wall time of ``act()`` al
 on the same loops, interleaved run by run, so the two columns share the machine's load.
 
 ``--bench-loop REV`` instead times ``act()`` where ``cosim bench`` does (``act_us``): the reference
-scenario's loop through the in-process master (``orchestrator.inprocess``: plant step, step record,
+scenario's loop through the in-process master (``orchestrator.episode.inprocess``: plant step, step record,
 every message through the codec), the default ``fnn_flc`` of the working tree and of REV both fed every
 observation, in alternating order, so both see the caches the plant's step leaves; the working
 tree's command drives, and the two commands must be the same bit for bit.
@@ -127,8 +127,8 @@ def bench_loop(rev: str, steps: int) -> None:
     of the bench scenario until at least ``steps`` steps."""
     from check_act import reference_make
 
-    from orchestrator.bench import CONTROLLER, RUN_ID, scenario
-    from orchestrator.inprocess import run_inprocess
+    from orchestrator.bench.reference import CONTROLLER, RUN_ID, scenario
+    from orchestrator.episode.inprocess import run_inprocess
     from plant.lockstep import LockstepPlant
 
     sc = scenario()

@@ -12,8 +12,8 @@ import pytest
 from bus_schemas import Command, Observation, decode
 from bus_schemas.scenario import builtin_names, load
 from controller.base import make
-from orchestrator.inprocess import run_inprocess
-from orchestrator.recorder import read_log
+from orchestrator.episode.inprocess import run_inprocess
+from orchestrator.record.recorder import read_log
 from plant.lockstep import LockstepPlant
 from tests.helpers import cosim
 

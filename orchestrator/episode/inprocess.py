@@ -34,13 +34,15 @@ OnStep = Callable[[Step, Command | None], None]
 
 def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name: str = "controller",
                   run_id: str = RUN_ID, episode: int = 0, plant: LockstepPlant | None = None,
-                  on_message: OnMessage | None = None, on_step: OnStep | None = None) -> End:
+                  on_message: OnMessage | None = None, on_step: OnStep | None = None,
+                  max_steps: int | None = None) -> End:
     """Run one episode of ``controller`` (a made controller object) on ``scenario`` and ``seed``.
 
     ``plant``: a lock-step plant to reuse (its pybullet world is rebuilt by the reset; one is made
     and closed here otherwise). ``on_step(step, cmd)``: after each step k, with the command that
     answered it (None for the last step). ``name`` is the controller's name in ``ready``. A controller
-    that raises ends the episode as ``aborted``, naming the step. Returns the ``end``.
+    that raises ends the episode as ``aborted``, naming the step; so does ``max_steps``, at step
+    ``max_steps`` once that many commands were applied. Returns the ``end``.
     """
     own = plant is None
     plant = LockstepPlant(run_id) if own else plant
@@ -58,6 +60,10 @@ def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name
         while step.end is None:
             obs: Observation = decode(_said(say, step.obs))
             _said(say, step.record)
+            if max_steps is not None and plant.k >= max_steps:  # as a plant shut down while it waits
+                if on_step:
+                    on_step(step, None)
+                return _abort(plant, say, f"stopped by the caller at step {plant.k} (max_steps {max_steps})")
             try:
                 cmd = decode(_said(say, command(run_id, obs, controller.act(obs))))
             except Exception as err:  # noqa: BLE001
