@@ -25,7 +25,7 @@ import numpy as np
 
 from controller import kinematic as km
 from controller.base import make
-from controller.fnn_flc import ADDITIONS
+from controller.builtin.paper_system import ADDITIONS
 
 NEEDS_VO = ("back_off", "escape_arcs")  # additions that act through the filter
 

@@ -32,8 +32,8 @@ import numpy as np
 from bus_schemas import Task
 from controller import kinematic as km
 from controller.base import Controller
-from controller.fnn_flc import Flc, FnnFlc
-from controller.geometry import distance_to_polyline, segment_angle, wrap_angle
+from controller.builtin.paper_system import Flc, FnnFlc
+from controller.parts.path_geometry import distance_to_polyline, segment_angle, wrap_angle
 
 REJOIN_TOL_M = 0.1
 

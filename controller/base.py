@@ -17,8 +17,8 @@ Every error the package raises is a :class:`ControllerError`, so a caller catche
 - :class:`UnknownControllerError` (here): a name that is no alias and no importable ``module:Class``
 - :class:`LifecycleError` (here): act before reset
 - ``ConformanceError`` (:mod:`controller.testing`): a controller that fails the conformance checks
-- ``ArbiterConfigError`` (:mod:`controller.arbiter`), ``FlcConfigError`` (:mod:`controller.flc`),
-  ``FnnParamsError`` (:mod:`controller.fnn`), ``PathError`` (:mod:`controller.geometry`),
+- ``ArbiterConfigError`` (:mod:`controller.parts.arbiter`), ``FlcConfigError`` (:mod:`controller.parts.avoidance_flc`),
+  ``FnnParamsError`` (:mod:`controller.parts.tracking_fnn`), ``PathError`` (:mod:`controller.parts.path_geometry`),
   ``TrainingError`` (:mod:`controller.train`): invalid options, parameters, paths or settings
 - bad options of a controller, or an ``act`` that returns no :class:`Action`: plain :class:`ControllerError`
 """
@@ -76,10 +76,10 @@ class Controller(Protocol):
 
 # Short aliases for the built-in controllers; anything else is "package.module:Class".
 REGISTRY: dict[str, str] = {
-    "pure_pursuit": "controller.pure_pursuit:PurePursuit",
-    "fnn_flc": "controller.fnn_flc:FnnFlc",
-    "flc": "controller.fnn_flc:Flc",
-    "dwa": "controller.dwa:Dwa",
+    "pure_pursuit": "controller.builtin.pure_pursuit:PurePursuit",
+    "fnn_flc": "controller.builtin.paper_system:FnnFlc",
+    "flc": "controller.builtin.paper_system:Flc",
+    "dwa": "controller.builtin.dwa:Dwa",
 }
 
 

@@ -33,9 +33,10 @@ from typing import Any, NoReturn
 import numpy as np
 
 from bus_schemas import Task
-from controller import fnn, kinematic
+from controller import kinematic
 from controller.base import ControllerError
-from controller.fnn_flc import DEFAULT_PARAMS_FILE
+from controller.builtin.paper_system import DEFAULT_PARAMS_FILE
+from controller.parts import tracking_fnn as fnn
 
 
 class TrainingError(ControllerError):

@@ -1,10 +1,10 @@
-"""The priority arbiter (controller/arbiter.py): activation, hysteresis, dwell, no chatter."""
+"""The priority arbiter (controller/parts/arbiter.py): activation, hysteresis, dwell, no chatter."""
 
 from __future__ import annotations
 
 import pytest
 
-from controller.arbiter import Arbiter, ArbiterConfig, ArbiterConfigError
+from controller.parts.arbiter import Arbiter, ArbiterConfig, ArbiterConfigError
 
 CFG = ArbiterConfig(on_front_m=0.5, off_front_m=0.8, on_side_m=0.25, off_side_m=0.4, min_dwell_steps=5)
 FREE = 3.0

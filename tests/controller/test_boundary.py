@@ -1,4 +1,4 @@
-"""Stall detection, side choice, the follower's law and Bug2's leave rule (controller/boundary.py)."""
+"""Stall detection, side choice, the follower's law and Bug2's leave rule (controller/parts/boundary_following.py)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 
 from controller import kinematic as km
 from controller.base import make
-from controller.boundary import LEFT, RIGHT, BoundaryFollower, FollowConfig, StallDetector, choose_side
 from controller.kinematic import Circle
+from controller.parts.boundary_following import LEFT, RIGHT, BoundaryFollower, FollowConfig, StallDetector, choose_side
 
 DT = 0.1
 ANGLES = np.asarray(km.default_ray_angles(32))

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from bus_schemas import Observation
-from controller import fnn, kinematic
+from controller import kinematic
 from controller.base import ControllerError, make
-from controller.fnn import FnnParamsError
-from controller.fnn_flc import DEFAULT_PARAMS_FILE, Flc, FnnFlc
-from controller.geometry import heading_error, signed_distance
+from controller.builtin.paper_system import DEFAULT_PARAMS_FILE, Flc, FnnFlc
+from controller.parts import tracking_fnn as fnn
+from controller.parts.path_geometry import heading_error, signed_distance
+from controller.parts.tracking_fnn import FnnParamsError
 
 LINE = kinematic.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25)
 TASK = kinematic.make_task(LINE, time_limit_s=60.0)

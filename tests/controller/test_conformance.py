@@ -1,4 +1,4 @@
-"""The contract every registered controller keeps: the conformance kit (controller/testing.py),
+"""The contract every registered controller keeps: the conformance kit (controller/testing/),
 parametrised over the registry, and what the built-ins promise beyond it (limits, JSON params)."""
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from bus_schemas.geometry import resample, tracking_error
 from bus_schemas.scenario import load
 from controller import kinematic as km
 from controller.base import make
-from controller.corners import CornerConfig, CornerPlanner, find_corners
+from controller.parts.corners import CornerConfig, CornerPlanner, find_corners
 
 L_PATH = km.polyline_path([(0.0, 0.0), (4.0, 0.0), (4.0 + 3.0 * math.cos(1.745), 3.0 * math.sin(1.745))], 0.25)
 

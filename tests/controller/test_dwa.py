@@ -1,4 +1,4 @@
-"""The dynamic window approach baseline (controller/dwa.py): the contract, its choices on hand-built
+"""The dynamic window approach baseline (controller/builtin/dwa.py): the contract, its choices on hand-built
 observations, its limits, and one episode through the bus."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import pytest
 
 from controller import kinematic as km
 from controller.base import ControllerError, make
-from controller.dwa import Dwa, clearances, forward_simulate
+from controller.builtin.dwa import Dwa, clearances, forward_simulate
 from controller.testing import ControllerConformance, default_task
-from controller.testing_inputs import observation
+from controller.testing.inputs import observation
 from tests.helpers import cosim, read_summary
 
 TASK = default_task()  # straight 10 m path along x, 32 rays, 10 Hz, max_v 0.5, max_w 1.5

@@ -1,4 +1,4 @@
-"""FLC avoidance (controller/flc.py) alone and inside FnnFlc: directions, stop, latch, prediction."""
+"""FLC avoidance (controller/parts/avoidance_flc.py) alone and inside FnnFlc: directions, stop, latch, prediction."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from bus_schemas import Observation
-from controller import flc, kinematic
-from controller.fnn_flc import Flc, FnnFlc
+from controller import kinematic
+from controller.builtin.paper_system import Flc, FnnFlc
+from controller.parts import avoidance_flc as flc
 
 CFG = flc.FlcConfig()
 FAR = 2.8

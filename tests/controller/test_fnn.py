@@ -1,4 +1,4 @@
-"""The FNN (controller/fnn.py): forward pass, Table I, analytic gradients, parameter files."""
+"""The FNN (controller/parts/tracking_fnn.py): forward pass, Table I, analytic gradients, parameter files."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from controller import fnn
-from controller.fnn import FnnParamsError
+from controller.parts import tracking_fnn as fnn
+from controller.parts.tracking_fnn import FnnParamsError
 
 # Table I with its typos resolved (NF = NB, PF = PB, row "BS" = NS): rows Theta NB..PB, columns D NB..PB.
 TABLE_I = [
@@ -187,7 +187,7 @@ def test_unreadable_and_non_json_files(tmp_path):
 def test_single_sample_gives_the_batch_outputs_bit_for_bit(which):
     """The controller's one-sample network (one call per layer) and the batch forward pass give the
     same bits: commands must not move with the code path (the sums are numpy's in both)."""
-    from controller.fnn_flc import DEFAULT_PARAMS_FILE
+    from controller.builtin.paper_system import DEFAULT_PARAMS_FILE
 
     params = fnn.initial_params() if which == "initial" else fnn.load(DEFAULT_PARAMS_FILE)
     one = fnn.SingleSample(params)

@@ -1,4 +1,4 @@
-"""Path geometry (controller/geometry.py): the sign of d, heading wrap, forward-only progress, targets."""
+"""Path geometry (controller/parts/path_geometry.py): the sign of d, heading wrap, forward-only progress, targets."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from controller.geometry import (
+from controller.parts.path_geometry import (
     PathError,
     PathTracker,
     distance_to_polyline,

@@ -1,4 +1,4 @@
-"""The obstacle tracker (controller/obstacle_tracker.py) on synthetic scans of the kinematic model."""
+"""The obstacle tracker (controller/parts/obstacle_tracker.py) on synthetic scans of the kinematic model."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from controller import kinematic as km
 from controller.base import ControllerError
-from controller.obstacle_tracker import ObstacleTracker, TrackerConfig, cluster
+from controller.parts.obstacle_tracker import ObstacleTracker, TrackerConfig, cluster
 
 ANGLES = km.default_ray_angles(32)
 DT_S = 0.1

@@ -1,4 +1,4 @@
-"""The conformance kit (controller/testing.py) catches broken controllers, each by the check it breaks."""
+"""The conformance kit (controller/testing/) catches broken controllers, each by the check it breaks."""
 
 from __future__ import annotations
 

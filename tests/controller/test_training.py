@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller import fnn, train
-from controller.fnn_flc import DEFAULT_PARAMS_FILE
+from controller import train
+from controller.builtin.paper_system import DEFAULT_PARAMS_FILE
+from controller.parts import tracking_fnn as fnn
 
 SMALL = dict(epochs=3, updates_per_epoch=150, rollouts_per_epoch=8, rollout_steps=80)
 

@@ -1,4 +1,4 @@
-"""The velocity-obstacle filter (controller/velocity_obstacle.py)."""
+"""The velocity-obstacle filter (controller/parts/velocity_obstacle.py)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from controller import velocity_obstacle as vo
 from controller.base import ControllerError
+from controller.parts import velocity_obstacle as vo
 
 CFG = vo.VoConfig()
 ORIGIN = (0.0, 0.0, 0.0)

@@ -23,7 +23,7 @@ Each control step (period ``dt_s`` of the task):
    ``horizon_s`` whatever its speed (Fox's arcs are curvatures), so that slowing down does not hide
    an obstacle further along the same curve; v = 0 is a turn on the spot.
 4. Obstacles: the range readings' hit points (world frame, odometry pose), clustered and tracked by
-   :class:`controller.obstacle_tracker.ObstacleTracker`; each point moves at its track's velocity
+   :class:`controller.parts.obstacle_tracker.ObstacleTracker`; each point moves at its track's velocity
    (0 for static structure and unconfirmed tracks). The clearance of a sample at time t is its
    distance to the points predicted to time t, minus the robot's radius; the full-length arcs are
    checked against the points whose track is slower than ``STATIC_SPEED_MPS`` (0.05 m/s). The
@@ -85,8 +85,8 @@ import numpy as np
 
 from bus_schemas import Observation, Task
 from controller.base import Action, ControllerError
-from controller.geometry import PathTracker
-from controller.obstacle_tracker import ObstacleTracker
+from controller.parts.obstacle_tracker import ObstacleTracker
+from controller.parts.path_geometry import PathTracker
 
 STATIC_SPEED_MPS = 0.05  # a hit point whose track is slower than this counts as static for the arcs [m/s]
 

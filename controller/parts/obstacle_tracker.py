@@ -82,7 +82,7 @@ class Tracks:
     """One scan's result: its hit points, the velocity of each, and the tracks.
 
     The points and velocities are complex numbers x + iy (complex subtraction and ``abs`` are
-    exactly numpy's componentwise difference and ``np.hypot``, see :mod:`controller.velocity_obstacle`);
+    exactly numpy's componentwise difference and ``np.hypot``, see :mod:`controller.parts.velocity_obstacle`);
     :attr:`points_xy` and :attr:`point_velocity` are the same as (n, 2) arrays, made when asked for.
     """
 
@@ -175,7 +175,7 @@ class ObstacleTracker:
 
         ``world`` (optional) is the hits (x + r cos(theta + a)) + i (y + r sin(theta + a)) of every
         ray whose range is below max range, and those rays, in the caller's order, computed from
-        these ranges, which must then be finite and >= 0 (:meth:`controller.flc.RayGroups.scan`
+        these ranges, which must then be finite and >= 0 (:meth:`controller.parts.avoidance_flc.RayGroups.scan`
         gives both); without it they are computed here.
         """
         cfg = self.config

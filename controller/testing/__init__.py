@@ -15,7 +15,7 @@ or, one pytest test per check::
 Give a factory (a class or a zero-argument callable): the determinism and reset checks compare fresh
 instances with used ones. An instance works too, but then both checks reuse it and cannot tell a
 clock from leftover state. The controller is checked as :func:`controller.base.make` deploys it,
-inside :class:`controller.base.OrderEnforcing`. The inputs (:mod:`controller.testing_inputs`) are
+inside :class:`controller.base.OrderEnforcing`. The inputs (:mod:`controller.testing.inputs`) are
 scripted observations and short closed loops of :mod:`controller.kinematic` on ``task`` (default
 :func:`default_task`): pure, no processes, no bus, no files. Speed and turn limits are not checked
 (the plant applies them); non-finite commands are.
@@ -32,9 +32,9 @@ from typing import Any
 from bus_schemas import Command, Observation, Ready, SchemaError, Task, decode, encode
 from bus_schemas.messages import BEHAVIOURS
 from controller import kinematic as km
-from controller import testing_inputs as ti
 from controller.base import Action, Controller, ControllerError, LifecycleError, OrderEnforcing
-from controller.testing_inputs import default_task, scripted_observations
+from controller.testing import inputs as ti
+from controller.testing.inputs import default_task, scripted_observations
 
 __all__ = [
     "CHECKS", "ConformanceError", "ControllerConformance", "check_controller", "conformance_failures",

@@ -6,7 +6,7 @@ obstacles", IJRR 17(7), 1998): a robot velocity is unsafe if, held, it brings th
 obstacle moving at its estimated velocity within a time horizon. For a unicycle the velocities are
 arcs (v, w), so, as in the dynamic window approach (Fox, Burgard and Thrun, IEEE RAM 4(1), 1997) and
 in Nav2's collision monitor, a small set of candidate arcs is rolled out over ``horizon_s`` against
-the obstacles' hit points, each moved at its track's velocity (:mod:`controller.obstacle_tracker`):
+the obstacles' hit points, each moved at its track's velocity (:mod:`controller.parts.obstacle_tracker`):
 
 - clearance(c, t): the robot's distance on arc c at time t to the nearest moved point, minus its
   radius; the time to collision of c is the first t with clearance below ``margin_m``;

@@ -25,7 +25,7 @@ than the hit point.
   here the cooperative system takes over again), and it gives up after ``give_up_s`` in all (in
   a crowd a stall is seldom a trap, and following there wanders; after giving up, following does
   not start again until progress passes the hit point by ``leave_margin_m``). In
-  :class:`controller.fnn_flc.FnnFlc` a stall starts following only within ``hit_offset_m`` of the
+  :class:`controller.builtin.paper_system.FnnFlc` a stall starts following only within ``hit_offset_m`` of the
   path (Bug2's hit point lies on the M-line; a robot stalled far from the path, pushed there by
   movers, is left to the cooperative system), and the velocity-obstacle filter checks the
   follower's commands like every other.

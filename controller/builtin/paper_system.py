@@ -1,9 +1,9 @@
 """The paper's cooperative system: Du & Wang, sections II-V (FNN tracking + FLC avoidance).
 
-Each step: target detection and forward-only progress (:mod:`controller.geometry`), the ray groups
-and their predicted clearances (:mod:`controller.flc`), the priority arbiter
-(:mod:`controller.arbiter`), then either the FLC avoidance command or the FNN tracking command
-(:mod:`controller.fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
+Each step: target detection and forward-only progress (:mod:`controller.parts.path_geometry`), the ray groups
+and their predicted clearances (:mod:`controller.parts.avoidance_flc`), the priority arbiter
+(:mod:`controller.parts.arbiter`), then either the FLC avoidance command or the FNN tracking command
+(:mod:`controller.parts.tracking_fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
 stopped. Past the end of the last segment without having reached the goal it steers straight at the
 final point. Commands lie in [0, max_v] x [-max_w, max_w] (with ``back_off``, v down to -max_v / 2);
 near the goal v is capped at ``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
@@ -11,7 +11,7 @@ near the goal v is capped at ``sqrt(2 * max_acc_v * distance)`` so the robot can
 The arbiter gets the predicted front clearance minus the robot's own travel over the prediction
 horizon (v * horizon_s, so a faster robot starts avoiding earlier) and the nearer predicted side
 clearance (or the rear one, when an obstacle closes in from behind). The latched turn is chosen when
-avoidance starts (:func:`controller.flc.choose_turn`). Network outputs are fractions: v of the task's
+avoidance starts (:func:`controller.parts.avoidance_flc.choose_turn`). Network outputs are fractions: v of the task's
 max_v; w of the task's max_w for the rule table, the guard and the FLC, and of the turn rate a
 trained network was trained with (its ``w_scale_radps``), clipped to the task's max_w.
 
@@ -22,7 +22,7 @@ Keyword options (all optional; distances are clearances from the robot's edge):
 ``params_file`` (FnnFlc only), ``guard_angle_rad`` (heading error beyond which the robot first turns
 in place towards the path direction, pi/2), ``reach_radius_m`` (a path point counts as reached within
 this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m``/``off_side_m``
-(avoidance activation and release, see :mod:`controller.arbiter`), ``min_dwell_steps`` (default
+(avoidance activation and release, see :mod:`controller.parts.arbiter`), ``min_dwell_steps`` (default
 ``ceil(min_dwell_s / dt)`` with ``min_dwell_s`` = 0.5 s, so the dwell does not shrink with dt),
 ``horizon_s`` (range prediction), ``near_m``/``medium_m``/``far_m`` (FLC sets),
 ``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
@@ -32,9 +32,9 @@ Additions for crowds (not in the paper; each switchable, ``preset`` sets them al
 crowd additions below without the three for traps and corners: the default before them) or
 ``"paper"`` (all off: the system as it was before any addition);
 ``obstacle_tracking`` (ray hits clustered into tracked objects with velocities,
-:mod:`controller.obstacle_tracker`; without it the filter below sees every hit as static),
+:mod:`controller.parts.obstacle_tracker`; without it the filter below sees every hit as static),
 ``vo_filter`` (every command, tracking or avoiding, passes the velocity-obstacle filter of
-:mod:`controller.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
+:mod:`controller.parts.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
 else replaced by the safest nearby arc; a replaced tracking command is labelled ``avoid``),
 ``back_off`` (the filter may also reverse, at up to half of max_v, away from something closing in
 from the side or behind), ``escape_arcs`` (the filter judges each turning candidate also as
@@ -47,10 +47,10 @@ With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
 
 Additions for traps and corners (not in the paper; each switchable): ``corner_lookahead`` (near a
 corner the tracking errors are measured against the next leg, and progress moves on to it once
-past the corner, :mod:`controller.corners`), ``corner_speed`` (v capped by the coming heading
+past the corner, :mod:`controller.parts.corners`), ``corner_speed`` (v capped by the coming heading
 change and the distance to the corner, and just past a corner by the heading error),
 ``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
-``follow``, until the path is met closer to the goal, :mod:`controller.boundary`).
+``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`).
 """
 
 from __future__ import annotations
@@ -64,17 +64,17 @@ from typing import Any
 import numpy as np
 
 from bus_schemas import Observation, Task
-from controller import flc as flc_mod
-from controller import fnn
-from controller import velocity_obstacle as vo
-from controller.arbiter import Arbiter, ArbiterConfig
 from controller.base import Action, ControllerError, LifecycleError
-from controller.boundary import BoundaryFollower, FollowConfig, StallDetector, choose_side
-from controller.corners import CornerPlanner
-from controller.geometry import PathTracker, TrackState, heading_error
-from controller.obstacle_tracker import ObstacleTracker, Tracks
+from controller.parts import avoidance_flc as flc_mod
+from controller.parts import tracking_fnn as fnn
+from controller.parts import velocity_obstacle as vo
+from controller.parts.arbiter import Arbiter, ArbiterConfig
+from controller.parts.boundary_following import BoundaryFollower, FollowConfig, StallDetector, choose_side
+from controller.parts.corners import CornerPlanner
+from controller.parts.obstacle_tracker import ObstacleTracker, Tracks
+from controller.parts.path_geometry import PathTracker, TrackState, heading_error
 
-DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent / "params" / "fnn_trained.json"
+DEFAULT_PARAMS_FILE = Path(__file__).resolve().parents[1] / "params" / "fnn_trained.json"
 REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
@@ -291,7 +291,7 @@ class _Cooperative:
     def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
         when progress stalls near the path, stops it by Bug2's leave rule, or gives up when it has
-        gone round a closed boundary or followed for give_up_s (:mod:`controller.boundary`)."""
+        gone round a closed boundary or followed for give_up_s (:mod:`controller.parts.boundary_following`)."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None

@@ -5,7 +5,7 @@ A zero-order Sugeno system written as the paper's 5-layer network, vectorised ov
 1. Inputs, the errors "expected minus actual" (Fig. 2: d_e - d_r, theta_e - theta_r), clipped to
    their universes ``[-d_max_m, d_max_m]`` and ``[-theta_max_rad, theta_max_rad]``:
    ``D = d_m`` and ``Theta = -heading_err_rad``. (The paper's d_r is negative left of the path, the
-   opposite of :func:`controller.geometry.signed_distance`, so with d_e = 0 the error D equals our
+   opposite of :func:`controller.parts.path_geometry.signed_distance`, so with d_e = 0 the error D equals our
    signed d; theta_e = 0 and theta_r = heading - path angle, so Theta = path angle - heading.)
 2. Five Gaussian sets NB NS ZO PS PB per input, eq. (4) exactly: ``mu = exp(-(x - c)^2 / delta^2)``,
    each width kept at or above a floor (``delta_floor_*``, a tenth of the universe's half width).
