@@ -1,7 +1,7 @@
 """The paper's cooperative system: Du & Wang, sections II-V (FNN tracking + FLC avoidance).
 
 Each step: target detection and forward-only progress (:mod:`controller.parts.path_geometry`), the ray groups
-and their predicted clearances (:mod:`controller.parts.avoidance_flc`), the priority arbiter
+and their predicted clearances (:mod:`controller.parts.ray_groups`), the priority arbiter
 (:mod:`controller.parts.arbiter`), then either the FLC avoidance command or the FNN tracking command
 (:mod:`controller.parts.tracking_fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
 stopped. Past the end of the last segment without having reached the goal it steers straight at the
@@ -66,6 +66,7 @@ import numpy as np
 from bus_schemas import Observation, Task
 from controller.base import Action, ControllerError, LifecycleError
 from controller.parts import avoidance_flc as flc_mod
+from controller.parts import ray_groups
 from controller.parts import tracking_fnn as fnn
 from controller.parts import velocity_obstacle as vo
 from controller.parts.arbiter import Arbiter, ArbiterConfig
@@ -157,9 +158,9 @@ class _Cooperative:
         self.arbiter = Arbiter(self.arbiter_config)
         self._task: Task | None = None
         self._tracker: PathTracker | None = None
-        self._predictor: flc_mod.RangePredictor | None = None
+        self._predictor: ray_groups.RangePredictor | None = None
         self._masks: np.ndarray | None = None
-        self._groups: flc_mod.RayGroups | None = None
+        self._groups: ray_groups.RayGroups | None = None
         self._net = fnn.SingleSample(network)
         self._obstacles: ObstacleTracker | None = None
         self.follow_config = FollowConfig()
@@ -185,11 +186,11 @@ class _Cooperative:
         self.arbiter = Arbiter(dataclasses.replace(self.arbiter_config, min_dwell_steps=dwell))
         self._task = task
         self._tracker = PathTracker(task.path, reach_radius_m=reach, goal_radius_m=task.goal_radius_m)
-        self._predictor = flc_mod.RangePredictor(
+        self._predictor = ray_groups.RangePredictor(
             task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
         )
-        self._masks = flc_mod.group_masks(task.ray_angles_rad, self.flc_config)
-        self._groups = flc_mod.RayGroups(task.ray_angles_rad, self._masks, task.robot_radius_m, task.max_range_m)
+        self._masks = ray_groups.group_masks(task.ray_angles_rad, self.flc_config)
+        self._groups = ray_groups.RayGroups(task.ray_angles_rad, self._masks, task.robot_radius_m, task.max_range_m)
         self._angles = np.asarray(task.ray_angles_rad, dtype=float)
         self._follower = self._stall = None
         if self.additions["boundary_follow"]:
@@ -317,7 +318,7 @@ class _Cooperative:
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
 
-    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: flc_mod.GroupScan) -> Tracks:
+    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: ray_groups.GroupScan) -> Tracks:
         """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
         task = self._task
         assert task is not None

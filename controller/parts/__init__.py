@@ -4,8 +4,10 @@
   target detection along the path
 - :mod:`~controller.parts.tracking_fnn`: the path-tracking fuzzy neural network (its parameters,
   forward and backward pass, file format)
-- :mod:`~controller.parts.avoidance_flc`: the obstacle-avoidance fuzzy logic controller (ray groups,
-  range prediction, sets, rule table, inference, the latched turn)
+- :mod:`~controller.parts.ray_groups`: the ray groups and their predicted clearances, the inputs of
+  the avoidance FLC
+- :mod:`~controller.parts.avoidance_flc`: the obstacle-avoidance fuzzy logic controller (sets, rule
+  table, inference, the latched turn)
 - :mod:`~controller.parts.arbiter`: the priority arbiter between tracking and avoidance
 - :mod:`~controller.parts.obstacle_tracker`: ray hits clustered into objects, tracked with velocities
 - :mod:`~controller.parts.velocity_obstacle`: the velocity-obstacle filter of commands

@@ -175,7 +175,7 @@ class ObstacleTracker:
 
         ``world`` (optional) is the hits (x + r cos(theta + a)) + i (y + r sin(theta + a)) of every
         ray whose range is below max range, and those rays, in the caller's order, computed from
-        these ranges, which must then be finite and >= 0 (:meth:`controller.parts.avoidance_flc.RayGroups.scan`
+        these ranges, which must then be finite and >= 0 (:meth:`controller.parts.ray_groups.RayGroups.scan`
         gives both); without it they are computed here.
         """
         cfg = self.config

@@ -1,4 +1,5 @@
-"""FLC avoidance (controller/parts/avoidance_flc.py) alone and inside FnnFlc: directions, stop, latch, prediction."""
+"""FLC avoidance (controller/parts/avoidance_flc.py, ray_groups.py) alone and inside FnnFlc: directions,
+stop, latch, prediction."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from bus_schemas import Observation
 from controller import kinematic
 from controller.builtin.paper_system import Flc, FnnFlc
 from controller.parts import avoidance_flc as flc
+from controller.parts import ray_groups
 
 CFG = flc.FlcConfig()
 FAR = 2.8
@@ -18,7 +20,7 @@ FAR = 2.8
 
 def test_groups_have_the_documented_angle_bounds():
     angles = np.radians([0, 19, 21, 89, 91, 179, -19, -21, -89, -91, -180])
-    masks = flc.group_masks(angles, CFG)
+    masks = ray_groups.group_masks(angles, CFG)
     left, front, right, rear = (list(np.flatnonzero(m)) for m in masks)
     assert front == [0, 1, 6]
     assert left == [2, 3]
@@ -160,13 +162,13 @@ def test_reset_clears_the_latch_and_the_avoidance():
 
 
 def _predictor(cfg=CFG):
-    return flc.RangePredictor(TASK.dt_s, TASK.max_v_mps, TASK.robot_radius_m, TASK.ray_angles_rad, cfg)
+    return ray_groups.RangePredictor(TASK.dt_s, TASK.max_v_mps, TASK.robot_radius_m, TASK.ray_angles_rad, cfg)
 
 
 def _scan(pose, circle):
     ranges = kinematic.ray_cast(*pose, TASK.ray_angles_rad, np.array([circle]), TASK.max_range_m)
-    masks = flc.group_masks(TASK.ray_angles_rad, CFG)
-    return flc.scan_groups(ranges, TASK.ray_angles_rad, masks, TASK.robot_radius_m, TASK.max_range_m, pose)
+    masks = ray_groups.group_masks(TASK.ray_angles_rad, CFG)
+    return ray_groups.scan_groups(ranges, TASK.ray_angles_rad, masks, TASK.robot_radius_m, TASK.max_range_m, pose)
 
 
 @pytest.mark.parametrize("side_max_rad", [CFG.side_max_angle_rad, math.pi - 0.05, math.pi])
