@@ -98,40 +98,52 @@ class ControllerNode:
             if msg.run_id != self.keys.run_id:
                 self._reject(f"a {kind} for run {msg.run_id}")
                 continue
-            if kind == "end":  # the plant's end comes after observation k - 1 (or k, aborted while waiting)
-                if msg.episode == self.episode and msg.k in (self.next_k, self.next_k - 1):
-                    self.running = False
-                elif msg.episode == self.episode:
-                    self._reject(f"an end at step {msg.k} for episode {msg.episode}, at step {self.next_k}")
-                continue
-            if kind == "reset":
+            if kind == "end":
+                self._on_end(msg)
+            elif kind == "reset":
                 self.running = False  # a new episode starts: its task comes next
-                continue
-            if kind == "task":
-                # A genuine task follows an end or a reset (or the plant's return), but under load the
-                # next episode's task can overtake them: a task for a later episode starts it; one for
-                # the running episode or an earlier one is rejected.
-                if self.running and msg.episode <= self.episode:
-                    self._reject(f"a task for episode {msg.episode} while episode {self.episode} is running")
-                    continue
-                self.running = True
-                self.controller.reset(msg)
-                self.episode, self.next_k = msg.episode, 0
-                self.pub_ready.put(encode(Ready(
-                    run_id=self.keys.run_id, episode=msg.episode, k=0,
-                    controller=self.name, params=self.controller.params(),
-                )))
-                continue
-            if msg.episode != self.episode or msg.k != self.next_k:
-                self._reject(f"an observation for episode {msg.episode} step {msg.k}"
-                             f" (expected episode {self.episode} step {self.next_k})")
-                continue
-            action = self.controller.act(msg)
-            self.pub_cmd.put(encode(Command(
-                run_id=self.keys.run_id, episode=msg.episode, k=msg.k,
-                v_mps=float(action.v_mps), w_radps=float(action.w_radps), behaviour=action.behaviour,
-            )))
-            self.next_k += 1
+            elif kind == "task":
+                self._on_task(msg)
+            else:
+                self._on_observation(msg)
+
+    def _on_end(self, msg: End) -> None:
+        """The plant's end comes after observation k - 1 (or k, aborted while waiting)."""
+        if msg.episode == self.episode and msg.k in (self.next_k, self.next_k - 1):
+            self.running = False
+        elif msg.episode == self.episode:
+            self._reject(f"an end at step {msg.k} for episode {msg.episode}, at step {self.next_k}")
+
+    def _on_task(self, msg: Task) -> None:
+        """Reset the controller and answer ready.
+
+        A genuine task follows an end or a reset (or the plant's return), but under load the next
+        episode's task can overtake them: a task for a later episode starts it; one for the running
+        episode or an earlier one is rejected.
+        """
+        if self.running and msg.episode <= self.episode:
+            self._reject(f"a task for episode {msg.episode} while episode {self.episode} is running")
+            return
+        self.running = True
+        self.controller.reset(msg)
+        self.episode, self.next_k = msg.episode, 0
+        self.pub_ready.put(encode(Ready(
+            run_id=self.keys.run_id, episode=msg.episode, k=0,
+            controller=self.name, params=self.controller.params(),
+        )))
+
+    def _on_observation(self, msg: Observation) -> None:
+        """Answer the command of the expected step of the current episode; reject any other."""
+        if msg.episode != self.episode or msg.k != self.next_k:
+            self._reject(f"an observation for episode {msg.episode} step {msg.k}"
+                         f" (expected episode {self.episode} step {self.next_k})")
+            return
+        action = self.controller.act(msg)
+        self.pub_cmd.put(encode(Command(
+            run_id=self.keys.run_id, episode=msg.episode, k=msg.k,
+            v_mps=float(action.v_mps), w_radps=float(action.w_radps), behaviour=action.behaviour,
+        )))
+        self.next_k += 1
 
 
 def _warm_up() -> None:
