@@ -222,15 +222,8 @@ class ObstacleTracker:
         (with its wrap-around), and each cluster's sum (in hit order, as np.bincount adds them),
         count and bounding box on the way. The clusters, and the cluster of each hit."""
         cfg = self.config
-        n = len(rays)
         rank = self._rank
-        # the hits in angle order: the caller's order turned round at the first ray of the angle order
-        if self._turn is not None:
-            k = bisect_left(rays, self._turn)
-            rays_o, points_o = rays[k:] + rays[:k], points[k:] + points[:k]  # slices: no index loop
-        else:
-            order = sorted(range(n), key=lambda j: rank[rays[j]])
-            rays_o, points_o = [rays[j] for j in order], [points[j] for j in order]
+        rays_o, points_o, k, order = self._angle_order(rays, points)
         join_m, reach_scale = cfg.join_m, cfg.join_rays * self.spacing_rad
         labels_o = []  # cluster of each hit (angle order)
         clusters: list[list] = []  # [sum, count, min x, max x, min y, max y, first place in order]
@@ -264,24 +257,53 @@ class ObstacleTracker:
         if count:
             clusters.append([total, count, x0, x1, y0, y1, first])
         if len(clusters) > 1 and self.wraps:  # the last cluster may continue the first across the wrap
-            near_rays = self._rays_round - (rank[rays_o[-1]] - rank[rays_o[0]]) <= 2
-            gap = points_o[0] - points_o[-1]
-            near = math.hypot(gap.real, gap.imag) < max(  # math.dist(first, last)
-                join_m, reach_scale * min(rl[rays_o[0]], rl[rays_o[-1]]))
-            if near_rays and near:
-                tail, head = clusters.pop(), clusters[0]
-                for place_in_order in range(tail[6], n):  # added after the first cluster's hits, in order
-                    head[0] += points_o[place_in_order]
-                    labels_o[place_in_order] = 0
-                head[1] += tail[1]
-                head[2], head[3] = min(head[2], tail[2]), max(head[3], tail[3])
-                head[4], head[5] = min(head[4], tail[4]), max(head[5], tail[5])
-        if self._turn is not None:  # back to the caller's order
-            return clusters, labels_o[n - k:] + labels_o[:n - k]
+            self._join_across_wrap(clusters, labels_o, rays_o, points_o, rl)
+        return clusters, self._caller_order(labels_o, k, order)
+
+    def _angle_order(self, rays: list[int], points: list[complex]
+                     ) -> tuple[list[int], list[complex], int, list[int] | None]:
+        """The hits in angle order: the caller's order turned round at the first ray of the angle order
+        (at place ``k`` of the caller's hits), or, when the caller's order is not the angle order
+        turned round, sorted by angle (``order``: the caller's index of each hit in angle order)."""
+        if self._turn is not None:
+            k = bisect_left(rays, self._turn)
+            return rays[k:] + rays[:k], points[k:] + points[:k], k, None  # slices: no index loop
+        rank = self._rank
+        order = sorted(range(len(rays)), key=lambda j: rank[rays[j]])
+        return [rays[j] for j in order], [points[j] for j in order], 0, order
+
+    @staticmethod
+    def _caller_order(labels_o: list[int], k: int, order: list[int] | None) -> list[int]:
+        """The labels of :meth:`_angle_order`'s hits back in the caller's order."""
+        n = len(labels_o)
+        if order is None:
+            return labels_o[n - k:] + labels_o[:n - k]
         label_of = [0] * n
         for j, label in zip(order, labels_o, strict=True):
             label_of[j] = label
-        return clusters, label_of
+        return label_of
+
+    def _join_across_wrap(self, clusters: list[list], labels_o: list[int], rays_o: list[int],
+                          points_o: list[complex], rl: Sequence[float]) -> None:
+        """:meth:`_segment`'s wrap-around: the last cluster joins the first when their end hits are
+        near in ray and in distance (the jump-distance rule across the wrap); ``clusters`` and
+        ``labels_o`` (angle order) are changed in place."""
+        cfg = self.config
+        n = len(rays_o)
+        rank = self._rank
+        join_m, reach_scale = cfg.join_m, cfg.join_rays * self.spacing_rad
+        near_rays = self._rays_round - (rank[rays_o[-1]] - rank[rays_o[0]]) <= 2
+        gap = points_o[0] - points_o[-1]
+        near = math.hypot(gap.real, gap.imag) < max(  # math.dist(first, last)
+            join_m, reach_scale * min(rl[rays_o[0]], rl[rays_o[-1]]))
+        if near_rays and near:
+            tail, head = clusters.pop(), clusters[0]
+            for place_in_order in range(tail[6], n):  # added after the first cluster's hits, in order
+                head[0] += points_o[place_in_order]
+                labels_o[place_in_order] = 0
+            head[1] += tail[1]
+            head[2], head[3] = min(head[2], tail[2]), max(head[3], tail[3])
+            head[4], head[5] = min(head[4], tail[4]), max(head[5], tail[5])
 
     def _associate(self, centroids: list[complex], extents: list[float], gates: list[float]) -> list[Track]:
         """Match clusters to tracks (greedy nearest neighbour), update, create and drop; the track of
