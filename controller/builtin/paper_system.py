@@ -118,28 +118,7 @@ class _Cooperative:
         preset: str = "traps",
         **gains: Any,
     ) -> None:
-        if not isinstance(preset, str) or preset not in PRESETS:
-            raise ControllerError(f"unknown preset {preset!r} for {self.name}: use one of {', '.join(PRESETS)}")
-        self.preset = preset
-        self.additions = dict(PRESETS[preset])
-        for key in ADDITIONS:
-            if key in gains:
-                value = gains.pop(key)
-                if not isinstance(value, bool):
-                    raise ControllerError(f"{key} must be true or false, got {value!r}")
-                self.additions[key] = value
-        unknown = sorted(set(gains) - set(_ARBITER_KEYS) - set(_FLC_KEYS))
-        if unknown:
-            known = ", ".join(
-                ("guard_angle_rad", "reach_radius_m", "min_dwell_steps", "min_dwell_s", "preset", *ADDITIONS,
-                 *_ARBITER_KEYS, *_FLC_KEYS)
-            )
-            raise ControllerError(f"unknown option(s) {', '.join(unknown)} for {self.name}: use {known}")
-        try:
-            self.arbiter_config = ArbiterConfig(**{k: v for k, v in gains.items() if k in _ARBITER_KEYS})
-            self.flc_config = flc_mod.FlcConfig(**{k: v for k, v in gains.items() if k in _FLC_KEYS})
-        except TypeError as err:
-            raise ControllerError(f"bad option for {self.name}: {err}") from err
+        self._configure(preset, gains)
         if not 0.0 < guard_angle_rad <= math.pi:
             raise ControllerError(f"guard_angle_rad must be in (0, pi], got {guard_angle_rad}")
         if reach_radius_m is not None and reach_radius_m < 0.0:
@@ -176,6 +155,33 @@ class _Cooperative:
         self._latched_k = 0
         self._k = 0
         self._at_goal = False
+
+    def _configure(self, preset: str, gains: dict[str, Any]) -> None:
+        """The preset, each addition switched on or off over it, and the arbiter's and the FLC's
+        settings, from the options the constructor does not name itself (``gains``, emptied of the
+        additions); an unknown preset or option is an error."""
+        if not isinstance(preset, str) or preset not in PRESETS:
+            raise ControllerError(f"unknown preset {preset!r} for {self.name}: use one of {', '.join(PRESETS)}")
+        self.preset = preset
+        self.additions = dict(PRESETS[preset])
+        for key in ADDITIONS:
+            if key in gains:
+                value = gains.pop(key)
+                if not isinstance(value, bool):
+                    raise ControllerError(f"{key} must be true or false, got {value!r}")
+                self.additions[key] = value
+        unknown = sorted(set(gains) - set(_ARBITER_KEYS) - set(_FLC_KEYS))
+        if unknown:
+            known = ", ".join(
+                ("guard_angle_rad", "reach_radius_m", "min_dwell_steps", "min_dwell_s", "preset", *ADDITIONS,
+                 *_ARBITER_KEYS, *_FLC_KEYS)
+            )
+            raise ControllerError(f"unknown option(s) {', '.join(unknown)} for {self.name}: use {known}")
+        try:
+            self.arbiter_config = ArbiterConfig(**{k: v for k, v in gains.items() if k in _ARBITER_KEYS})
+            self.flc_config = flc_mod.FlcConfig(**{k: v for k, v in gains.items() if k in _FLC_KEYS})
+        except TypeError as err:
+            raise ControllerError(f"bad option for {self.name}: {err}") from err
 
     def reset(self, task: Task) -> None:
         """Start an episode: every piece of episode state is rebuilt from the task."""
