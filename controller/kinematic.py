@@ -222,20 +222,7 @@ def simulate(
             action_v = action_w = 0.0
             behaviour = "goal" if reached else "stop"
         else:
-            obs = Observation(
-                run_id=task.run_id,
-                episode=task.episode,
-                k=k,
-                t_s=t,
-                x_m=x,
-                y_m=y,
-                theta_rad=th,
-                v_mps=v,
-                w_radps=w,
-                ranges_m=tuple(float(r) for r in ranges),
-                ray_angles_rad=task.ray_angles_rad,
-            )
-            action = controller.act(obs)
+            action = controller.act(_observation(task, k, t, (x, y, th), (v, w), ranges))
             action_v, action_w, behaviour = action.v_mps, action.w_radps, action.behaviour
         for key, value in zip(rec, (t, x, y, th, v, w, action_v, action_w, clearance), strict=True):
             rec[key].append(value)
@@ -248,6 +235,32 @@ def simulate(
         v, w = float(v_new), float(w_new)
         xn, yn, thn = unicycle_step(x, y, th, v, w, task.dt_s)
         x, y, th = float(xn), float(yn), float(thn)
+    return _trajectory(rec, behaviours, hits, collisions, outcome)
+
+
+def _observation(task: Task, k: int, t: float, pose: tuple[float, float, float], velocity: tuple[float, float],
+                 ranges: np.ndarray) -> Observation:
+    """What the controller observes at step k: the exact pose and velocity, and the rays' ranges."""
+    x, y, th = pose
+    v, w = velocity
+    return Observation(
+        run_id=task.run_id,
+        episode=task.episode,
+        k=k,
+        t_s=t,
+        x_m=x,
+        y_m=y,
+        theta_rad=th,
+        v_mps=v,
+        w_radps=w,
+        ranges_m=tuple(float(r) for r in ranges),
+        ray_angles_rad=task.ray_angles_rad,
+    )
+
+
+def _trajectory(rec: dict[str, list[float]], behaviours: list[str], hits: list[bool], collisions: int,
+                outcome: str) -> Trajectory:
+    """:func:`simulate`'s record of each step, as arrays."""
     arr = {key: np.asarray(vals, dtype=float) for key, vals in rec.items()}
     return Trajectory(
         t_s=arr["t"],
