@@ -162,19 +162,7 @@ def make_config(role: str, options: BusOptions):
         return conf.get_json(key) == default.get_json(key)
 
     try:
-        for key in ("scouting/multicast/enabled", "scouting/gossip/enabled"):
-            if unset(key):
-                put(key, False)
-        scouting_off = not any(json.loads(conf.get_json(key)) for key in ("scouting/multicast/enabled",
-                                                                           "scouting/gossip/enabled"))
-        if scouting_off and unset("scouting/delay"):
-            put("scouting/delay", SCOUTING_OFF_DELAY_MS)
-        if unset("mode"):
-            put("mode", "router" if role == "plant" else "client")
-        if unset("qos/publication"):
-            put("qos/publication", BLOCK_ON_CONGESTION)
-        if unset("transport/unicast/qos/enabled"):
-            put("transport/unicast/qos/enabled", TRANSPORT_QOS)
+        _fill_defaults(conf, role, put, unset)
         listen_unset, connect_unset = unset("listen/endpoints"), unset("connect/endpoints")
         if options.no_listen or options.listen or listen_unset:
             put("listen/endpoints", [] if options.no_listen else list(options.listen) or (
@@ -190,6 +178,24 @@ def make_config(role: str, options: BusOptions):
     except Exception as err:
         raise TransportError(f"bad zenoh setting: {zenoh_reason(err)}") from err
     return conf
+
+
+def _fill_defaults(conf, role: str, put, unset) -> None:
+    """The product's defaults where the file is silent: scouting off (and its delay), the role's
+    mode, blocking publications, the transport's QoS."""
+    for key in ("scouting/multicast/enabled", "scouting/gossip/enabled"):
+        if unset(key):
+            put(key, False)
+    scouting_off = not any(json.loads(conf.get_json(key)) for key in ("scouting/multicast/enabled",
+                                                                       "scouting/gossip/enabled"))
+    if scouting_off and unset("scouting/delay"):
+        put("scouting/delay", SCOUTING_OFF_DELAY_MS)
+    if unset("mode"):
+        put("mode", "router" if role == "plant" else "client")
+    if unset("qos/publication"):
+        put("qos/publication", BLOCK_ON_CONGESTION)
+    if unset("transport/unicast/qos/enabled"):
+        put("transport/unicast/qos/enabled", TRANSPORT_QOS)
 
 
 def endpoints(role: str, options: BusOptions) -> tuple[str, ...]:

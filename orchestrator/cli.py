@@ -223,7 +223,7 @@ def _controllers(_args: argparse.Namespace) -> int:
 
     for name, target in sorted(REGISTRY.items()):
         doc = (type(make(name).inner).__doc__ or "").strip().splitlines()
-        print(f"{name:14s} {target:40s} {doc[0] if doc else ''}")
+        print(f"{name:14s} {target:44s} {doc[0] if doc else ''}")
     return EXIT_OK
 
 

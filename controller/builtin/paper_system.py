@@ -1,9 +1,9 @@
 """The paper's cooperative system: Du & Wang, sections II-V (FNN tracking + FLC avoidance).
 
-Each step: target detection and forward-only progress (:mod:`controller.geometry`), the ray groups
-and their predicted clearances (:mod:`controller.flc`), the priority arbiter
-(:mod:`controller.arbiter`), then either the FLC avoidance command or the FNN tracking command
-(:mod:`controller.fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
+Each step: target detection and forward-only progress (:mod:`controller.parts.path_geometry`), the ray groups
+and their predicted clearances (:mod:`controller.parts.ray_groups`), the priority arbiter
+(:mod:`controller.parts.arbiter`), then either the FLC avoidance command or the FNN tracking command
+(:mod:`controller.parts.tracking_fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
 stopped. Past the end of the last segment without having reached the goal it steers straight at the
 final point. Commands lie in [0, max_v] x [-max_w, max_w] (with ``back_off``, v down to -max_v / 2);
 near the goal v is capped at ``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
@@ -11,7 +11,7 @@ near the goal v is capped at ``sqrt(2 * max_acc_v * distance)`` so the robot can
 The arbiter gets the predicted front clearance minus the robot's own travel over the prediction
 horizon (v * horizon_s, so a faster robot starts avoiding earlier) and the nearer predicted side
 clearance (or the rear one, when an obstacle closes in from behind). The latched turn is chosen when
-avoidance starts (:func:`controller.flc.choose_turn`). Network outputs are fractions: v of the task's
+avoidance starts (:func:`controller.parts.avoidance_flc.choose_turn`). Network outputs are fractions: v of the task's
 max_v; w of the task's max_w for the rule table, the guard and the FLC, and of the turn rate a
 trained network was trained with (its ``w_scale_radps``), clipped to the task's max_w.
 
@@ -22,7 +22,7 @@ Keyword options (all optional; distances are clearances from the robot's edge):
 ``params_file`` (FnnFlc only), ``guard_angle_rad`` (heading error beyond which the robot first turns
 in place towards the path direction, pi/2), ``reach_radius_m`` (a path point counts as reached within
 this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m``/``off_side_m``
-(avoidance activation and release, see :mod:`controller.arbiter`), ``min_dwell_steps`` (default
+(avoidance activation and release, see :mod:`controller.parts.arbiter`), ``min_dwell_steps`` (default
 ``ceil(min_dwell_s / dt)`` with ``min_dwell_s`` = 0.5 s, so the dwell does not shrink with dt),
 ``horizon_s`` (range prediction), ``near_m``/``medium_m``/``far_m`` (FLC sets),
 ``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
@@ -32,9 +32,9 @@ Additions for crowds (not in the paper; each switchable, ``preset`` sets them al
 crowd additions below without the three for traps and corners: the default before them) or
 ``"paper"`` (all off: the system as it was before any addition);
 ``obstacle_tracking`` (ray hits clustered into tracked objects with velocities,
-:mod:`controller.obstacle_tracker`; without it the filter below sees every hit as static),
+:mod:`controller.parts.obstacle_tracker`; without it the filter below sees every hit as static),
 ``vo_filter`` (every command, tracking or avoiding, passes the velocity-obstacle filter of
-:mod:`controller.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
+:mod:`controller.parts.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
 else replaced by the safest nearby arc; a replaced tracking command is labelled ``avoid``),
 ``back_off`` (the filter may also reverse, at up to half of max_v, away from something closing in
 from the side or behind), ``escape_arcs`` (the filter judges each turning candidate also as
@@ -47,10 +47,10 @@ With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
 
 Additions for traps and corners (not in the paper; each switchable): ``corner_lookahead`` (near a
 corner the tracking errors are measured against the next leg, and progress moves on to it once
-past the corner, :mod:`controller.corners`), ``corner_speed`` (v capped by the coming heading
+past the corner, :mod:`controller.parts.corners`), ``corner_speed`` (v capped by the coming heading
 change and the distance to the corner, and just past a corner by the heading error),
 ``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
-``follow``, until the path is met closer to the goal, :mod:`controller.boundary`).
+``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`).
 """
 
 from __future__ import annotations
@@ -64,17 +64,18 @@ from typing import Any
 import numpy as np
 
 from bus_schemas import Observation, Task
-from controller import flc as flc_mod
-from controller import fnn
-from controller import velocity_obstacle as vo
-from controller.arbiter import Arbiter, ArbiterConfig
 from controller.base import Action, ControllerError, LifecycleError
-from controller.boundary import BoundaryFollower, FollowConfig, StallDetector, choose_side
-from controller.corners import CornerPlanner
-from controller.geometry import PathTracker, TrackState, heading_error
-from controller.obstacle_tracker import ObstacleTracker, Tracks
+from controller.parts import avoidance_flc as flc_mod
+from controller.parts import ray_groups
+from controller.parts import tracking_fnn as fnn
+from controller.parts import velocity_obstacle as vo
+from controller.parts.arbiter import Arbiter, ArbiterConfig
+from controller.parts.boundary_following import BoundaryFollower, FollowConfig, StallDetector, choose_side
+from controller.parts.corners import CornerPlanner
+from controller.parts.obstacle_tracker import ObstacleTracker, Tracks
+from controller.parts.path_geometry import PathTracker, TrackState, heading_error
 
-DEFAULT_PARAMS_FILE = Path(__file__).resolve().parent / "params" / "fnn_trained.json"
+DEFAULT_PARAMS_FILE = Path(__file__).resolve().parents[1] / "params" / "fnn_trained.json"
 REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
@@ -117,6 +118,48 @@ class _Cooperative:
         preset: str = "traps",
         **gains: Any,
     ) -> None:
+        self._configure(preset, gains)
+        if not 0.0 < guard_angle_rad <= math.pi:
+            raise ControllerError(f"guard_angle_rad must be in (0, pi], got {guard_angle_rad}")
+        if reach_radius_m is not None and reach_radius_m < 0.0:
+            raise ControllerError(f"reach_radius_m must be >= 0, got {reach_radius_m}")
+        if min_dwell_steps is not None:
+            ArbiterConfig(min_dwell_steps=min_dwell_steps)  # validates
+        if not min_dwell_s >= 0.0:
+            raise ControllerError(f"min_dwell_s must be >= 0, got {min_dwell_s}")
+        self.min_dwell_steps = min_dwell_steps
+        self.min_dwell_s = float(min_dwell_s)
+        self.network = network
+        self.source = source
+        self.source_sha256 = hashlib.sha256(source.read_bytes()).hexdigest() if source else None
+        self.guard_angle_rad = float(guard_angle_rad)
+        self.reach_radius_m = reach_radius_m
+        self.arbiter = Arbiter(self.arbiter_config)
+        self._task: Task | None = None
+        self._tracker: PathTracker | None = None
+        self._predictor: ray_groups.RangePredictor | None = None
+        self._masks: np.ndarray | None = None
+        self._groups: ray_groups.RayGroups | None = None
+        self._net = fnn.SingleSample(network)
+        self._obstacles: ObstacleTracker | None = None
+        self.follow_config = FollowConfig()
+        self._follower: BoundaryFollower | None = None
+        self._stall: StallDetector | None = None
+        self._corners: CornerPlanner | None = None
+        self._angles = np.zeros(0)
+        self._follow_after_m = -math.inf
+        self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
+        self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
+                                                    comfort_m=FOLLOW_VO_COMFORT_M)
+        self._turn = flc_mod.TURN_RIGHT
+        self._latched_k = 0
+        self._k = 0
+        self._at_goal = False
+
+    def _configure(self, preset: str, gains: dict[str, Any]) -> None:
+        """The preset, each addition switched on or off over it, and the arbiter's and the FLC's
+        settings, from the options the constructor does not name itself (``gains``, emptied of the
+        additions); an unknown preset or option is an error."""
         if not isinstance(preset, str) or preset not in PRESETS:
             raise ControllerError(f"unknown preset {preset!r} for {self.name}: use one of {', '.join(PRESETS)}")
         self.preset = preset
@@ -139,42 +182,6 @@ class _Cooperative:
             self.flc_config = flc_mod.FlcConfig(**{k: v for k, v in gains.items() if k in _FLC_KEYS})
         except TypeError as err:
             raise ControllerError(f"bad option for {self.name}: {err}") from err
-        if not 0.0 < guard_angle_rad <= math.pi:
-            raise ControllerError(f"guard_angle_rad must be in (0, pi], got {guard_angle_rad}")
-        if reach_radius_m is not None and reach_radius_m < 0.0:
-            raise ControllerError(f"reach_radius_m must be >= 0, got {reach_radius_m}")
-        if min_dwell_steps is not None:
-            ArbiterConfig(min_dwell_steps=min_dwell_steps)  # validates
-        if not min_dwell_s >= 0.0:
-            raise ControllerError(f"min_dwell_s must be >= 0, got {min_dwell_s}")
-        self.min_dwell_steps = min_dwell_steps
-        self.min_dwell_s = float(min_dwell_s)
-        self.network = network
-        self.source = source
-        self.source_sha256 = hashlib.sha256(source.read_bytes()).hexdigest() if source else None
-        self.guard_angle_rad = float(guard_angle_rad)
-        self.reach_radius_m = reach_radius_m
-        self.arbiter = Arbiter(self.arbiter_config)
-        self._task: Task | None = None
-        self._tracker: PathTracker | None = None
-        self._predictor: flc_mod.RangePredictor | None = None
-        self._masks: np.ndarray | None = None
-        self._groups: flc_mod.RayGroups | None = None
-        self._net = fnn.SingleSample(network)
-        self._obstacles: ObstacleTracker | None = None
-        self.follow_config = FollowConfig()
-        self._follower: BoundaryFollower | None = None
-        self._stall: StallDetector | None = None
-        self._corners: CornerPlanner | None = None
-        self._angles = np.zeros(0)
-        self._follow_after_m = -math.inf
-        self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
-        self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
-                                                    comfort_m=FOLLOW_VO_COMFORT_M)
-        self._turn = flc_mod.TURN_RIGHT
-        self._latched_k = 0
-        self._k = 0
-        self._at_goal = False
 
     def reset(self, task: Task) -> None:
         """Start an episode: every piece of episode state is rebuilt from the task."""
@@ -185,11 +192,11 @@ class _Cooperative:
         self.arbiter = Arbiter(dataclasses.replace(self.arbiter_config, min_dwell_steps=dwell))
         self._task = task
         self._tracker = PathTracker(task.path, reach_radius_m=reach, goal_radius_m=task.goal_radius_m)
-        self._predictor = flc_mod.RangePredictor(
+        self._predictor = ray_groups.RangePredictor(
             task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
         )
-        self._masks = flc_mod.group_masks(task.ray_angles_rad, self.flc_config)
-        self._groups = flc_mod.RayGroups(task.ray_angles_rad, self._masks, task.robot_radius_m, task.max_range_m)
+        self._masks = ray_groups.group_masks(task.ray_angles_rad, self.flc_config)
+        self._groups = ray_groups.RayGroups(task.ray_angles_rad, self._masks, task.robot_radius_m, task.max_range_m)
         self._angles = np.asarray(task.ray_angles_rad, dtype=float)
         self._follower = self._stall = None
         if self.additions["boundary_follow"]:
@@ -291,7 +298,7 @@ class _Cooperative:
     def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
         when progress stalls near the path, stops it by Bug2's leave rule, or gives up when it has
-        gone round a closed boundary or followed for give_up_s (:mod:`controller.boundary`)."""
+        gone round a closed boundary or followed for give_up_s (:mod:`controller.parts.boundary_following`)."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None
@@ -317,7 +324,7 @@ class _Cooperative:
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
 
-    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: flc_mod.GroupScan) -> Tracks:
+    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: ray_groups.GroupScan) -> Tracks:
         """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
         task = self._task
         assert task is not None
