@@ -123,6 +123,9 @@ def build_parser() -> Parser:
 
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_scenarios)
     sub.add_parser("controllers", help="list the registered controllers").set_defaults(func=_controllers)
+    from worlds.cli import add_parser as add_worlds
+
+    add_worlds(sub)
 
     # every argument, options included, goes to the trainer's own parser (its flags, defaults and help)
     train = sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train)",
