@@ -1,14 +1,14 @@
 """The occupancy grid of a scenario at t = 0, and the shortest free route from its start to its goal.
 
 The grid covers ``arena.bounds`` with square cells of :data:`CELL_M`; a cell stands for its centre.
-:func:`clearance_field` is the exact distance from each centre to the nearest obstacle surface (the
-static obstacles, the movers where they are at t = 0, the arena walls), negative inside one. The
-configuration space of a round robot that must keep ``margin`` to everything is the set of centres
-with clearance >= robot radius + margin (:func:`Grid.free`). The route (:func:`shortest_route`) is
-an A* search over the 8-connected free cells (steps of 1 and sqrt(2) cells), from the start's cell
-to the goal's cell, then shortened by straight segments whose points, sampled every quarter cell,
-all keep the inflation's clearance (exactly: see :func:`_clear`). Pure numpy and the standard
-library: the generator needs no plant.
+:func:`clearance_at` is the exact distance from a point to the nearest obstacle surface (the static
+obstacles, the movers where they are at t = 0, the arena walls), negative inside one; the grid keeps
+it for every centre. A cell is free when that clearance is at least the inflation, the robot's
+radius plus half of :data:`ROUTE_MARGIN_M` (:attr:`Grid.free`): a route through free cells is the
+robot's diameter plus 5 cm wide. The route (:func:`shortest_route`) is an A* search over the
+8-connected free cells (steps of 1 and sqrt(2) cells) from the start's cell to the goal's, then
+shortened, in three passes, by straight segments whose points (every quarter cell) all keep the
+inflation's clearance, exactly (:func:`_clear`). Pure numpy and the standard library.
 """
 
 from __future__ import annotations
@@ -171,7 +171,8 @@ def _clear(sc: Scenario, grid: Grid, a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def _shorten(sc: Scenario, grid: Grid, points: np.ndarray) -> np.ndarray:
-    """The polyline through points, each vertex joined to the farthest later one it sees in a straight line."""
+    """The polyline through points, shortened greedily: from each kept vertex straight on to the last of
+    the following points it sees without a break."""
     out, anchor, k = [points[0]], 0, 1
     while k < len(points):
         if k + 1 < len(points) and _clear(sc, grid, points[anchor], points[k + 1]):
@@ -182,16 +183,33 @@ def _shorten(sc: Scenario, grid: Grid, points: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+def _resampled(route: np.ndarray, step: float) -> np.ndarray:
+    """The route's vertices with points every ``step`` [m] or less between them."""
+    pts = [route[0]]
+    for a, b in zip(route[:-1], route[1:], strict=True):
+        n = max(1, int(math.ceil(float(np.linalg.norm(b - a)) / step)))
+        pts.extend(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+    return np.array(pts)
+
+
 def shortest_route(sc: Scenario, grid: Grid | None = None) -> np.ndarray | None:
     """The free route (N, 2) [m] from the robot's start to the goal (the last path vertex) at t = 0,
-    or None if there is none: the scenario is not solvable."""
+    or None if there is none: the scenario is not solvable.
+
+    The A* path, shortened forwards, then backwards and forwards again over the shortened route
+    resampled every two cells (each pass pulls the corners the one before left loose)."""
     grid = grid or make_grid(sc)
     start, goal = np.array(sc.robot.start, dtype=float), np.array(sc.path.vertices[-1], dtype=float)
     cells = _astar(grid.free, grid.cell(*start), grid.cell(*goal))
     if cells is None:
         return None
     pts = np.array([start] + [grid.centre(j, i) for j, i in cells[1:-1]] + [goal], dtype=float)
-    return _shorten(sc, grid, pts)
+    route = _shorten(sc, grid, pts)
+    for backwards in (True, False):
+        if len(route) > 2:
+            dense = _resampled(route, 2 * CELL_M)
+            route = _shorten(sc, grid, dense[::-1])[::-1] if backwards else _shorten(sc, grid, dense)
+    return route
 
 
 def route_length(route: np.ndarray) -> float:
