@@ -169,3 +169,15 @@ def test_the_route_keeps_its_clearance_exactly():
 
     pts = route_points(route)
     assert (clearance_at(sc, pts[:, 0], pts[:, 1]) >= grid.inflate_m - 0.003).all()
+
+
+def test_the_generator_imports_no_plant_controller_or_orchestrator():
+    import subprocess
+    import sys
+
+    code = ("import sys, worlds; worlds.generate('crowd', 0.5, 0); "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'plant', 'controller', 'orchestrator', "
+            "'matplotlib', 'pybullet', 'zenoh'}))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
