@@ -10,10 +10,12 @@ import math
 from typing import Any
 
 from bus_schemas import geometry
+from bus_schemas.scenario import RobotSpec
 from worlds.layout import WALL_M, Draw, Layout, wall_with_gaps
 from worlds.static_families import PATH_M, scatter
 
 PACE_S = 300.0  # pacers pace this long (generate caps sim.time_limit_s below it)
+MEET_SPEED_FRAC = 0.9  # crossing movers are timed for a robot cruising at this x its top speed
 Mover = dict[str, Any]
 
 
@@ -68,24 +70,29 @@ def doorway(dr: Draw) -> Layout:
 
 
 def crossing(dr: Draw) -> Layout:
-    """Cylinders crossing the path (``cross_path``), timed to reach it just before a robot driving it at top
-    speed. Difficulty: 1 mover below level 1/3, 2 below 2/3, else 3; speed 0.5 -> 1.0 x the robot's; the
-    side flips between movers ever more often."""
+    """Cylinders driving straight across the path, each timed so that its centre reaches the path just
+    when a robot cruising along it at MEET_SPEED_FRAC x its top speed (after accelerating at
+    robot.max_acc_v_mps2 from rest) gets there, give or take 0.2 m of the robot's travel. Difficulty:
+    1 mover below level 1/3, 2 below 2/3, else 3; speed 0.5 -> 1.0 x the robot's top speed; the side
+    flips between movers ever more often."""
     v = dr.robot.max_v_mps
+    cruise = MEET_SPEED_FRAC * v
+    delay = cruise / (2.0 * RobotSpec().max_acc_v_mps2)  # lost to accelerating from rest
     level = dr.level()
     count = 1 if level < 1 / 3 else 2 if level < 2 / 3 else 3
     frac = dr.lerp(0.5, 1.0)
     at, side, movers, reach = dr.uniform(4.0, 5.0), dr.sign(), [], 4.0
     for _ in range(count):
         speed = min(max(frac + dr.uniform(-0.05, 0.05), 0.5), 1.0) * v
-        r, lead = dr.uniform(0.25, 0.35), dr.uniform(0.0, 0.4)
-        movers.append({"mode": "cross_path", "radius_m": r, "speed_mps": speed, "cross_at_m": at,
-                       "side": "left" if side > 0 else "right", "lead_m": lead})
-        reach = max(reach, speed * (at - lead) / v + r + 0.6)  # its start's distance from the path, and room
+        r, early = dr.uniform(0.25, 0.35), dr.uniform(-0.2, 0.2)
+        y = side * speed * ((at - early) / cruise + delay)  # where it starts, on its side of the path
+        movers.append({"mode": "straight", "x": at, "y": y, "radius_m": r, "speed_mps": speed,
+                       "heading_deg": -90.0 * side})
+        reach = max(reach, abs(y) + r + 0.6)
         at += dr.uniform(1.0, 2.0)
         side = -side if dr.chance(0.5 + 0.5 * dr.difficulty) else side
     half_h = math.ceil(reach * 2.0) / 2.0
-    params = {"movers": count, "speed_frac": frac, "first_cross_at_m": movers[0]["cross_at_m"]}
+    params = {"movers": count, "speed_frac": frac, "first_cross_at_m": movers[0]["x"]}
     return Layout(f"Crossing: {count} cylinders cross the path at about {frac:.2f} x the robot's top speed, "
                   "timed to meet it", [(0.0, 0.0), (PATH_M, 0.0)], (-2.0, -half_h, PATH_M + 2.0, half_h),
                   [], movers, params)
