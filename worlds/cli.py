@@ -21,6 +21,7 @@ from worlds.generator import FAMILIES, GeneratedWorld, WorldError, generate, wor
 
 EXIT_OK, EXIT_USAGE = 0, 2
 MAX_WORLDS = 100_000  # worlds of one command
+PLOT_COLUMNS = 8  # --plot draws at most this many worlds of each family
 
 
 def family(text: str) -> str:
@@ -41,7 +42,7 @@ def difficulty(text: str) -> float:
 
 def seeds(text: str) -> list[int]:
     """``0-9``, ``1,5,7`` or a mix (``0-3,10``): whole numbers >= 0, in order, each once."""
-    out: list[int] = []
+    out: dict[int, None] = {}
     for part in text.split(","):
         lo, dash, hi = part.strip().partition("-")
         try:
@@ -50,10 +51,10 @@ def seeds(text: str) -> list[int]:
             raise argparse.ArgumentTypeError(f"must be seeds like 0-9 or 1,5,7, got {text!r}") from None
         if first < 0 or last < first:
             raise argparse.ArgumentTypeError(f"must be ranges lo-hi with 0 <= lo <= hi, got {part.strip()!r}")
-        if last - first >= MAX_WORLDS:
-            raise argparse.ArgumentTypeError(f"must name fewer than {MAX_WORLDS} seeds, got {part.strip()!r}")
-        out += [s for s in range(first, last + 1) if s not in out]
-    return out
+        if len(out) + last - first + 1 > MAX_WORLDS:
+            raise argparse.ArgumentTypeError(f"must name at most {MAX_WORLDS} seeds, got {text!r}")
+        out.update(dict.fromkeys(range(first, last + 1)))
+    return list(out)
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -69,7 +70,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("-o", "--out", type=Path, default=None, metavar="DIR",
                    help="write one TOML file per world into DIR (<family>_d<difficulty>_s<seed>.toml)")
     p.add_argument("--plot", type=Path, default=None, metavar="FILE.png",
-                   help="draw the worlds into a PNG, one row per family")
+                   help=f"draw the worlds into a PNG, one row per family (its first {PLOT_COLUMNS} worlds)")
     return p
 
 
@@ -78,7 +79,8 @@ def _selection(args: argparse.Namespace) -> list[tuple[str, float, int]]:
     levels = list(dict.fromkeys(round(d, 2) for d in args.difficulty))
     chosen = [(f, d, s) for f in families for d in levels for s in args.seeds]
     if len(chosen) > MAX_WORLDS:
-        raise WorldError(f"that is {len(chosen)} worlds, more than {MAX_WORLDS}: choose fewer seeds or difficulties")
+        raise WorldError(f"that is {len(chosen)} worlds, more than {MAX_WORLDS}: choose fewer seeds, difficulties "
+                         "or families")
     return chosen
 
 
@@ -121,7 +123,10 @@ def run(args: argparse.Namespace) -> int:
         if args.plot is not None:
             from worlds.plot import plot_worlds
 
-            print(f"figure: {plot_worlds(list(rows.values()), args.plot)}")
+            shown = [r[:PLOT_COLUMNS] for r in rows.values()]
+            note = "" if all(len(r) <= PLOT_COLUMNS for r in rows.values()) else \
+                f" (the first {PLOT_COLUMNS} worlds of each family)"
+            print(f"figure: {plot_worlds(shown, args.plot)}{note}")
     except WorldError as err:
         print(f"cosim worlds: {err}", file=sys.stderr)
         return EXIT_USAGE

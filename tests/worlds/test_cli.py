@@ -75,3 +75,11 @@ def test_a_generated_world_runs_as_an_episode(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == path.stem
     assert summary["steps"] > 0 and summary["outcome"] in ("reached", "timeout", "collision")
+
+
+def test_seeds_are_ranges_and_lists_in_order_each_once():
+    from worlds.cli import seeds
+
+    assert seeds("0-3,2,10") == [0, 1, 2, 3, 10]
+    with pytest.raises(Exception, match="at most"):
+        seeds("0-10000000000")
