@@ -5,8 +5,9 @@ measure averaged over the path's cells (dperille/jackal-map-creation, ``difficul
 Here the grid is :mod:`worlds.grid`'s: cells of ``CELL_M`` = 5 cm over the arena; a cell is
 *occupied* when its centre lies closer than rho = robot radius + 2.5 cm (half of the robot's diameter
 plus 5 cm) to a static obstacle, a mover at t = 0 or the arena wall, else *free*. The *route* is the
-shortest free route from the start to the goal (:func:`worlds.grid.shortest_route`), and the *route
-points* are the points along it every ``CELL_M`` (both ends included). With d(p) the exact distance
+shortest free route from the start to the goal as the grid finds it (:func:`worlds.grid.shortest_route`:
+A* over the free cells, then pulled taut by straight cuts), and the *route points* are the points
+along it every ``CELL_M`` (both ends included). With d(p) the exact distance
 from p to the nearest obstacle surface or wall, and the cell of p the one holding it:
 
 ``route_length_m``
