@@ -33,7 +33,8 @@ DYNAMICS = ("kinematic", "wheeled")
 def build_parser() -> Parser:
     parser = Parser(prog="cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in (_add_run, _add_inspect, _add_batch, _add_view, _add_plot, _add_bench, _add_lists, _add_train):
+    for add in (_add_run, _add_inspect, _add_batch, _add_view, _add_plot, _add_bench, _add_lists, _add_worlds,
+                _add_train):
         add(sub)
     return parser
 
@@ -141,6 +142,13 @@ def _add_lists(sub) -> None:
     """The parsers of cosim scenarios and cosim controllers."""
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_scenarios)
     sub.add_parser("controllers", help="list the registered controllers").set_defaults(func=_controllers)
+
+
+def _add_worlds(sub) -> None:
+    """The parser of cosim worlds (its module loads the generator only when the command runs)."""
+    from worlds.cli import add_parser
+
+    add_parser(sub)
 
 
 def _add_train(sub) -> None:
