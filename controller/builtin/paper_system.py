@@ -225,7 +225,8 @@ class _Cooperative:
             self._at_goal = True
             return Action(0.0, 0.0, "goal")
         scan = groups.scan(obs.ranges_m, pose)
-        moving = self._moving_points(obs, pose, scan)
+        moving = ray_groups.scan_tracks(self._obstacles, obs.ranges_m, task.ray_angles_rad, task.max_range_m, pose,
+                                        scan, self.additions["vo_filter"] or self.additions["turn_against_all"])
         predicted = predictor.update(scan, pose, task.max_range_m)
         # The arbiter's front distance also counts the robot's own travel over the horizon; its side
         # distance is the nearer side, or the rear when something closes in from behind.
@@ -323,26 +324,6 @@ class _Cooperative:
         ranges = np.asarray(obs.ranges_m, dtype=float)
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
-
-    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: ray_groups.GroupScan) -> Tracks:
-        """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
-        task = self._task
-        assert task is not None
-        if self._obstacles is not None:
-            if scan.clipped:  # the tracker reads the reading unclipped: let it place the points itself
-                tracks = self._obstacles.update(obs.ranges_m, pose)
-            else:
-                tracks = self._obstacles.update(scan.ranges_m, pose, (scan.hits, scan.hit_rays))
-            return tracks
-        if not (self.additions["vo_filter"] or self.additions["turn_against_all"]):
-            return Tracks([], [])
-        r = np.asarray(obs.ranges_m, dtype=float)
-        a = np.asarray(task.ray_angles_rad, dtype=float)
-        hit = np.isfinite(r) & (r < task.max_range_m - 1e-6)
-        x, y, theta = pose
-        points = [complex(px, py) for px, py in zip((x + r[hit] * np.cos(theta + a[hit])).tolist(),
-                                                    (y + r[hit] * np.sin(theta + a[hit])).tolist(), strict=True)]
-        return Tracks(points, [0j] * len(points))
 
     def _turn_against_all(self, pose: tuple[float, float, float], moving: Tracks, started: bool) -> None:
         """Latch (at the start) or re-latch (at most once per RELATCH_S) the turn whose arc is safer

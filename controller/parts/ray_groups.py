@@ -302,3 +302,25 @@ class RangePredictor:
         self._history.append(scan.hits)
         horizon = self.config.horizon_s
         return tuple([max(now - closing * horizon, 0.0) for now, closing in zip(c, self.closing, strict=True)])
+
+
+def scan_tracks(tracker, ranges_m: Sequence[float], ray_angles_rad: Sequence[float], max_range_m: float,
+                pose: tuple[float, float, float], scan: GroupScan, want_points: bool):
+    """This scan's hit points (world frame) and each one's velocity: from ``tracker`` (an
+    :class:`~controller.parts.obstacle_tracker.ObstacleTracker`) when there is one, else every hit
+    static (zero velocity) when ``want_points``, else none."""
+    from controller.parts.obstacle_tracker import Tracks
+
+    if tracker is not None:
+        if scan.clipped:  # the tracker reads the reading unclipped: let it place the points itself
+            return tracker.update(ranges_m, pose)
+        return tracker.update(scan.ranges_m, pose, (scan.hits, scan.hit_rays))
+    if not want_points:
+        return Tracks([], [])
+    r = np.asarray(ranges_m, dtype=float)
+    a = np.asarray(ray_angles_rad, dtype=float)
+    hit = np.isfinite(r) & (r < max_range_m - 1e-6)
+    x, y, theta = pose
+    points = [complex(px, py) for px, py in zip((x + r[hit] * np.cos(theta + a[hit])).tolist(),
+                                                (y + r[hit] * np.sin(theta + a[hit])).tolist(), strict=True)]
+    return Tracks(points, [0j] * len(points))
