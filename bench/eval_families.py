@@ -158,8 +158,12 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [{"label": lb, "name": name, "options": opts, "family": fam, "level": lvl, "seed": s,
              "wheeled": args.wheeled, "no_movers": args.no_movers}
             for fam, lvl in cases for s in seeds for lb, name, opts in ctrls]
+    rows = []
     with Pool(args.jobs) as pool:
-        rows = pool.map(run_job, jobs, chunksize=1)
+        for i, row in enumerate(pool.imap(run_job, jobs, chunksize=1)):
+            rows.append(row)
+            print(f"\r{i + 1}/{len(jobs)}", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
     print(table(rows, [c[0] for c in ctrls]))
     if args.diag:
         for r in rows:

@@ -50,7 +50,9 @@ corner the tracking errors are measured against the next leg, and progress moves
 past the corner, :mod:`controller.parts.corners`), ``corner_speed`` (v capped by the coming heading
 change and the distance to the corner, and just past a corner by the heading error),
 ``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
-``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`).
+``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`); for
+gaps (in ``traps``): ``gap_steer`` (while avoiding, drive through the open gap nearest the path, follow-the-gap,
+:mod:`controller.parts.gaps`, instead of the FLC; the filter then checks it against movers only).
 """
 
 from __future__ import annotations
@@ -66,7 +68,7 @@ import numpy as np
 from bus_schemas import Observation, Task
 from controller.base import Action, ControllerError, LifecycleError
 from controller.parts import avoidance_flc as flc_mod
-from controller.parts import ray_groups
+from controller.parts import gaps, ray_groups
 from controller.parts import tracking_fnn as fnn
 from controller.parts import velocity_obstacle as vo
 from controller.parts.arbiter import Arbiter, ArbiterConfig
@@ -80,7 +82,7 @@ REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when c
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit",
-             "corner_lookahead", "corner_speed", "boundary_follow")
+             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer")
 CROWD = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
 ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
 PRESETS: dict[str, dict[str, bool]] = {
@@ -206,6 +208,9 @@ class _Cooperative:
         self._corners = None
         if self.additions["corner_lookahead"] or self.additions["corner_speed"]:
             self._corners = CornerPlanner(task.path)
+        self._gaps = None
+        if self.additions["gap_steer"]:
+            self._gaps = gaps.GapFinder(task.robot_radius_m, task.max_range_m, task.dt_s)
         self._obstacles = None
         if self.additions["obstacle_tracking"]:
             self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
@@ -242,10 +247,17 @@ class _Cooperative:
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and moving.points:
             self._turn_against_all(pose, moving, decision.started)
-        follow = self._follow_step(obs, state, decision.behaviour == "avoid")
+        through = self._gap_heading(pose, state, moving) if decision.behaviour == "avoid" else None
+        follow = self._follow_step(obs, state, decision.behaviour == "avoid" and through is None)
         if follow is not None:
             v, w = follow
             behaviour = "follow"
+        elif through is not None:  # gap_steer: through the gap, not round its edges
+            side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
+            v, w = gaps.command(through, side_speed_fraction(side), task.max_v_mps, task.max_w_radps,
+                                self._gaps.config)
+            behaviour = "avoid"
+            moving = Tracks(*gaps.moving_only(moving.points, moving.velocities))
         else:
             v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
             behaviour = decision.behaviour
@@ -295,6 +307,14 @@ class _Cooperative:
         v = min(v, math.sqrt(2.0 * task.max_acc_v_mps2 * state.goal_dist_m))
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
         return v, w
+
+    def _gap_heading(self, pose: tuple[float, float, float], state: TrackState, moving: Tracks) -> float | None:
+        """gap_steer: the heading through the open gap nearest the carrot's direction, or None."""
+        if self._gaps is None or self._task is None:
+            return None
+        task = self._task
+        goal = gaps.carrot(task.path, state.segment, task.path_spacing_m, self._gaps.config.carrot_m)
+        return self._gaps.heading(pose, goal, moving.points, moving.velocities)
 
     def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
