@@ -210,7 +210,8 @@ class _Cooperative:
             self._corners = CornerPlanner(task.path)
         self._gaps = None
         if self.additions["gap_steer"]:
-            self._gaps = gaps.GapFinder(task.robot_radius_m, task.max_range_m, task.dt_s)
+            self._gaps = gaps.GapFinder(task.robot_radius_m, task.max_range_m, task.dt_s, task.path,
+                                        task.path_spacing_m)
         self._obstacles = None
         if self.additions["obstacle_tracking"]:
             self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
@@ -247,8 +248,10 @@ class _Cooperative:
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and moving.points:
             self._turn_against_all(pose, moving, decision.started)
-        through = self._gap_heading(pose, state, moving) if decision.behaviour == "avoid" else None
-        follow = self._follow_step(obs, state, decision.behaviour == "avoid" and through is None)
+        through = self._gaps.through(pose, state.segment, moving.points, moving.velocities) if self._gaps else None
+        facing = through is not None and self._gaps.facing  # no boundary following in front of an open gap
+        through = through if decision.behaviour == "avoid" else None
+        follow = self._follow_step(obs, state, decision.behaviour == "avoid" and not facing, facing)
         if follow is not None:
             v, w = follow
             behaviour = "follow"
@@ -257,7 +260,7 @@ class _Cooperative:
             v, w = gaps.command(through, side_speed_fraction(side), task.max_v_mps, task.max_w_radps,
                                 self._gaps.config)
             behaviour = "avoid"
-            moving = Tracks(*gaps.moving_only(moving.points, moving.velocities))
+            moving = Tracks(*gaps.moving_only(moving.points, moving.velocities, self._gaps.config.still_mps))
         else:
             v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
             behaviour = decision.behaviour
@@ -308,18 +311,11 @@ class _Cooperative:
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
         return v, w
 
-    def _gap_heading(self, pose: tuple[float, float, float], state: TrackState, moving: Tracks) -> float | None:
-        """gap_steer: the heading through the open gap nearest the carrot's direction, or None."""
-        if self._gaps is None or self._task is None:
-            return None
-        task = self._task
-        goal = gaps.carrot(task.path, state.segment, task.path_spacing_m, self._gaps.config.carrot_m)
-        return self._gaps.heading(pose, goal, moving.points, moving.velocities)
-
-    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
+    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool, gap: bool = False
+                     ) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
-        when progress stalls near the path, stops it by Bug2's leave rule, or gives up when it has
-        gone round a closed boundary or followed for give_up_s (:mod:`controller.parts.boundary_following`)."""
+        when progress stalls near the path, stops it by Bug2's leave rule, in front of an open ``gap``,
+        or gives up when it has gone round a closed boundary or followed for give_up_s."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None
@@ -328,7 +324,7 @@ class _Cooperative:
         if follower.active:
             ranges = np.asarray(obs.ranges_m, dtype=float)  # the reading as it came (unclipped)
             gave_up = follower.gave_up() or follower.circled(obs.x_m, obs.y_m)
-            if gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
+            if gap or gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave
                 if gave_up:  # no new following before progress passes the hit point by leave_margin_m
                     self._follow_after_m = follower.hit_m + self.follow_config.leave_margin_m
                 follower.stop()

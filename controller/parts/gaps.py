@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,8 @@ class GapConfig:
     memory_s: float = 0.5  # static hit points are remembered this long [s]
     gain_w: float = 2.5  # turn rate per rad of heading error [1/s]
     turn_in_place_rad: float = math.radians(50.0)  # beyond this heading error, turn in place
+    facing_rad: float = math.radians(60.0)  # a gap this near the carrot's direction is one the robot faces
+    still_mps: float = 0.15  # tracks slower than this are static geometry here (a wall's ends, sliding) [m/s]
 
     def __post_init__(self) -> None:
         if self.n_headings < 8 or min(self.margin_m, self.memory_s) < 0.0 or self.need_m <= 0.0:
@@ -128,10 +131,14 @@ def command(heading_rad: float, side_fraction: float, max_v_mps: float, max_w_ra
 
 
 class GapFinder:
-    """One episode's gap finding: the headings, the memory of static hits, and :meth:`heading`."""
+    """One episode's gap finding: the headings, the memory of static hits, and :meth:`heading`
+    (:meth:`through`: towards the carrot on ``path``)."""
 
-    def __init__(self, robot_radius_m: float, max_range_m: float, dt_s: float, config: GapConfig | None = None) -> None:
+    def __init__(self, robot_radius_m: float, max_range_m: float, dt_s: float, path: Sequence = (),
+                 spacing_m: float = 1.0, config: GapConfig | None = None) -> None:
         self.config = config or GapConfig()
+        self.path, self.spacing_m = path, spacing_m
+        self.facing = False  # the last heading found lay within facing_rad of the carrot's direction
         n = self.config.n_headings
         self.headings = np.linspace(-math.pi, math.pi, n, endpoint=False)
         self.radius_m = robot_radius_m + self.config.margin_m
@@ -147,7 +154,8 @@ class GapFinder:
         x, y, theta = pose
         now = np.array(points, dtype=complex)
         pts = np.concatenate([*self._memory, now])
-        still = [p for p, v in zip(points, velocities, strict=True) if v == 0j] if velocities else points
+        slow = self.config.still_mps
+        still = [p for p, v in zip(points, velocities, strict=True) if abs(v) < slow] if velocities else points
         self._memory.append(np.array(still, dtype=complex))
         rel = (pts - complex(x, y)) * complex(math.cos(-theta), math.sin(-theta))
         local = np.stack([rel.real, rel.imag], axis=1) if rel.size else np.zeros((0, 2))
@@ -155,7 +163,14 @@ class GapFinder:
         dx, dy = carrot[0] - x, carrot[1] - y
         need = min(self.config.need_m, max(math.hypot(dx, dy), 0.3))
         desired = wrap_angle(math.atan2(dy, dx) - theta)
-        return choose_heading(self.free, self.headings, desired, need, self.config)
+        heading = choose_heading(self.free, self.headings, desired, need, self.config)
+        self.facing = heading is not None and abs(wrap_angle(heading - desired)) <= self.config.facing_rad
+        return heading
+
+    def through(self, pose: tuple[float, float, float], segment: int, points: list[complex],
+                velocities: list[complex]) -> float | None:
+        """:meth:`heading` towards the path point ``carrot_m`` ahead of ``segment``'s start."""
+        return self.heading(pose, carrot(self.path, segment, self.spacing_m, self.config.carrot_m), points, velocities)
 
 
 def carrot(path: tuple[tuple[float, float], ...] | list, segment: int, spacing_m: float,
@@ -165,8 +180,9 @@ def carrot(path: tuple[tuple[float, float], ...] | list, segment: int, spacing_m
     return float(path[i][0]), float(path[i][1])
 
 
-def moving_only(points: list[complex], velocities: list[complex]) -> tuple[list[complex], list[complex]]:
-    """The points of moving tracks and their velocities (what the velocity-obstacle filter checks
-    while the gap steer, which keeps the disc clear of the static points itself, drives)."""
-    kept = [(p, v) for p, v in zip(points, velocities, strict=True) if v != 0j]
+def moving_only(points: list[complex], velocities: list[complex], still_mps: float = GapConfig.still_mps
+                ) -> tuple[list[complex], list[complex]]:
+    """The points of tracks at least ``still_mps`` fast and their velocities (what the velocity-obstacle
+    filter checks while the gap steer, which keeps the disc clear of the others itself, drives)."""
+    kept = [(p, v) for p, v in zip(points, velocities, strict=True) if abs(v) >= still_mps]
     return [p for p, _ in kept], [v for _, v in kept]
