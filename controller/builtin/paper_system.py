@@ -153,6 +153,7 @@ class _Cooperative:
         self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
         self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
                                                     comfort_m=FOLLOW_VO_COMFORT_M)
+        self.gap_vo_config = dataclasses.replace(self.vo_config, horizon_s=1.5, margin_m=0.02, comfort_m=0.05)
         self._turn = flc_mod.TURN_RIGHT
         self._latched_k = 0
         self._k = 0
@@ -260,7 +261,7 @@ class _Cooperative:
             v, w = gaps.command(through, side_speed_fraction(side), task.max_v_mps, task.max_w_radps,
                                 self._gaps.config)
             behaviour = "avoid"
-            moving = Tracks(*gaps.moving_only(moving.points, moving.velocities, self._gaps.config.still_mps))
+            moving = Tracks(*gaps.slow_as_static(moving.points, moving.velocities, self._gaps.config.still_mps))
         else:
             v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
             behaviour = decision.behaviour
@@ -271,6 +272,7 @@ class _Cooperative:
             # the follower holds its own clearance from the boundary: its commands are checked over a
             # shorter horizon with a smaller comfort margin (still against every point)
             vo_config = self.follow_vo_config if behaviour == "follow" else self.vo_config
+            vo_config = self.gap_vo_config if through is not None and follow is None else vo_config
             choice = vo.choose(pose, (v, w), moving.points, moving.velocities, task.robot_radius_m, task.max_v_mps,
                                task.max_w_radps, self.additions["back_off"], vo_config)
             if choice.changed:

@@ -180,9 +180,8 @@ def carrot(path: tuple[tuple[float, float], ...] | list, segment: int, spacing_m
     return float(path[i][0]), float(path[i][1])
 
 
-def moving_only(points: list[complex], velocities: list[complex], still_mps: float = GapConfig.still_mps
-                ) -> tuple[list[complex], list[complex]]:
-    """The points of tracks at least ``still_mps`` fast and their velocities (what the velocity-obstacle
-    filter checks while the gap steer, which keeps the disc clear of the others itself, drives)."""
-    kept = [(p, v) for p, v in zip(points, velocities, strict=True) if abs(v) >= still_mps]
-    return [p for p, _ in kept], [v for _, v in kept]
+def slow_as_static(points: list[complex], velocities: list[complex], still_mps: float = GapConfig.still_mps
+                   ) -> tuple[list[complex], list[complex]]:
+    """The points, with the velocity of every track slower than ``still_mps`` set to zero (what the
+    velocity-obstacle filter checks, with its gap margins, while the gap steer drives)."""
+    return points, [v if abs(v) >= still_mps else 0j for v in velocities]
