@@ -10,8 +10,8 @@ root:
 
 Variants (``--group crowd``, the default): the presets ``paper`` (the system before the additions)
 and ``crowd``, each crowd addition alone on top of ``paper``, and ``crowd`` without each addition.
-``--group traps``: the preset ``crowd``, each traps-and-corners addition alone on top of it, the
-preset ``traps`` (``crowd`` with all three) and ``traps`` without each:
+``--group traps``: the preset ``crowd``, each traps-and-corners addition (and ``gap_steer``, for gaps)
+alone on top of it, the preset ``traps`` (``crowd`` with all of them) and ``traps`` without each:
 
     python bench/bench_ablation.py --group traps --scenario trap_u --scenario corners_100 --seeds 100-149
 """
@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit")
-TRAPS_ADDITIONS = ("corner_lookahead", "corner_speed", "boundary_follow")
+TRAPS_ADDITIONS = ("corner_lookahead", "corner_speed", "boundary_follow", "gap_steer")
 # an addition that does nothing alone comes with what it needs
 NEEDS = {"back_off": ("vo_filter",), "escape_arcs": ("vo_filter",)}
 

@@ -20,6 +20,10 @@ set by the clearance. Here the gaps are found on the robot's disc, not on rays:
   on its centre line, a wide opening towards the path).
 - :func:`command`: turn towards the heading (in place beyond ``turn_in_place_rad``), at a speed that
   falls with the heading error and with the side clearance.
+- Tracks slower than ``still_mps`` count as static here (:func:`slow_as_static`): a wall seen at a
+  grazing angle splits into short clusters whose centroids slide as the robot moves, phantom movers.
+- :attr:`GapFinder.facing`: the heading found lies within ``facing_rad`` of the carrot's direction
+  (the robot faces an open gap: boundary following is not started, or is left, there).
 Pure: no I/O, no clock.
 """
 
