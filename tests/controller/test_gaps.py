@@ -80,3 +80,14 @@ def test_finder_remembers_static_points_not_movers() -> None:
     assert len(finder._memory[-1]) == 1  # the mover's point is left out
     heading = finder.heading((0.0, 0.0, 0.0), (2.0, 0.0), [], [])
     assert heading is not None and abs(heading) > math.radians(10.0)  # the remembered point still blocks
+
+
+def test_slow_tracks_count_as_static_and_facing_means_near_the_carrot() -> None:
+    points, velocities = gaps.slow_as_static([1j, 2j], [0.05 + 0j, 0.3 + 0j])
+    assert velocities == [0j, 0.3 + 0j] and points == [1j, 2j]
+    finder = gaps.GapFinder(R, 3.0, 0.1, path=[(0.0, 0.0), (5.0, 0.0)], spacing_m=0.25)
+    wall = [complex(1.0, y) for y in np.arange(-3.0, 3.0, 0.02) if abs(y) > 0.32]
+    assert finder.through((0.0, 0.0, 0.0), 0, wall, []) is not None and finder.facing
+    side = [complex(1.0, y) for y in np.arange(-3.0, 3.0, 0.02)]  # no gap: along the wall at best
+    heading = finder.through((0.0, 0.0, 0.0), 0, side, [])
+    assert heading is None or not finder.facing
