@@ -1,0 +1,1 @@
+"""Learning on the co-simulated plant: the closed-loop training of the paper's network and its comparison."""
