@@ -125,7 +125,8 @@ def build_parser() -> Parser:
     sub.add_parser("controllers", help="list the registered controllers").set_defaults(func=_controllers)
 
     # every argument, options included, goes to the trainer's own parser (its flags, defaults and help)
-    train = sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train)",
+    train = sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train; "
+                                         "--objective closed-loop: CMA-ES on the co-simulated closed loop)",
                            add_help=False, prefix_chars="+")
     train.set_defaults(func=_train)
     train.add_argument("args", nargs=argparse.REMAINDER, help="python -m controller.train's arguments")
@@ -519,6 +520,10 @@ def _check_writable_file(path: Path, option: str) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
+    if any(a == "--objective" or a.startswith("--objective=") for a in args.args):
+        from orchestrator.learn.closed_loop import main as closed_loop_main  # needs the plant
+
+        return closed_loop_main(args.args)
     from controller.train import main as train_main
 
     return train_main(args.args)
