@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+import weakref
 from pathlib import Path
 
 from bus_runtime.inbox import Inbox
@@ -23,10 +24,12 @@ from bus_schemas import Command, End, Keys, Observation, Reset, SchemaError, Ste
 from bus_schemas.limits import MAX_STEP_TIMEOUT_S
 from bus_schemas.scenario import Scenario
 from orchestrator.envs.transports import Episode, OnMessage, Step, ready
+from orchestrator.procs import Children, free_loopback_port
 
 PLANT_KINDS = ("world", "task", "obs", "step", "end")
 BUILD_WAIT_S = 60.0  # the longest a plant may take to build a world and send its task [s]
 DEFAULT_STEP_TIMEOUT_S = MAX_STEP_TIMEOUT_S
+_SESSION_PID: int | None = None  # the process in which an environment opened a zenoh session
 
 
 class BusError(RuntimeError):
@@ -40,7 +43,6 @@ class Bus:
                  step_timeout_s: float = DEFAULT_STEP_TIMEOUT_S, wait_s: float = 20.0,
                  log_dir: str | None = None) -> None:
         from orchestrator.host import new_run_id
-        from orchestrator.procs import Children, free_loopback_port
 
         if connect and not run_id:
             raise ValueError("connect= needs the run_id= the plant serves")
@@ -52,12 +54,28 @@ class Bus:
         self.inbox = Inbox()
         self.session = None
         self._declared: list = []
-        self._log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix="cosim-env-"))
+        self._log_dir = Path(log_dir) if log_dir else None
+        self._where = (connect, wait_s)
+        self.pubs: dict = {}
+
+    def _connect(self) -> None:
+        """Start (or reach) the plant: at the first reset, so that a made environment holds no process and
+        no zenoh session yet (``AsyncVectorEnv`` makes one in its own process before it forks its workers)."""
+        global _SESSION_PID
+        if _SESSION_PID not in (None, os.getpid()):
+            raise BusError("this process was forked from one with a zenoh session open, which zenoh does not survive: "
+                           "make the vector environment with context='forkserver' (or 'spawn')")
+        _SESSION_PID = os.getpid()
+        connect, wait_s = self._where
         endpoint = connect or f"tcp/127.0.0.1:{free_loopback_port()}"
         if not connect:
+            if self._log_dir is None:
+                self._tmp = tempfile.TemporaryDirectory(prefix="cosim-env-")
+                self._log_dir = Path(self._tmp.name)
             self._log_dir.mkdir(parents=True, exist_ok=True)
             self.children.start("plant", ["--run-id", self.run_id, "--parent-pid", str(os.getpid()),
                                           "--listen", endpoint], self._log_dir / "plant.log")
+            self._finalizer = weakref.finalize(self, self.children.stop_all)  # also at the interpreter's exit
         try:
             self._open(endpoint, wait_s)
         except BaseException:
@@ -99,6 +117,8 @@ class Bus:
         self.pubs[kind].put(payload)
 
     def reset(self, scenario: Scenario, seed: int, params: dict, on_message: OnMessage) -> Episode:
+        if self.session is None:
+            self._connect()
         self.episode += 1
         self.say = on_message
         self._pending: dict[tuple[str, int], object] = {}
@@ -178,3 +198,6 @@ class Bus:
             self.session.close()
             self.session = None
         self.children.stop_all()
+        tmp = getattr(self, "_tmp", None)
+        if tmp is not None:
+            tmp.cleanup()
