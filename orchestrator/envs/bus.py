@@ -18,7 +18,7 @@ import time
 import weakref
 from pathlib import Path
 
-from bus_runtime.inbox import Inbox
+from bus_runtime.inbox import Inbox, in_receiving_thread
 from bus_runtime.transport import BusOptions, TransportError, open_session
 from bus_schemas import Command, End, Keys, Observation, Reset, SchemaError, StepRecord, Task, World, decode, encode
 from bus_schemas.limits import MAX_STEP_TIMEOUT_S
@@ -96,8 +96,12 @@ class Bus:
             raise BusError(f"{err}{self._plant_hint()}") from err
         s, k = self.session, self.keys
         self.pubs = {kind: s.declare_publisher(k.msg(kind)) for kind in ("reset", "ready", "cmd")}
-        self._declared = [s.declare_subscriber(k.msg(kind), self.inbox.on_sample) for kind in PLANT_KINDS]
-        self._declared.append(s.liveliness().declare_subscriber(k.alive("plant"), self.inbox.on_alive, history=True))
+        # the callbacks run in zenoh's own threads: a Python thread per subscriber would keep the
+        # interpreter from exiting (and from ending the plant) after a Ctrl-C that skipped close()
+        self._declared = [s.declare_subscriber(k.msg(kind), in_receiving_thread(self.inbox.on_sample))
+                          for kind in PLANT_KINDS]
+        self._declared.append(s.liveliness().declare_subscriber(k.alive("plant"), in_receiving_thread(
+            self.inbox.on_alive), history=True))
         self._declared += [s.liveliness().declare_token(k.alive(role)) for role in ("controller", "orchestrator")]
         deadline = time.monotonic() + wait_s
         while not any(r.ok is not None for r in s.liveliness().get(k.alive("plant"), timeout=1.0)):

@@ -7,6 +7,7 @@ its summary is the orchestrator's (:func:`orchestrator.metrics.episode_summary`)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -48,7 +49,8 @@ class EpisodeRecord:
         from orchestrator.metrics import episode_summary
         from orchestrator.run import versions
 
-        summary = episode_summary(self.cfg, self.keys.run_id, self.log.messages, override, versions())
+        summary = dataclasses.replace(episode_summary(self.cfg, self.keys.run_id, self.log.messages, override,
+                                                      versions()), log_complete=not self.log.missing())
         self.log.recorder.add_metadata("summary", summary.to_dict())
         self.log.recorder.close()
         tmp = self.out_dir / f".summary.json.{os.getpid()}.tmp"
