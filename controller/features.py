@@ -89,8 +89,16 @@ class Features:
         self.layout = layout or Layout()
         self.task: Task | None = None
 
-    def reset(self, task: Task) -> None:
+    def reset(self, task: Task, ray_angles_rad: tuple[float, ...] | None = None) -> None:
+        """Start an episode. ``ray_angles_rad``: the rays the vector holds, when they are not the task's
+        (a policy trained with another sensor): each reads the task's ray nearest in angle."""
         self.task = task
+        self.rays = None
+        if ray_angles_rad is not None and tuple(ray_angles_rad) != tuple(task.ray_angles_rad):
+            have = np.asarray(task.ray_angles_rad, dtype=float)
+            want = np.asarray(ray_angles_rad, dtype=float)
+            gap = np.abs(np.angle(np.exp(1j * (want[:, None] - have[None, :]))))
+            self.rays = np.argmin(gap, axis=1)
         self.tracker = PathTracker(task.path, reach_radius_m=0.5 * task.path_spacing_m,
                                    goal_radius_m=task.goal_radius_m)
         self.objects = (ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
@@ -98,7 +106,8 @@ class Features:
         self.last = (0.0, 0.0)
 
     def size(self) -> int:
-        return len(self.layout.names(len(self.task.ray_angles_rad)))
+        n = len(self.task.ray_angles_rad) if self.rays is None else len(self.rays)
+        return len(self.layout.names(n))
 
     def acted(self, v_mps: float, w_radps: float) -> None:
         """The command sent for the latest observation (the next vector's ``last_action``)."""
@@ -110,6 +119,8 @@ class Features:
         parts: list[float] = []
         if lay.rays:
             r = np.nan_to_num(np.asarray(obs.ranges_m, dtype=float), nan=task.max_range_m, posinf=task.max_range_m)
+            if self.rays is not None:
+                r = r[self.rays]
             parts += np.clip(r / task.max_range_m, 0.0, 1.0).tolist()
         state = self.tracker.update(obs.x_m, obs.y_m, obs.theta_rad)
         goal = task.path[-1]

@@ -8,7 +8,8 @@
   (the closed-loop training trains it so);
 - a small numpy MLP (``cosim-mlp-policy``, :func:`save_mlp`): ``tanh`` hidden layers and a ``tanh``
   output, the normalised action [v, w] in [-1, 1] (times the task's max_v and max_w), fed the
-  learning observation (:mod:`controller.features`) with the layout recorded in the file.
+  learning observation (:mod:`controller.features`) with the layout recorded in the file (on a
+  sensor with other rays than it was trained with, each of its rays reads the nearest in angle).
 
 Either records the file's name and sha256 in its parameters (never its path) and is deterministic.
 """
@@ -58,7 +59,10 @@ class MlpPolicy:
         self.source = source
         self.sha256 = hashlib.sha256(source.read_bytes()).hexdigest() if source else None
         try:
-            self.layout = Layout(**doc["observation"])
+            seen = dict(doc["observation"])
+            angles = seen.pop("ray_angles_rad", None)
+            self.ray_angles = None if angles is None else tuple(float(a) for a in angles)
+            self.layout = Layout(**seen)
             self.layers = [(np.asarray(layer["w"], dtype=float), np.asarray(layer["b"], dtype=float))
                            for layer in doc["layers"]]
         except (KeyError, TypeError, ValueError) as err:
@@ -68,7 +72,7 @@ class MlpPolicy:
         self._task: Task | None = None
 
     def reset(self, task: Task) -> None:
-        self.features.reset(task)
+        self.features.reset(task, self.ray_angles)
         n_in = self.features.size()
         if self.layers[0][0].shape[1] != n_in:
             raise PolicyError(f"{_named(self.source)}: the MLP takes {self.layers[0][0].shape[1]} inputs, "
@@ -87,6 +91,7 @@ class MlpPolicy:
     def params(self) -> dict[str, Any]:
         return {"controller": "policy", "kind": "mlp", "file": self.source.name if self.source else None,
                 "sha256": self.sha256, "observation": self.layout.to_dict(),
+                "ray_angles_rad": list(self.ray_angles) if self.ray_angles is not None else None,
                 "units": [int(w.shape[0]) for w, _ in self.layers]}
 
 
@@ -116,9 +121,13 @@ def _named(source: Path | None) -> str:
 
 
 def save_mlp(path: str | os.PathLike[str], layers: list[tuple[np.ndarray, np.ndarray]], layout: Layout,
-             meta: dict[str, Any] | None = None) -> None:
-    """Write an MLP policy file (weights to 12 significant digits: stable text)."""
-    doc = {"format": MLP_FORMAT, "version": MLP_VERSION, "activation": "tanh", "observation": layout.to_dict(),
+             ray_angles_rad: tuple[float, ...] | None = None, meta: dict[str, Any] | None = None) -> None:
+    """Write an MLP policy file (weights to 12 significant digits: stable text). ``ray_angles_rad``: the
+    rays it was trained with (with ``layout.rays``); on a task with others each reads the nearest."""
+    if layout.rays and ray_angles_rad is None:
+        raise PolicyError("an MLP that reads the rays needs the ray angles it was trained with")
+    seen = {**layout.to_dict(), **({"ray_angles_rad": [float(a) for a in ray_angles_rad]} if layout.rays else {})}
+    doc = {"format": MLP_FORMAT, "version": MLP_VERSION, "activation": "tanh", "observation": seen,
            "action": "normalised [v, w] in [-1, 1] of the task's max_v_mps and max_w_radps",
            "layers": [{"w": _rounded(w), "b": _rounded(b)} for w, b in layers], "meta": dict(meta or {})}
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
