@@ -54,25 +54,28 @@ def from_vector(base: fnn.FnnParams, x: np.ndarray) -> fnn.FnnParams:
                         w_w=x[20:45].reshape(5, 5), w_v=x[45:70].reshape(5, 5))
 
 
-def objective(params: fnn.FnnParams, starts: Sequence[offsets.Start], horizon_s: float) -> float:
-    """Mean ISE (d and theta_e) over the starts, with the paper's system around ``params``."""
+def objective(params: fnn.FnnParams, starts: Sequence[offsets.Start], horizon_s: float,
+              settle_weight: float = 0.0) -> float:
+    """Mean ISE (d and theta_e) over the starts, with the paper's system around ``params``, plus
+    ``settle_weight`` times the mean settling time [s] (0: the ISE alone)."""
     from controller.policy import NetworkPolicy
     from plant.lockstep import LockstepPlant
 
     with LockstepPlant("train") as plant:
         total = 0.0
         for start in starts:
-            total += offsets.track(NetworkPolicy(params), start, horizon_s, plant=plant).ise()
+            t = offsets.track(NetworkPolicy(params), start, horizon_s, plant=plant)
+            total += t.ise() + (settle_weight * t.settling_s() if settle_weight else 0.0)
     return total / len(starts)
 
 
 def _evaluate(args: tuple) -> float:
-    base, z, starts, horizon_s = args
-    return objective(from_vector(base, to_vector(base) + z * scales(base)), starts, horizon_s)
+    base, z, starts, horizon_s, settle_weight = args
+    return objective(from_vector(base, to_vector(base) + z * scales(base)), starts, horizon_s, settle_weight)
 
 
 def train(seed: int, generations: int, popsize: int | None, starts: list[offsets.Start], horizon_s: float,
-          jobs: int = 1, log=sys.stderr) -> tuple[fnn.FnnParams, dict]:
+          jobs: int = 1, settle_weight: float = 0.0, log=sys.stderr) -> tuple[fnn.FnnParams, dict]:
     """Run CMA-ES; the best parameters seen and the record of the run."""
     import cma
 
@@ -81,14 +84,14 @@ def train(seed: int, generations: int, popsize: int | None, starts: list[offsets
     if popsize:
         opts["popsize"] = popsize
     es = cma.CMAEvolutionStrategy(np.zeros(N_PARAMS), SIGMA0, opts)
-    start_f = objective(base, starts, horizon_s)
+    start_f = objective(base, starts, horizon_s, settle_weight)
     best_f, best_z, history = start_f, np.zeros(N_PARAMS), []
     print(f"closed-loop: rule table {start_f:.4f}; {len(starts)} starts, popsize {es.popsize}", file=log, flush=True)
     pool = ProcessPoolExecutor(jobs) if jobs > 1 else None
     try:
         for gen in range(generations):
             zs = es.ask()
-            tasks = [(base, np.asarray(z), starts, horizon_s) for z in zs]
+            tasks = [(base, np.asarray(z), starts, horizon_s, settle_weight) for z in zs]
             fs = list(pool.map(_evaluate, tasks)) if pool else [_evaluate(t) for t in tasks]
             es.tell(zs, fs)
             i = int(np.argmin(fs))
@@ -101,7 +104,8 @@ def train(seed: int, generations: int, popsize: int | None, starts: list[offsets
         if pool:
             pool.shutdown(cancel_futures=True)
     params = from_vector(base, to_vector(base) + best_z * scales(base))
-    record = {"objective": "closed-loop ISE of d and theta_e (preset paper), mean over the starts",
+    record = {"objective": "closed-loop ISE of d and theta_e (preset paper), mean over the starts"
+              + (f", plus {settle_weight:g} x the settling time [s]" if settle_weight else ""),
               "optimizer": "CMA-ES (cma)", "seed": seed, "generations": generations, "popsize": es.popsize,
               "sigma0": SIGMA0, "horizon_s": horizon_s, "starts": [s.label() for s in starts],
               "rule_table_objective": round(start_f, 6), "best_objective": round(best_f, 6),
@@ -118,6 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--popsize", type=int, default=None, help="candidates per generation (default cma's, 16)")
     parser.add_argument("--per-quadrant", type=int, default=1, help="training starts per path and quadrant (1)")
     parser.add_argument("--horizon", type=float, default=20.0, help="training episode length [s] (default 20)")
+    parser.add_argument("--settle-weight", type=float, default=0.0,
+                        help="add this times the settling time [s] to each episode's ISE (default 0: the ISE alone)")
     parser.add_argument("--jobs", type=int, default=1, help="processes evaluating candidates (default 1)")
     parser.add_argument("--out", type=Path, default=Path("fnn_closed_loop.json"), help="parameter file to write")
     parser.add_argument("--no-compare", action="store_true", help="skip the held-out comparison")
@@ -126,8 +132,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if min(args.generations, args.per_quadrant, args.jobs) < 1 or args.seed < 0 or args.horizon <= 0:
-        print("cosim train: --generations, --per-quadrant and --jobs must be >= 1, --seed >= 0, --horizon > 0",
+    if min(args.generations, args.per_quadrant, args.jobs) < 1 or args.seed < 0 or args.horizon <= 0 \
+            or not args.settle_weight >= 0:
+        print("cosim train: --generations, --per-quadrant and --jobs must be >= 1, --seed and --settle-weight >= 0, "
+              "--horizon > 0",
               file=sys.stderr)
         return 2
     if not args.out.parent.is_dir():
@@ -136,7 +144,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     started = time.monotonic()
     starts = offsets.training_starts(args.seed, args.per_quadrant)
     try:
-        params, record = train(args.seed, args.generations, args.popsize, starts, args.horizon, args.jobs)
+        params, record = train(args.seed, args.generations, args.popsize, starts, args.horizon, args.jobs,
+                               args.settle_weight)
     except KeyboardInterrupt:
         print("cosim train: interrupted", file=sys.stderr)
         return 130
