@@ -192,11 +192,7 @@ class MoverField:
         n_sub, step, reach = self._substeps(dt_s)
         pos = self.positions()
         heading = np.array([m.heading for m in self.movers])
-        script = {}  # where each scripted mover is at each substep
-        for j in self.scripted:
-            m = self.movers[j]
-            script[j] = [m.motion.position_at(m, t_s + dt_s * i / n_sub) for i in range(1, n_sub + 1)]
-            reach[j] = max(math.hypot(x - m.x, y - m.y) for x, y in script[j])
+        script = self._script(t_s, dt_s, n_sub, reach)
         rows, static_rows, pairs = self._near(reach, robot_xy, robot_radius_m)
         robot = np.array(robot_xy, dtype=float) if rows is not None else None
         touched = False
@@ -223,6 +219,15 @@ class MoverField:
             m.x, m.y, m.heading = x, y, h
         self._keep(pos)
         return touched
+
+    def _script(self, t_s: float, dt_s: float, n_sub: int, reach: list[float]) -> dict[int, list]:
+        """Where each scripted mover is at each substep of the period; its reach within it into ``reach``."""
+        script = {}
+        for j in self.scripted:
+            m = self.movers[j]
+            script[j] = [m.motion.position_at(m, t_s + dt_s * i / n_sub) for i in range(1, n_sub + 1)]
+            reach[j] = max(math.hypot(x - m.x, y - m.y) for x, y in script[j])
+        return script
 
     def _substeps(self, dt_s: float) -> tuple[int, np.ndarray, list[float]]:
         """(substeps of a period of dt_s, each bouncing mover's step (M, 1) [m], the farthest it gets

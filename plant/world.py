@@ -264,6 +264,11 @@ class World:
         return self._episode("field").field
 
     @property
+    def sensor(self) -> RangeSensor:
+        """The episode's range sensor."""
+        return self._episode("sensor").sensor
+
+    @property
     def body(self) -> Robot:
         """The robot's body (plant/robot.py)."""
         return self._episode("body").body

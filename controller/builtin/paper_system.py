@@ -1,0 +1,399 @@
+"""The paper's cooperative system: Du & Wang, sections II-V (FNN tracking + FLC avoidance).
+
+Each step: target detection and forward-only progress (:mod:`controller.parts.path_geometry`), the ray groups
+and their predicted clearances (:mod:`controller.parts.ray_groups`), the priority arbiter
+(:mod:`controller.parts.arbiter`), then either the FLC avoidance command or the FNN tracking command
+(:mod:`controller.parts.tracking_fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
+stopped. Past the end of the last segment without having reached the goal it steers straight at the
+final point. Commands lie in [0, max_v] x [-max_w, max_w] (with ``back_off``, v down to -max_v / 2);
+near the goal v is capped at ``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
+
+The arbiter gets the predicted front clearance minus the robot's own travel over the prediction
+horizon (v * horizon_s, so a faster robot starts avoiding earlier) and the nearer predicted side
+clearance (or the rear one, when an obstacle closes in from behind). The latched turn is chosen when
+avoidance starts (:func:`controller.parts.avoidance_flc.choose_turn`). Network outputs are fractions: v of the task's
+max_v; w of the task's max_w for the rule table, the guard and the FLC, and of the turn rate a
+trained network was trained with (its ``w_scale_radps``), clipped to the task's max_w.
+
+:class:`FnnFlc` uses the trained network (``controller/params/fnn_trained.json`` by default);
+:class:`Flc` the untrained one, which is exactly the rule table (Table I), the first baseline.
+
+Keyword options (all optional; distances are clearances from the robot's edge):
+``params_file`` (FnnFlc only), ``guard_angle_rad`` (heading error beyond which the robot first turns
+in place towards the path direction, pi/2), ``reach_radius_m`` (a path point counts as reached within
+this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m``/``off_side_m``
+(avoidance activation and release, see :mod:`controller.parts.arbiter`), ``min_dwell_steps`` (default
+``ceil(min_dwell_s / dt)`` with ``min_dwell_s`` = 0.5 s, so the dwell does not shrink with dt),
+``horizon_s`` (range prediction), ``near_m``/``medium_m``/``far_m`` (FLC sets),
+``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
+
+Additions for crowds (not in the paper; each switchable, ``preset`` sets them all at once):
+``preset`` = ``"traps"`` (default: all on but ``escape_arcs``, which is opt-in), ``"crowd"`` (the
+crowd additions below without the three for traps and corners: the default before them) or
+``"paper"`` (all off: the system as it was before any addition);
+``obstacle_tracking`` (ray hits clustered into tracked objects with velocities,
+:mod:`controller.parts.obstacle_tracker`; without it the filter below sees every hit as static),
+``vo_filter`` (every command, tracking or avoiding, passes the velocity-obstacle filter of
+:mod:`controller.parts.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
+else replaced by the safest nearby arc; a replaced tracking command is labelled ``avoid``),
+``back_off`` (the filter may also reverse, at up to half of max_v, away from something closing in
+from the side or behind), ``escape_arcs`` (the filter judges each turning candidate also as
+a turn of 90 deg and then straight on, so it can see a way out sideways, not only backwards),
+``turn_against_all`` (the latched turn is chosen, and while avoiding
+re-chosen at most once a second, by the time to collision of a left and a right arc against every
+tracked point, not by the ray groups of the first obstacle alone), ``side_speed_limit`` (v at most
+max_v x clip((side clearance - 0.03 m) / 0.27 m, 0.3, 1): never full speed beside an obstacle).
+With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
+
+Additions for traps and corners (not in the paper; each switchable): ``corner_lookahead`` (near a
+corner the tracking errors are measured against the next leg, and progress moves on to it once
+past the corner, :mod:`controller.parts.corners`), ``corner_speed`` (v capped by the coming heading
+change and the distance to the corner, and just past a corner by the heading error),
+``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
+``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bus_schemas import Observation, Task
+from controller.base import Action, ControllerError, LifecycleError
+from controller.parts import avoidance_flc as flc_mod
+from controller.parts import ray_groups
+from controller.parts import tracking_fnn as fnn
+from controller.parts import velocity_obstacle as vo
+from controller.parts.arbiter import Arbiter, ArbiterConfig
+from controller.parts.boundary_following import BoundaryFollower, FollowConfig, StallDetector, choose_side
+from controller.parts.corners import CornerPlanner
+from controller.parts.obstacle_tracker import ObstacleTracker, Tracks
+from controller.parts.path_geometry import PathTracker, TrackState, heading_error
+
+DEFAULT_PARAMS_FILE = Path(__file__).resolve().parents[1] / "params" / "fnn_trained.json"
+REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
+
+_ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
+ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit",
+             "corner_lookahead", "corner_speed", "boundary_follow")
+CROWD = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
+ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
+PRESETS: dict[str, dict[str, bool]] = {
+    "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
+    "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
+    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False},  # crowd + corners + boundary following
+}
+SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
+TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
+RELATCH_S, RELATCH_MARGIN = 1.0, 1.0  # re-choose the turn at most this often, when the other side is this much better
+FOLLOW_VO_HORIZON_S, FOLLOW_VO_COMFORT_M = 1.0, 0.12  # the filter's horizon [s] and comfort [m] while following
+_FLC_KEYS = ("near_m", "medium_m", "far_m", "horizon_s", "front_half_angle_rad", "side_max_angle_rad")
+
+
+def side_speed_fraction(side_clearance_m: float) -> float:
+    """The side clearance speed limit, a fraction of max_v: SIDE_MIN_FRAC below SIDE_SLOW_M, rising
+    linearly to 1 at SIDE_FULL_M (Nav2 Regulated Pure Pursuit's proximity regulation, in spirit)."""
+    return min(max((side_clearance_m - SIDE_SLOW_M) / (SIDE_FULL_M - SIDE_SLOW_M), SIDE_MIN_FRAC), 1.0)
+
+
+class _Cooperative:
+    """FNN path tracking + FLC avoidance + arbiter + target detection around a given network."""
+
+    name = "cooperative"
+
+    def __init__(
+        self,
+        network: fnn.FnnParams,
+        source: Path | None,
+        *,
+        guard_angle_rad: float = math.pi / 2.0,
+        reach_radius_m: float | None = None,
+        min_dwell_steps: int | None = None,
+        min_dwell_s: float = 0.5,
+        preset: str = "traps",
+        **gains: Any,
+    ) -> None:
+        self._configure(preset, gains)
+        if not 0.0 < guard_angle_rad <= math.pi:
+            raise ControllerError(f"guard_angle_rad must be in (0, pi], got {guard_angle_rad}")
+        if reach_radius_m is not None and reach_radius_m < 0.0:
+            raise ControllerError(f"reach_radius_m must be >= 0, got {reach_radius_m}")
+        if min_dwell_steps is not None:
+            ArbiterConfig(min_dwell_steps=min_dwell_steps)  # validates
+        if not min_dwell_s >= 0.0:
+            raise ControllerError(f"min_dwell_s must be >= 0, got {min_dwell_s}")
+        self.min_dwell_steps = min_dwell_steps
+        self.min_dwell_s = float(min_dwell_s)
+        self.network = network
+        self.source = source
+        self.source_sha256 = hashlib.sha256(source.read_bytes()).hexdigest() if source else None
+        self.guard_angle_rad = float(guard_angle_rad)
+        self.reach_radius_m = reach_radius_m
+        self.arbiter = Arbiter(self.arbiter_config)
+        self._task: Task | None = None
+        self._tracker: PathTracker | None = None
+        self._predictor: ray_groups.RangePredictor | None = None
+        self._masks: np.ndarray | None = None
+        self._groups: ray_groups.RayGroups | None = None
+        self._net = fnn.SingleSample(network)
+        self._obstacles: ObstacleTracker | None = None
+        self.follow_config = FollowConfig()
+        self._follower: BoundaryFollower | None = None
+        self._stall: StallDetector | None = None
+        self._corners: CornerPlanner | None = None
+        self._angles = np.zeros(0)
+        self._follow_after_m = -math.inf
+        self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
+        self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
+                                                    comfort_m=FOLLOW_VO_COMFORT_M)
+        self._turn = flc_mod.TURN_RIGHT
+        self._latched_k = 0
+        self._k = 0
+        self._at_goal = False
+
+    def _configure(self, preset: str, gains: dict[str, Any]) -> None:
+        """The preset, each addition switched on or off over it, and the arbiter's and the FLC's
+        settings, from the options the constructor does not name itself (``gains``, emptied of the
+        additions); an unknown preset or option is an error."""
+        if not isinstance(preset, str) or preset not in PRESETS:
+            raise ControllerError(f"unknown preset {preset!r} for {self.name}: use one of {', '.join(PRESETS)}")
+        self.preset = preset
+        self.additions = dict(PRESETS[preset])
+        for key in ADDITIONS:
+            if key in gains:
+                value = gains.pop(key)
+                if not isinstance(value, bool):
+                    raise ControllerError(f"{key} must be true or false, got {value!r}")
+                self.additions[key] = value
+        unknown = sorted(set(gains) - set(_ARBITER_KEYS) - set(_FLC_KEYS))
+        if unknown:
+            known = ", ".join(
+                ("guard_angle_rad", "reach_radius_m", "min_dwell_steps", "min_dwell_s", "preset", *ADDITIONS,
+                 *_ARBITER_KEYS, *_FLC_KEYS)
+            )
+            raise ControllerError(f"unknown option(s) {', '.join(unknown)} for {self.name}: use {known}")
+        try:
+            self.arbiter_config = ArbiterConfig(**{k: v for k, v in gains.items() if k in _ARBITER_KEYS})
+            self.flc_config = flc_mod.FlcConfig(**{k: v for k, v in gains.items() if k in _FLC_KEYS})
+        except TypeError as err:
+            raise ControllerError(f"bad option for {self.name}: {err}") from err
+
+    def reset(self, task: Task) -> None:
+        """Start an episode: every piece of episode state is rebuilt from the task."""
+        reach = 0.5 * task.path_spacing_m if self.reach_radius_m is None else self.reach_radius_m
+        dwell = self.min_dwell_steps
+        if dwell is None:
+            dwell = max(1, math.ceil(self.min_dwell_s / task.dt_s - 1e-9))
+        self.arbiter = Arbiter(dataclasses.replace(self.arbiter_config, min_dwell_steps=dwell))
+        self._task = task
+        self._tracker = PathTracker(task.path, reach_radius_m=reach, goal_radius_m=task.goal_radius_m)
+        self._predictor = ray_groups.RangePredictor(
+            task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
+        )
+        self._masks = ray_groups.group_masks(task.ray_angles_rad, self.flc_config)
+        self._groups = ray_groups.RayGroups(task.ray_angles_rad, self._masks, task.robot_radius_m, task.max_range_m)
+        self._angles = np.asarray(task.ray_angles_rad, dtype=float)
+        self._follower = self._stall = None
+        if self.additions["boundary_follow"]:
+            self._follower = BoundaryFollower(task.path, task.robot_radius_m, task.dt_s, task.arena, self.follow_config)
+            self._stall = StallDetector(task.dt_s, self.follow_config)
+        self._follow_after_m = -math.inf  # after giving up, following starts again only past this progress
+        self._corners = None
+        if self.additions["corner_lookahead"] or self.additions["corner_speed"]:
+            self._corners = CornerPlanner(task.path)
+        self._obstacles = None
+        if self.additions["obstacle_tracking"]:
+            self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
+        self._turn = flc_mod.TURN_RIGHT
+        self._latched_k = 0
+        self._k = 0
+        self._at_goal = False
+
+    def act(self, obs: Observation) -> Action:
+        task, tracker, predictor, groups = self._task, self._tracker, self._predictor, self._groups
+        if task is None or tracker is None or predictor is None or groups is None:
+            raise LifecycleError(f"{self.name}: act() called before reset(): reset with a task first")
+        pose = (obs.x_m, obs.y_m, obs.theta_rad)
+        state = tracker.update(obs.x_m, obs.y_m, obs.theta_rad)
+        self._k += 1
+        if self._at_goal or state.at_goal:  # stopped for good: nothing else is looked at again
+            self._at_goal = True
+            return Action(0.0, 0.0, "goal")
+        scan = groups.scan(obs.ranges_m, pose)
+        moving = self._moving_points(obs, pose, scan)
+        predicted = predictor.update(scan, pose, task.max_range_m)
+        # The arbiter's front distance also counts the robot's own travel over the horizon; its side
+        # distance is the nearer side, or the rear when something closes in from behind.
+        own_travel_m = max(obs.v_mps, 0.0) * self.flc_config.horizon_s
+        side_m = min(predicted[flc_mod.LEFT], predicted[flc_mod.RIGHT])
+        if predictor.closing[flc_mod.REAR] > REAR_CLOSING_MPS:
+            side_m = min(side_m, predicted[flc_mod.REAR])
+        decision = self.arbiter.update(float(predicted[flc_mod.FRONT]) - own_travel_m, float(side_m))
+        if decision.started:
+            self._turn = flc_mod.choose_turn(
+                predicted, predictor.closing, scan.front_balance_m, state.d_m, self.flc_config
+            )
+            self._latched_k = self._k
+        if decision.behaviour == "avoid" and self.additions["turn_against_all"] and moving.points:
+            self._turn_against_all(pose, moving, decision.started)
+        follow = self._follow_step(obs, state, decision.behaviour == "avoid")
+        if follow is not None:
+            v, w = follow
+            behaviour = "follow"
+        else:
+            v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
+            behaviour = decision.behaviour
+            if self.additions["side_speed_limit"]:
+                side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
+                v = min(v, task.max_v_mps * side_speed_fraction(side))
+        if self.additions["vo_filter"]:
+            # the follower holds its own clearance from the boundary: its commands are checked over a
+            # shorter horizon with a smaller comfort margin (still against every point)
+            vo_config = self.follow_vo_config if behaviour == "follow" else self.vo_config
+            choice = vo.choose(pose, (v, w), moving.points, moving.velocities, task.robot_radius_m, task.max_v_mps,
+                               task.max_w_radps, self.additions["back_off"], vo_config)
+            if choice.changed:
+                v, w = choice.v_mps, choice.w_radps
+                behaviour = "avoid"
+        return Action(float(v), float(w), behaviour)
+
+    def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
+                             predicted: tuple[float, ...]) -> tuple[float, float]:
+        """The paper's command: the FLC's while avoiding, else the FNN's (with the corner additions)."""
+        task, tracker = self._task, self._tracker
+        assert task is not None and tracker is not None
+        pose = (obs.x_m, obs.y_m, obs.theta_rad)
+        v_cap = task.max_v_mps  # the corner speed limit lowers it while tracking
+        w_unit = task.max_w_radps  # the FLC, the guard and the rule table command fractions of max_w
+        if behaviour == "avoid":
+            w_n, v_n = flc_mod.infer(predicted, self._turn, self.flc_config)
+        else:
+            d_m, err_rad = state.d_m, state.heading_err_rad
+            if self._corners is not None:
+                advice = self._corners.advise(state.segment, state.fraction, pose, state.heading_err_rad,
+                                              obs.v_mps, task.max_v_mps, task.max_acc_v_mps2, task.dt_s)
+                if self.additions["corner_lookahead"] and advice.use_next_leg:
+                    d_m, err_rad = advice.d_m, advice.heading_err_rad
+                    if advice.passed_to is not None:
+                        tracker.advance_to(advice.passed_to)
+                if self.additions["corner_speed"]:
+                    v_cap = advice.v_cap_mps
+            if state.final_segment and state.fraction >= 1.0:
+                gx, gy = task.path[-1]
+                d_m = 0.0
+                err_rad = heading_error(obs.theta_rad, math.atan2(gy - obs.y_m, gx - obs.x_m))
+            w_n, v_n, guarded = self._net.tracking_command(d_m, err_rad, self.guard_angle_rad)
+            if self.network.w_scale_radps is not None and not guarded:
+                w_unit = self.network.w_scale_radps
+        v = min(max(v_n, 0.0) * task.max_v_mps, v_cap)
+        v = min(v, math.sqrt(2.0 * task.max_acc_v_mps2 * state.goal_dist_m))
+        w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
+        return v, w
+
+    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
+        """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
+        when progress stalls near the path, stops it by Bug2's leave rule, or gives up when it has
+        gone round a closed boundary or followed for give_up_s (:mod:`controller.parts.boundary_following`)."""
+        follower, stall, task = self._follower, self._stall, self._task
+        if follower is None or stall is None or task is None:
+            return None
+        progress = follower.progress_m(state.segment, state.fraction)
+        angles = self._angles
+        if follower.active:
+            ranges = np.asarray(obs.ranges_m, dtype=float)  # the reading as it came (unclipped)
+            gave_up = follower.gave_up() or follower.circled(obs.x_m, obs.y_m)
+            if gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
+                if gave_up:  # no new following before progress passes the hit point by leave_margin_m
+                    self._follow_after_m = follower.hit_m + self.follow_config.leave_margin_m
+                follower.stop()
+                stall.reset(progress)
+                self.arbiter.reset()
+                return None
+            return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
+        if not stall.update(progress, avoiding):
+            return None
+        if abs(state.d_m) > self.follow_config.hit_offset_m or progress < self._follow_after_m:
+            stall.reset(progress)  # stalled far from the path (among movers, say): not a hit on the path
+            return None
+        ranges = np.asarray(obs.ranges_m, dtype=float)
+        follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
+        return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
+
+    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: ray_groups.GroupScan) -> Tracks:
+        """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
+        task = self._task
+        assert task is not None
+        if self._obstacles is not None:
+            if scan.clipped:  # the tracker reads the reading unclipped: let it place the points itself
+                tracks = self._obstacles.update(obs.ranges_m, pose)
+            else:
+                tracks = self._obstacles.update(scan.ranges_m, pose, (scan.hits, scan.hit_rays))
+            return tracks
+        if not (self.additions["vo_filter"] or self.additions["turn_against_all"]):
+            return Tracks([], [])
+        r = np.asarray(obs.ranges_m, dtype=float)
+        a = np.asarray(task.ray_angles_rad, dtype=float)
+        hit = np.isfinite(r) & (r < task.max_range_m - 1e-6)
+        x, y, theta = pose
+        points = [complex(px, py) for px, py in zip((x + r[hit] * np.cos(theta + a[hit])).tolist(),
+                                                    (y + r[hit] * np.sin(theta + a[hit])).tolist(), strict=True)]
+        return Tracks(points, [0j] * len(points))
+
+    def _turn_against_all(self, pose: tuple[float, float, float], moving: Tracks, started: bool) -> None:
+        """Latch (at the start) or re-latch (at most once per RELATCH_S) the turn whose arc is safer
+        against every tracked point; keep the FLC's choice when the two are alike."""
+        task = self._task
+        assert task is not None
+        if not started and (self._k - self._latched_k) * task.dt_s < RELATCH_S:
+            return
+        v = TURN_ARC_V_FRAC * task.max_v_mps
+        # left, right: [1, -1] * frac * max_w, as the arrays were
+        arcs = ((v, 1.0 * TURN_ARC_W_FRAC * task.max_w_radps), (v, -1.0 * TURN_ARC_W_FRAC * task.max_w_radps))
+        cost = vo.arc_penalties(pose, arcs, moving.points, moving.velocities, task.robot_radius_m, self.vo_config)
+        latched = 0 if self._turn == flc_mod.TURN_LEFT else 1
+        margin = 0.5 if started else RELATCH_MARGIN
+        if cost[latched] > cost[1 - latched] + margin:
+            self._turn = flc_mod.TURN_LEFT if latched == 1 else flc_mod.TURN_RIGHT
+            self._latched_k = self._k
+
+    def params(self) -> dict[str, Any]:
+        """Options and network as given (``min_dwell_steps`` None: ceil(min_dwell_s / dt) at reset)."""
+        return {
+            "controller": self.name,
+            # the file's name and digest, not its path: the record must not depend on where cosim is installed
+            "params_file": self.source.name if self.source else None,
+            "params_sha256": self.source_sha256,
+            "guard_angle_rad": self.guard_angle_rad,
+            "reach_radius_m": self.reach_radius_m,
+            "min_dwell_steps": self.min_dwell_steps,
+            "min_dwell_s": self.min_dwell_s,
+            "preset": self.preset,
+            "additions": dict(self.additions),
+            "arbiter": {k: getattr(self.arbiter_config, k) for k in _ARBITER_KEYS},
+            "flc": dict(vars(self.flc_config)),
+            "network": fnn.to_dict(self.network),
+        }
+
+
+class FnnFlc(_Cooperative):
+    """The paper's system with the trained FNN (``params_file``, default the shipped one)."""
+
+    name = "fnn_flc"
+
+    def __init__(self, params_file: str | None = None, **options: Any) -> None:
+        path = DEFAULT_PARAMS_FILE if params_file is None else Path(params_file)
+        super().__init__(fnn.load(path), path, **options)
+
+
+class Flc(_Cooperative):
+    """The same system with the untrained network: the rule-based FLC of Table I."""
+
+    name = "flc"
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(fnn.initial_params(), None, **options)
