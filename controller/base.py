@@ -86,8 +86,8 @@ REGISTRY: dict[str, str] = {
 def make(name: str, options: Mapping[str, Any] | None = None) -> Controller:
     """Build a controller from an alias, a ``module:Class`` path or ``policy:FILE``, with keyword options."""
     target = REGISTRY.get(name, name)
-    if name.startswith("policy:"):  # a trained policy file (controller/policy.py)
-        target, options = "controller.policy:Policy", {"file": name[len("policy:"):], **dict(options or {})}
+    if name.startswith("policy:"):  # a trained policy file (controller/builtin/policy.py)
+        target, options = "controller.builtin.policy:Policy", {"file": name[len("policy:"):], **dict(options or {})}
     if ":" not in target:
         known = ", ".join(sorted(REGISTRY))
         raise UnknownControllerError(

@@ -26,7 +26,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from controller import fnn
+from controller.parts import tracking_fnn as fnn
 from orchestrator.learn import offsets
 
 N_PARAMS = 70
@@ -58,7 +58,7 @@ def objective(params: fnn.FnnParams, starts: Sequence[offsets.Start], horizon_s:
               settle_weight: float = 0.0) -> float:
     """Mean ISE (d and theta_e) over the starts, with the paper's system around ``params``, plus
     ``settle_weight`` times the mean settling time [s] (0: the ISE alone)."""
-    from controller.policy import NetworkPolicy
+    from controller.builtin.policy import NetworkPolicy
     from plant.lockstep import LockstepPlant
 
     with LockstepPlant("train") as plant:

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from controller import fnn
-from controller.fnn_flc import DEFAULT_PARAMS_FILE
+from controller.builtin.paper_system import DEFAULT_PARAMS_FILE
+from controller.parts import tracking_fnn as fnn
 from orchestrator.learn import offsets
 
 RULE_TABLE = "rule table (flc)"
@@ -31,7 +31,7 @@ def _network(source: str | None) -> fnn.FnnParams:
 
 def _row(args: tuple) -> tuple[float, float, float, int]:
     source, starts, horizon_s = args
-    from controller.policy import NetworkPolicy
+    from controller.builtin.policy import NetworkPolicy
     from plant.lockstep import LockstepPlant
 
     network = _network(source)

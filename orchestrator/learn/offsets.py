@@ -3,7 +3,7 @@
 The closed-loop objective and its comparison run episodes from starts 0.5-2 m off the path, with
 a heading in each quadrant relative to the path direction, over a fixed horizon (the path is long
 enough that nobody reaches its end before it). Episodes run on the co-simulated plant in process
-(:func:`orchestrator.inprocess.run_inprocess`); the errors are the plant's ground truth (each
+(:func:`orchestrator.episode.inprocess.run_inprocess`); the errors are the plant's ground truth (each
 step record's ``cross_track_m`` and ``heading_err_rad``).
 
 Training draws its starts from the seed on two paths (``TRAIN_PATHS``: straight and cornered); the
@@ -126,7 +126,7 @@ class Tracking:
 
 def track(controller: Controller, start: Start, horizon_s: float = HORIZON_S, plant=None) -> Tracking:
     """One episode of ``controller`` from ``start`` on the co-simulated plant, in process."""
-    from orchestrator.inprocess import run_inprocess  # loads the plant (pybullet)
+    from orchestrator.episode.inprocess import run_inprocess  # loads the plant (pybullet)
 
     sc = scenario(start, horizon_s)
     d: list[float] = []

@@ -10,11 +10,11 @@ import pytest
 
 from bus_schemas.scenario import load
 from controller.base import ControllerError, make
-from controller.features import Features, Layout
-from controller.fnn_flc import DEFAULT_PARAMS_FILE
-from controller.policy import init_mlp, save_mlp
+from controller.builtin.paper_system import DEFAULT_PARAMS_FILE
+from controller.builtin.policy import init_mlp, save_mlp
+from controller.parts.features import Features, Layout
 from controller.testing import ControllerConformance, check_controller, default_task
-from orchestrator.inprocess import run_inprocess
+from orchestrator.episode.inprocess import run_inprocess
 
 SHIPPED = str(DEFAULT_PARAMS_FILE)
 

@@ -16,8 +16,8 @@ from gymnasium.utils.env_checker import check_env
 
 import orchestrator.envs  # noqa: F401 - registers cosim/PathTracking-v0
 from bus_schemas.scenario import builtin_names, load
-from orchestrator.envs.env import PathTrackingEnv
-from orchestrator.recorder import read_log
+from orchestrator.learn.env import PathTrackingEnv
+from orchestrator.record.recorder import read_log
 from plant.lockstep import LockstepPlant
 from tests.helpers import REPO
 
@@ -198,7 +198,7 @@ LEARNER = """
 import signal
 import numpy as np
 signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal (a background job inherits it ignored)
-from orchestrator.envs.env import PathTrackingEnv
+from orchestrator.learn.env import PathTrackingEnv
 env = PathTrackingEnv("straight", transport="bus")
 env.reset(seed=0)
 print(*env.pids, flush=True)

@@ -8,8 +8,8 @@ import shutil
 import numpy as np
 import pytest
 
-from controller import fnn
-from controller.fnn_flc import DEFAULT_PARAMS_FILE
+from controller.builtin.paper_system import DEFAULT_PARAMS_FILE
+from controller.parts import tracking_fnn as fnn
 from orchestrator.cli import main as cosim
 from orchestrator.learn import closed_loop, compare, offsets
 

@@ -1,8 +1,8 @@
 """An environment episode's files, as ``cosim run`` writes them: ``run.mcap`` and ``summary.json``.
 
 Every message of the episode (the plant's and the environment's own) goes into the orchestrator's
-episode log (:class:`orchestrator.follow.EpisodeLog`, :class:`orchestrator.recorder.Recorder`), and
-its summary is the orchestrator's (:func:`orchestrator.metrics.episode_summary`).
+episode log (:class:`orchestrator.episode.follow.EpisodeLog`, :class:`orchestrator.record.recorder.Recorder`), and
+its summary is the orchestrator's (:func:`orchestrator.record.metrics.episode_summary`).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ class EpisodeRecord:
     def __init__(self, out_dir: Path, run_id: str, episode: int, scenario: Scenario, seed: int,
                  step_timeout_s: float) -> None:
         from orchestrator.config import RunConfig
-        from orchestrator.follow import EpisodeLog
-        from orchestrator.recorder import Recorder
+        from orchestrator.episode.follow import EpisodeLog
+        from orchestrator.record.recorder import Recorder
 
         out_dir.mkdir(parents=True, exist_ok=True)
         self.out_dir = out_dir
@@ -46,8 +46,8 @@ class EpisodeRecord:
 
     def close(self, override: tuple[str, str] | None) -> None:
         """Write the summary (``override``: the outcome of an episode the plant did not end) and close the log."""
-        from orchestrator.metrics import episode_summary
-        from orchestrator.run import versions
+        from orchestrator.episode.run import versions
+        from orchestrator.record.metrics import episode_summary
 
         summary = dataclasses.replace(episode_summary(self.cfg, self.keys.run_id, self.log.messages, override,
                                                       versions()), log_complete=not self.log.missing())

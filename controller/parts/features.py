@@ -1,19 +1,19 @@
 """The learning observation: one flat vector per step, from what a controller sees (task + observation).
 
 The Gymnasium environment (:mod:`orchestrator.envs`) gives it to a learner, and a served policy
-(:mod:`controller.policy`) computes it again from the same messages, so a trained policy sees in a
+(:mod:`controller.builtin.policy`) computes it again from the same messages, so a trained policy sees in a
 run exactly what it saw in training. Layout, in order (``Layout.names`` names every entry):
 
 - ``range_0 .. range_{n-1}``: the range readings divided by the sensor's max range, clipped to [0, 1];
 - ``d_m``: signed distance from the current path segment (positive left), forward-only progress
-  (:class:`controller.geometry.PathTracker`, reach radius half the path spacing);
+  (:class:`controller.parts.path_geometry.PathTracker`, reach radius half the path spacing);
 - ``theta_e_rad``: heading error against that segment, in [-pi, pi);
 - ``v_mps``, ``w_radps``: odometry speed and turn rate;
 - ``goal_dist_m``, ``goal_bearing_rad``: distance and bearing (robot frame, [-pi, pi)) to the last path point;
 - ``look_dist_m``, ``look_bearing_rad``: the same to the point ``lookahead_m`` further along the path
   than the robot's projection on its segment (the last point at most);
 - with ``movers = N`` (option): the N nearest confirmed tracks of
-  :class:`controller.obstacle_tracker.ObstacleTracker`, each ``x, y, vx, vy`` in the robot frame and
+  :class:`controller.parts.obstacle_tracker.ObstacleTracker`, each ``x, y, vx, vy`` in the robot frame and
   ``present`` (1, or 0 with zeros for an empty slot);
 - with ``last_action`` (option): the previous command ``v, w`` (zeros at step 0).
 
@@ -30,8 +30,8 @@ import numpy as np
 from bus_schemas import Observation, Task
 from bus_schemas.geometry import wrap_angle
 from controller.base import ControllerError
-from controller.geometry import PathTracker
-from controller.obstacle_tracker import ObstacleTracker
+from controller.parts.obstacle_tracker import ObstacleTracker
+from controller.parts.path_geometry import PathTracker
 
 TRACKING = ("d_m", "theta_e_rad", "v_mps", "w_radps", "goal_dist_m", "goal_bearing_rad", "look_dist_m",
             "look_bearing_rad")

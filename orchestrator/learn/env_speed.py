@@ -16,7 +16,7 @@ ACTION = (0.3, 0.0)  # [m/s, rad/s]: straight on at 60 % of the default robot's 
 
 def _make(transport: str, scenario: str):
     def make():
-        from orchestrator.envs.env import PathTrackingEnv
+        from orchestrator.learn.env import PathTrackingEnv
 
         return PathTrackingEnv(scenario, transport=transport)
 

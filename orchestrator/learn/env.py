@@ -3,12 +3,12 @@
 Spaces (``n`` = the scenario's rays; every entry float32):
 
 - observation: ``Box(n + 8 [+ 5 * movers] [+ 2])``, the learning observation of
-  :mod:`controller.features` (ranges / max range in [0, 1], ``d``, ``theta_e``, ``v``, ``w``, distance
+  :mod:`controller.parts.features` (ranges / max range in [0, 1], ``d``, ``theta_e``, ``v``, ``w``, distance
   and bearing to the goal and to a look-ahead point on the path; ``observation={"movers": N,
   "last_action": True, "rays": False, "lookahead_m": 1.0}`` changes it), named by ``env.obs_names``;
 - action: ``Box([-max_v, -max_w], [max_v, max_w])`` [m/s, rad/s], or ``[-1, 1]^2`` of those limits with
   ``normalize_actions=True``; the plant's rate limits apply as in any run;
-- reward: :mod:`orchestrator.envs.reward` (``reward={"progress": 1, "cross_track": 1, "heading": 0.1,
+- reward: :mod:`orchestrator.learn.env_reward` (``reward={"progress": 1, "cross_track": 1, "heading": 0.1,
   "collision": 10, "goal": 10}``).
 
 An episode is a run's episode: ``terminated`` when the referee ends it ``reached`` or ``collision``,
@@ -20,7 +20,7 @@ At the end the plant sends no observation: the last one is given again.
 ``reset(seed=s)`` builds the world of ``cosim run --seed s``; later resets without a seed draw theirs
 from the environment's generator. ``reset(options={"scenario": ...})`` switches the world (a built-in
 name, a file or a :class:`~bus_schemas.scenario.Scenario`; the same number of rays).
-``transport="bus"`` (default) or ``"inprocess"`` (:mod:`orchestrator.envs.transports`); ``record_dir``
+``transport="bus"`` (default) or ``"inprocess"`` (:mod:`orchestrator.learn.env_transport`); ``record_dir``
 writes each episode's ``run.mcap`` and ``summary.json`` into ``record_dir/episode-NNNN``.
 """
 
@@ -35,12 +35,12 @@ from gymnasium import spaces
 from bus_schemas import Command
 from bus_schemas.limits import MAX_SEED
 from bus_schemas.scenario import Scenario, load
-from controller.features import Features, Layout
-from orchestrator.envs.bus import DEFAULT_STEP_TIMEOUT_S
-from orchestrator.envs.record import EpisodeRecord
-from orchestrator.envs.reward import Progress, RewardWeights, reward
-from orchestrator.envs.transports import make_transport
-from orchestrator.envs.worlds import draw_world
+from controller.parts.features import Features, Layout
+from orchestrator.learn.env_bus import DEFAULT_STEP_TIMEOUT_S, Bus
+from orchestrator.learn.env_record import EpisodeRecord
+from orchestrator.learn.env_reward import Progress, RewardWeights, reward
+from orchestrator.learn.env_transport import InProcess
+from orchestrator.learn.env_worlds import draw_world
 
 TERMINAL = ("reached", "collision")
 
@@ -180,7 +180,7 @@ class PathTrackingEnv(gym.Env):
         if self.render_mode != "rgb_array" or self._episode is None:
             return None
         if self._view is None:
-            from orchestrator.envs.render import TopView
+            from orchestrator.learn.env_render import TopView
 
             self._view = TopView()
         return self._view.frame(self._episode.world, self.task, self._trail, self._step.record, self._step.obs)
@@ -194,3 +194,14 @@ class PathTrackingEnv(gym.Env):
         finally:
             self.transport = None
             transport.close()
+
+
+def make_transport(name: str, *, run_id: str | None, connect: str | None, step_timeout_s: float, wait_s: float,
+                   log_dir: str | None):
+    if name == "inprocess":
+        if connect:
+            raise ValueError("connect= is for the bus transport: the inprocess one has its plant here")
+        return InProcess(run_id or "inprocess")
+    if name == "bus":
+        return Bus(run_id=run_id, connect=connect, step_timeout_s=step_timeout_s, wait_s=wait_s, log_dir=log_dir)
+    raise ValueError(f"unknown transport {name!r}: use 'bus' or 'inprocess'")

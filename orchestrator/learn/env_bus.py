@@ -23,8 +23,8 @@ from bus_runtime.transport import BusOptions, TransportError, open_session
 from bus_schemas import Command, End, Keys, Observation, Reset, SchemaError, StepRecord, Task, World, decode, encode
 from bus_schemas.limits import MAX_STEP_TIMEOUT_S
 from bus_schemas.scenario import Scenario
-from orchestrator.envs.transports import Episode, OnMessage, Step, ready
-from orchestrator.procs import Children, free_loopback_port
+from orchestrator.episode.procs import Children, free_loopback_port
+from orchestrator.learn.env_transport import Episode, OnMessage, Step, ready
 
 PLANT_KINDS = ("world", "task", "obs", "step", "end")
 BUILD_WAIT_S = 60.0  # the longest a plant may take to build a world and send its task [s]
@@ -42,7 +42,7 @@ class Bus:
     def __init__(self, run_id: str | None = None, connect: str | None = None,
                  step_timeout_s: float = DEFAULT_STEP_TIMEOUT_S, wait_s: float = 20.0,
                  log_dir: str | None = None) -> None:
-        from orchestrator.host import new_run_id
+        from orchestrator.episode.host import new_run_id
 
         if connect and not run_id:
             raise ValueError("connect= needs the run_id= the plant serves")

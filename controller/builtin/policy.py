@@ -2,13 +2,13 @@
 
 ``FILE`` is one of the project's trained policies, told apart by its ``format``:
 
-- an FNN parameter file (``fnn-sugeno-path-tracking``, :mod:`controller.fnn`, as ``cosim train``
+- an FNN parameter file (``fnn-sugeno-path-tracking``, :mod:`controller.parts.tracking_fnn`, as ``cosim train``
   writes it, offline or ``--objective closed-loop``): the paper's cooperative system
-  (:mod:`controller.fnn_flc`) with that network, ``preset`` ``paper`` unless an option says otherwise
+  (:mod:`controller.builtin.paper_system`) with that network, ``preset`` ``paper`` unless an option says otherwise
   (the closed-loop training trains it so);
 - a small numpy MLP (``cosim-mlp-policy``, :func:`save_mlp`): ``tanh`` hidden layers and a ``tanh``
   output, the normalised action [v, w] in [-1, 1] (times the task's max_v and max_w), fed the
-  learning observation (:mod:`controller.features`) with the layout recorded in the file (on a
+  learning observation (:mod:`controller.parts.features`) with the layout recorded in the file (on a
   sensor with other rays than it was trained with, each of its rays reads the nearest in angle).
 
 Either records the file's name and sha256 in its parameters (never its path) and is deterministic.
@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 
 from bus_schemas import Observation, Task
-from controller import fnn
 from controller.base import Action, ControllerError
-from controller.features import Features, Layout
-from controller.fnn_flc import _Cooperative
+from controller.builtin.paper_system import _Cooperative
+from controller.parts import tracking_fnn as fnn
+from controller.parts.features import Features, Layout
 
 MLP_FORMAT = "cosim-mlp-policy"
 MLP_VERSION = 1

@@ -7,7 +7,7 @@ plant stream's order (``world``, ``task``, ``ready``, then per step ``obs``, ``s
 
 - :class:`InProcess`: the project's lock-step plant (:class:`plant.lockstep.LockstepPlant`), the
   one in-process master's plant, with every message through the codec.
-- :class:`Bus` (:mod:`orchestrator.envs.bus`): a real plant process over zenoh.
+- :class:`Bus` (:mod:`orchestrator.learn.env_bus`): a real plant process over zenoh.
 """
 
 from __future__ import annotations
@@ -91,16 +91,3 @@ class InProcess:
 
     def close(self) -> None:
         self.plant.close()
-
-
-def make_transport(name: str, *, run_id: str | None, connect: str | None, step_timeout_s: float, wait_s: float,
-                   log_dir: str | None):
-    if name == "inprocess":
-        if connect:
-            raise ValueError("connect= is for the bus transport: the inprocess one has its plant here")
-        return InProcess(run_id or "inprocess")
-    if name == "bus":
-        from orchestrator.envs.bus import Bus
-
-        return Bus(run_id=run_id, connect=connect, step_timeout_s=step_timeout_s, wait_s=wait_s, log_dir=log_dir)
-    raise ValueError(f"unknown transport {name!r}: use 'bus' or 'inprocess'")
