@@ -117,6 +117,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosim train --objective closed-loop",
                      description="Train the FNN's 70 parameters with CMA-ES on the closed loop, in process.")
     parser.add_argument("--objective", choices=["closed-loop"], default="closed-loop")
+    parser.add_argument("--policy", choices=["fnn", "mlp"], default="fnn",
+                        help="fnn: the paper's network (default); mlp: a small numpy MLP on the environment's "
+                             "return (orchestrator/learn/mlp_train.py)")
+    parser.add_argument("--hidden", type=int, default=8, help="mlp: units of its hidden layer (default 8)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts and of CMA-ES (default 0)")
     parser.add_argument("--generations", type=int, default=30, help="CMA-ES generations (default 30)")
     parser.add_argument("--popsize", type=int, default=None, help="candidates per generation (default cma's, 16)")
@@ -143,6 +147,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     started = time.monotonic()
     starts = offsets.training_starts(args.seed, args.per_quadrant)
+    if args.policy == "mlp":
+        return _main_mlp(args, starts)
     try:
         params, record = train(args.seed, args.generations, args.popsize, starts, args.horizon, args.jobs,
                                args.settle_weight)
@@ -157,6 +163,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         from orchestrator.learn.compare import compare, table
 
         print(table(compare({"closed-loop": args.out}, jobs=args.jobs)))
+    return 0
+
+
+def _main_mlp(args: argparse.Namespace, starts: list[offsets.Start]) -> int:
+    from controller.builtin.policy import save_mlp
+    from orchestrator.learn.mlp_train import LAYOUT, train_mlp
+
+    if args.hidden < 1:
+        print("cosim train: --hidden must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        layers, record = train_mlp(args.seed, args.generations, args.popsize, starts, args.horizon, args.jobs,
+                                   (args.hidden,))
+    except KeyboardInterrupt:
+        print("cosim train: interrupted", file=sys.stderr)
+        return 130
+    save_mlp(args.out, layers, LAYOUT, meta={"closed_loop": record})
+    print(f"closed-loop mlp: return {record['initial_return']:.3f} -> {record['best_return']:.3f}; wrote {args.out}")
     return 0
 
 

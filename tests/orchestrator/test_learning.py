@@ -83,3 +83,17 @@ def test_cosim_run_serves_a_policy_file(tmp_path, capsys):
     assert summary["outcome"] == "reached"
     assert params["controller"] == "policy" and params["params_file"] == "my_policy.json"
     assert str(tmp_path) not in json.dumps(params)
+
+
+def test_the_mlp_policy_trains_through_the_environment_and_is_served(tmp_path):
+    from controller.base import make
+    from controller.testing import check_controller
+
+    paths = [tmp_path / "m1.json", tmp_path / "m2.json"]
+    for path in paths:
+        assert cosim(["train", "--objective", "closed-loop", "--policy", "mlp", "--hidden", "4", "--seed", "2",
+                      *TINY, "--out", str(path)]) == 0
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+    record = json.loads(paths[0].read_text())["meta"]["closed_loop"]
+    assert record["best_return"] >= record["initial_return"] and record["hidden"] == [4]
+    check_controller(lambda: make(f"policy:{paths[0]}"))
