@@ -58,9 +58,10 @@ def test_an_fnn_policy_is_the_cooperative_system_with_that_network():
     assert run_inprocess(sc, 2, policy) == run_inprocess(sc, 2, system)
 
 
+@pytest.mark.parametrize("file", ["fnn_trained.json", "fnn_closed_loop.json"])
 @pytest.mark.parametrize("name", ["straight", "corners_100"])
-def test_a_served_policy_reaches_the_goal(name):
-    end = run_inprocess(load(name), 0, make(f"policy:{SHIPPED}"))
+def test_a_served_policy_reaches_the_goal(name, file):
+    end = run_inprocess(load(name), 0, make(f"policy:{DEFAULT_PARAMS_FILE.with_name(file)}"))
     assert end.outcome == "reached"
 
 
