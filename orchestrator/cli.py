@@ -63,6 +63,9 @@ def _add_run(sub) -> None:
     run.add_argument("--quiet", action="store_true", help="no live progress line")
     run.add_argument("--plot", action="store_true", help="also draw trajectory.png and errors.png in the run dir")
     run.add_argument("--force", action="store_true", help="replace the run in an --out directory that holds one")
+    run.add_argument("--inprocess", action="store_true",
+                     help="the plant and the controller in this process, no bus: the same record (for sweeps of "
+                          "Python controllers, training and CI)")
     run.add_argument("--live", action="store_true",
                      help="serve the view live to Foxglove (WebSocket) while the run goes")
     run.add_argument("--live-port", type=port, default=None, metavar="N",
@@ -107,6 +110,9 @@ def _add_batch(sub) -> None:
                        help="run the episodes on the Dask cluster of this scheduler (e.g. tcp://10.0.0.5:8786); "
                             "--jobs is then the cluster's (its workers' threads)")
     batch.add_argument("--view", action="store_true", help="also write each episode's view.mcap (for Foxglove)")
+    batch.add_argument("--inprocess", action="store_true",
+                       help="each worker runs the plant and the controller in its own process, no bus: the same "
+                            "record")
 
 
 def _add_view(sub) -> None:

@@ -25,6 +25,8 @@ if TYPE_CHECKING:
 
 
 def cosim_run(args: argparse.Namespace) -> int:
+    if args.inprocess:
+        return _cosim_run_inprocess(args)
     if args.attach and not args.run_id:
         raise CliError("--attach needs --run-id, the id the plant and the controller were started with")
     if not args.attach and (args.listen or args.connect):
@@ -69,6 +71,29 @@ def cosim_run(args: argparse.Namespace) -> int:
     return _run_with(args, cfg, host, live, out)
 
 
+def _cosim_run_inprocess(args: argparse.Namespace) -> int:
+    """cosim run --inprocess: the plant and the controller in this process, the same record."""
+    bus_flags = [flag for flag, given in (("--attach", args.attach), ("--listen", args.listen),
+                                          ("--connect", args.connect), ("--zenoh-config", args.zenoh_config),
+                                          ("--no-listen", args.no_listen), ("--live", args.live)) if given]
+    if bus_flags:
+        raise CliError(f"{bus_flags[0]} needs the bus; --inprocess runs without one")
+    run_id = args.run_id or new_run_id()
+    scenario = load_scenario(args.scenario, args.dynamics)
+    check_controller(args.controller, args.controller_options)
+    out = fresh_dir(args.out or DEFAULTS.runs_dir / run_id, args.force, "run")
+    cfg = RunConfig(scenario=scenario, controller=args.controller, controller_options=args.controller_options,
+                    seed=args.seed, out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, quiet=args.quiet)
+    from orchestrator.episode.inprocess_run import InprocessPair, run_episode_inprocess
+
+    pair = InprocessPair(cfg, run_id)
+    try:
+        summary = run_episode_inprocess(pair, scenario, args.seed, out, quiet=args.quiet)
+    finally:
+        pair.close()
+    return _report(args, summary, out)
+
+
 def _abandon(host, out: Path, made: Path | None) -> None:
     """Undo a launch when the input turned out bad: stop the participants, remove their logs and the
     directories this run made, as if nothing had started."""
@@ -89,7 +114,7 @@ def _abandon(host, out: Path, made: Path | None) -> None:
 
 
 def _run_with(args: argparse.Namespace, cfg: RunConfig, host, live, out: Path) -> int:
-    from orchestrator.episode.run import INTERRUPTED_REASON, run  # loaded while the participants started (above)
+    from orchestrator.episode.run import run  # loaded while the participants started (above)
 
     try:
         summary = run(cfg, on_message=live.feed if live else None, host=host)
@@ -98,6 +123,13 @@ def _run_with(args: argparse.Namespace, cfg: RunConfig, host, live, out: Path) -
     finally:
         if live is not None:
             live.close()
+    return _report(args, summary, out)
+
+
+def _report(args: argparse.Namespace, summary: Summary, out: Path) -> int:
+    """The run's line, its figures with --plot, the failed participants; the exit code."""
+    from orchestrator.episode.run import INTERRUPTED_REASON
+
     print(_one_line(summary, out))
     if args.plot:
         _figures(out)

@@ -20,8 +20,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from bus_schemas import Command, End, Observation, decode, encode
-from bus_schemas.scenario import Scenario
+from bus_schemas import Command, End, Observation, SchemaError, decode, encode
+from bus_schemas.scenario import Scenario, ScenarioError
 from controller.base import Controller
 from controller.node import command, ready
 from plant.lockstep import LockstepPlant, Step
@@ -48,8 +48,15 @@ def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name
     plant = LockstepPlant(run_id) if own else plant
     say = on_message or (lambda msg, payload: None)
     try:
-        plant.build(scenario, seed, episode)
-        say(plant.world_message, encode(plant.world_message))
+        try:  # as the plant node ends an episode it cannot build or describe
+            plant.build(scenario, seed, episode)
+        except ScenarioError as err:
+            return _abort(plant, say, f"plant rejected the scenario: {err}")
+        try:
+            world = plant.world_message
+            say(world, encode(world))
+        except SchemaError as err:
+            return _abort(plant, say, f"plant cannot describe this world on the bus: {err}")
         task = decode(_said(say, plant.task))
         try:
             controller.reset(task)

@@ -107,13 +107,13 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
         print(f"cosim: the log of episode {cfg.episode} lacks {', '.join(missing[:5])}"
               f"{' ...' if len(missing) > 5 else ''}", file=sys.stderr)
     failed = host.failed()
-    summary = replace(_summary(cfg, host.run_id, log.messages, override), log_complete=not missing,
+    summary = replace(summary_of(cfg, host.run_id, log.messages, override), log_complete=not missing,
                       failed_participants=failed)
     if failed or summary.outcome == "aborted":
         host.broken = True
     recorder.add_metadata("summary", summary.to_dict())
     recorder.close()
-    _write_summary(out_dir, summary)
+    write_summary(out_dir, summary)
     if cfg.view and view:
         write_view_beside(out_dir / "run.mcap")
     return summary
@@ -133,7 +133,7 @@ def write_view_beside(log: Path) -> None:
         print("cosim: no view.mcap: interrupted (cosim view DIR makes it from run.mcap)", file=sys.stderr)
 
 
-def _write_summary(out_dir: Path, summary: Summary) -> None:
+def write_summary(out_dir: Path, summary: Summary) -> None:
     """summary.json, atomically: a reader sees the old file or the new one, never a part."""
     tmp = out_dir / f".summary.json.{os.getpid()}.tmp"
     tmp.write_text(json.dumps(summary.to_dict(), indent=2, sort_keys=True) + "\n")
@@ -165,7 +165,7 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None,
     finally:
         failed = host.close()
     summary = replace(summary, failed_participants=failed)  # known for sure only once the processes are stopped
-    _write_summary(out, summary)
+    write_summary(out, summary)
     if error is not None:
         raise error
     return summary
@@ -173,7 +173,7 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None,
 
 def _unstarted(cfg: RunConfig, run_id: str, out: Path, reason: str) -> Summary:
     """The summary of an episode that never started, and a valid (empty) run.mcap beside it."""
-    summary = _summary(cfg, run_id, [], ("aborted", reason))
+    summary = summary_of(cfg, run_id, [], ("aborted", reason))
     log = out / "run.mcap"
     if not (log.exists() and log.stat().st_size > 0):  # never overwrite what an episode already logged
         recorder = Recorder(log)
@@ -182,6 +182,6 @@ def _unstarted(cfg: RunConfig, run_id: str, out: Path, reason: str) -> Summary:
     return summary
 
 
-def _summary(cfg: RunConfig, run_id: str, messages: list, override: Outcome | None) -> Summary:
+def summary_of(cfg: RunConfig, run_id: str, messages: list, override: Outcome | None) -> Summary:
     """The summary from the decoded messages the follower logged (each payload is decoded once)."""
     return episode_summary(cfg, run_id, messages, override, versions())
