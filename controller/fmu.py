@@ -46,6 +46,18 @@ class FmuError(ControllerError):
     """An FMU that cannot be used as a controller, or that failed during an episode."""
 
 
+def task_to_json(task: Task) -> str:
+    """The task as the String parameter ``task_json`` carries it (every float exact: JSON keeps repr)."""
+    return json.dumps(asdict(task), separators=(",", ":"))
+
+
+def task_from_json(text: str) -> Task:
+    """The task from ``task_json``, checked as the bus checks a task message (SchemaError otherwise)."""
+    from bus_schemas.codec import SCHEMA_VERSION, decode_map
+
+    return decode_map({**json.loads(text), "v": SCHEMA_VERSION, "type": Task.TYPE}, expect=Task)
+
+
 def fmu_identity(path: Path, md: Any) -> dict[str, Any]:
     """What names an FMU in the record: its model, GUID or instantiation token, version, tool and file hash."""
     return {
@@ -229,8 +241,8 @@ class FmuController:
             reals += [(var, task.ray_angles_rad[i]) for i, var in enumerate(v.ray_angles)]
             self._set_reals(reals)
             if v.task_json is not None:
-                text = json.dumps(asdict(task), separators=(",", ":"))
-                fmu.setString([v.task_json.valueReference], [text.encode("utf-8") if not self.v3 else text])
+                text = task_to_json(task)
+                fmu.setString([v.task_json.valueReference], [text])
             if self.v3:
                 fmu.enterInitializationMode(startTime=0.0)
             else:
