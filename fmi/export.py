@@ -12,10 +12,10 @@ import json
 import re
 import shutil
 import tempfile
-import zipfile
 from pathlib import Path
 from typing import Any
 
+from bus_schemas.scenario import Scenario
 from controller.base import ControllerError, make
 from orchestrator.errors import CliError
 
@@ -69,6 +69,28 @@ def export_controller(name: str, out: Path, options: dict[str, Any] | None = Non
     return out
 
 
-def fmu_members(path: Path) -> list[str]:
-    with zipfile.ZipFile(path) as zf:
-        return zf.namelist()
+def export_plant(scenario: Scenario, seed: int, out: Path, shim: bool = True) -> Path:
+    """Write the plant FMU of ``scenario`` (resolved, --dynamics applied) and ``seed`` to ``out``."""
+    from pythonfmu import FmuBuilder
+
+    name = "cosim_plant"
+    with tempfile.TemporaryDirectory(prefix="cosim-fmu-export-") as tmp:
+        src = Path(tmp) / "src"
+        src.mkdir()
+        script = src / "cosim_plant_fmu.py"
+        shutil.copy(HERE / "plant_slave.py", script)
+        config = src / "cosim_plant.json"
+        config.write_text(json.dumps({"scenario": scenario.to_dict(), "seed": seed, "model_name": name}, indent=1))
+        built = Path(tmp) / f"{name}.fmu"
+        try:
+            FmuBuilder.build_FMU(script, dest=built, project_files=[config], needsExecutionTool="true",
+                                 canHandleVariableCommunicationStepSize="false")
+        except Exception as err:  # noqa: BLE001
+            raise CliError(f"cannot build the plant FMU of {scenario.name}: {type(err).__name__}: {err}") from err
+        if shim:
+            from fmi.shim import add_shim
+
+            add_shim(built, name)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(built, out)
+    return out

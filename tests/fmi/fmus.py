@@ -1,0 +1,75 @@
+"""FMUs for the tests: the C heading controller (tests/fmi/c/heading.c) compiled with the system C
+compiler against FMPy's FMI 2.0 headers and zipped with a modelDescription.xml, in variants."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import uuid
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+GUID = str(uuid.uuid5(uuid.NAMESPACE_URL, "cosim/tests/heading"))
+
+# (name, value reference, type, causality, variability, start) in the C source's value references
+VARIABLES = [
+    ("d", 0, "Real", "input", "continuous", 0.0),
+    ("theta_e", 1, "Real", "input", "continuous", 0.0),
+    ("goal_distance", 2, "Real", "input", "continuous", 0.0),
+    ("max_v", 3, "Real", "parameter", "fixed", 0.5),
+    ("max_w", 4, "Real", "parameter", "fixed", 1.0),
+    ("v_cmd", 5, "Real", "output", "discrete", None),
+    ("w_cmd", 6, "Real", "output", "discrete", None),
+    ("k_theta", 7, "Real", "parameter", "fixed", 1.5),
+    ("k_d", 8, "Real", "parameter", "fixed", 1.0),
+    ("v_frac", 9, "Real", "parameter", "fixed", 0.6),
+    ("behaviour", 0, "Integer", "output", "discrete", None),
+    ("fail_step", 1, "Integer", "parameter", "fixed", -1),
+    ("fail_mode", 2, "Integer", "parameter", "fixed", 0),
+]
+
+
+def compile_heading(out_dir: Path) -> Path:
+    """heading.so, built with gcc against the FMI 2.0 headers FMPy ships."""
+    import fmpy
+
+    headers = Path(fmpy.__file__).parent / "c-code"
+    so = out_dir / "heading.so"
+    subprocess.run([shutil.which("gcc") or "gcc", "-shared", "-fPIC", "-O2", "-I", str(headers), "-o", str(so),
+                    str(HERE / "c" / "heading.c"), "-lm"], check=True, capture_output=True, text=True)
+    return so
+
+
+def model_description(variables=VARIABLES, starts: dict | None = None, kind: str = "CoSimulation",
+                      rename: dict | None = None) -> str:
+    starts, rename = starts or {}, rename or {}
+    rows, outputs = [], []
+    for index, (name, vr, typ, causality, variability, start) in enumerate(variables, start=1):
+        start = starts.get(name, start)
+        attr = "" if start is None else f' start="{start}"'
+        initial = ' initial="exact"' if causality == "output" else ""
+        if causality == "output":
+            attr, outputs = ' start="0"', [*outputs, index]
+        rows.append(f'    <ScalarVariable name="{rename.get(name, name)}" valueReference="{vr}" causality="{causality}"'
+                    f' variability="{variability}"{initial}><{typ}{attr}/></ScalarVariable>')
+    unknowns = "".join(f'<Unknown index="{i}" dependencies=""/>' for i in outputs)
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="heading" guid="{{{GUID}}}" generationTool="gcc (cosim tests)"
+  variableNamingConvention="structured" numberOfEventIndicators="0">
+  <{kind} modelIdentifier="heading" canHandleVariableCommunicationStepSize="true"/>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure><Outputs>{unknowns}</Outputs></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def heading_fmu(path: Path, so: Path, xml: str | None = None, binary: bool = True) -> Path:
+    """A heading FMU at path: its modelDescription.xml (the standard one unless given) and the binary."""
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("modelDescription.xml", xml or model_description())
+        if binary:
+            zf.write(so, "binaries/linux64/heading.so")
+    return path
