@@ -66,10 +66,14 @@ def model_description(variables=VARIABLES, starts: dict | None = None, kind: str
 """
 
 
-def heading_fmu(path: Path, so: Path, xml: str | None = None, binary: bool = True) -> Path:
-    """A heading FMU at path: its modelDescription.xml (the standard one unless given) and the binary."""
+def heading_fmu(path: Path, so: Path, xml: str | None = None, binary: bool = True,
+                fail: tuple[int, int] | None = None) -> Path:
+    """A heading FMU at path: its modelDescription.xml (the standard one unless given) and the binary;
+    ``fail`` (step, mode): the step that fails, and how (1 Discard, 2 Error, 3 a NaN output)."""
     with zipfile.ZipFile(path, "w") as zf:
         zf.writestr("modelDescription.xml", xml or model_description())
+        if fail is not None:
+            zf.writestr("resources/fail.txt", f"{fail[0]} {fail[1]}\n")
         if binary:
             zf.write(so, "binaries/linux64/heading.so")
     return path

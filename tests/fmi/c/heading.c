@@ -1,8 +1,9 @@
 /* A proportional heading controller as an FMI 2.0 co-simulation FMU, written against FMPy's copy of
  * the FMI 2.0 headers: w = k_theta * theta_e - k_d * d (clipped to max_w), v = v_frac * max_v.
- * fail_step >= 0 makes doStep at that step return Discard (fail_mode 1) or Error (2), or the
- * output w_cmd NaN (3): the adapter's handling of a failing FMU is tested with it. */
+ * A resources/fail.txt holding "STEP MODE" makes doStep at step STEP return Discard (MODE 1) or
+ * Error (2), or the output w_cmd NaN (3): the adapter's handling of a failing FMU is tested with it. */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -14,7 +15,7 @@ enum { VR_BEHAVIOUR, VR_FAIL_STEP, VR_FAIL_MODE, NINT };
 typedef struct {
     double r[NREAL];
     int i[NINT];
-    double dt;
+    int fail_step, fail_mode;
     long step;
     const fmi2CallbackFunctions *cb;
     char name[64];
@@ -24,7 +25,7 @@ static void start_values(Heading *h) {
     memset(h->r, 0, sizeof h->r);
     h->r[VR_MAX_V] = 0.5; h->r[VR_MAX_W] = 1.0;
     h->r[VR_K_THETA] = 1.5; h->r[VR_K_D] = 1.0; h->r[VR_V_FRAC] = 0.6;
-    h->i[VR_BEHAVIOUR] = 0; h->i[VR_FAIL_STEP] = -1; h->i[VR_FAIL_MODE] = 0;
+    h->i[VR_BEHAVIOUR] = 0; h->i[VR_FAIL_STEP] = h->fail_step; h->i[VR_FAIL_MODE] = h->fail_mode;
     h->step = 0;
 }
 
@@ -42,6 +43,16 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     Heading *h = calloc(1, sizeof *h);
     h->cb = cb;
     strncpy(h->name, name ? name : "heading", sizeof h->name - 1);
+    h->fail_step = -1;
+    if (resources && strncmp(resources, "file://", 7) == 0) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/fail.txt", resources + 7);
+        FILE *f = fopen(path, "r");
+        if (f) {
+            if (fscanf(f, "%d %d", &h->fail_step, &h->fail_mode) != 2) h->fail_step = -1;
+            fclose(f);
+        }
+    }
     start_values(h);
     return h;
 }
