@@ -104,7 +104,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (!f) f = (fmi2InstantiateTYPE *)dlsym(impl, "fmi2Instantiate");
     if (!f) return NULL;
     fmi2Component c = f(name, type, guid, resources, cb, visible, logging);
-    if (c && started && !registered) registered = !atexit(teardown_first); /* runs before the state's destructors */
+    if (c && !registered) registered = !atexit(teardown_first); /* runs before the state's destructors */
     return c;
 }
 
