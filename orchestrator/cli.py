@@ -121,6 +121,9 @@ def build_parser() -> Parser:
     size.add_argument("--tiny", action="store_true", help="a smoke test of seconds (the numbers mean little)")
     bench.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
 
+    from fmi.cli import add_parser as add_fmu_parser
+
+    add_fmu_parser(sub)
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_scenarios)
     sub.add_parser("controllers", help="list the registered controllers").set_defaults(func=_controllers)
 
