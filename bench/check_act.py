@@ -6,7 +6,7 @@ is the ``controller`` package of a git revision (default ``main``), extracted to
 directory and imported as ``controller_ref`` beside the working tree's ``controller``.
 
 Per built-in scenario and seed, two episodes through the in-process master
-(``orchestrator.inprocess.run_inprocess``: no bus, each message through the codec as a node gets it):
+(``orchestrator.episode.inprocess.run_inprocess``: no bus, each message through the codec as a node gets it):
 
 1. the reference controller drives; the working tree's controller is fed the very same
    observations (same task, same order) and its command is compared with the reference's at every
@@ -92,7 +92,7 @@ def episode(sc, seed: int, drivers, shadow=None):
     """One episode driven by ``drivers`` (a made controller) through the in-process master;
     ``shadow`` (optional) gets every observation too. Returns (outcome, steps, max |dv|, max |dw|,
     behaviour mismatches, first mismatch step or None)."""
-    from orchestrator.inprocess import run_inprocess
+    from orchestrator.episode.inprocess import run_inprocess
 
     pair = Shadowed(drivers, shadow)
     end = run_inprocess(sc, seed, pair, run_id=RUN_ID)

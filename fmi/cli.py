@@ -77,7 +77,7 @@ def rows_from_log(log: Path) -> tuple[list[str], list[list[float]], str]:
     from bus_schemas import Observation, Task
     from bus_schemas.geometry import tracking_error
     from controller.fmu import task_to_json
-    from orchestrator.logview import load_log
+    from orchestrator.record.inspect import load_log
 
     messages = load_log(log).messages
     task = next((m for m in messages if isinstance(m, Task)), None)

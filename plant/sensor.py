@@ -39,6 +39,7 @@ class RangeSensor:
 
     def __init__(self, p, client: int, spec: SensorSpec, body_radius_m: float, rng: np.random.Generator) -> None:
         self._p, self._client, self.spec, self._rng = p, client, spec, rng
+        self.ray_test_batch = p.rayTestBatch  # the caster (pybullet's); a benchmark may wrap it to time it
         self.angles = math.radians(spec.mount_yaw_deg) + ray_angles(spec.rays, spec.fov_deg)  # robot frame [rad]
         self._mount = np.array([spec.mount_x_m, spec.mount_y_m])
         # each ray starts where it leaves the body: |mount + t * dir| = radius
@@ -65,7 +66,7 @@ class RangeSensor:
         starts, ends = self._starts, self._ends  # (rays, 3), z fixed at height_m
         starts[:, :2] = (origin + self._ray_start_m * unit).T
         ends[:, :2] = (origin + sen.max_range_m * unit).T
-        hits = self._p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=self._client)
+        hits = self.ray_test_batch(starts.tolist(), ends.tolist(), physicsClientId=self._client)
         frac = np.array([hit[2] if hit[0] >= 0 else 1.0 for hit in hits])
         out = self._ray_start_m + frac * self._ray_span_m
         if sen.noise_std_m > 0:

@@ -16,7 +16,7 @@ from bus_schemas.geometry import tracking_error
 from bus_schemas.scenario import builtin_names, load
 from controller.base import make
 from controller.fmu import task_to_json
-from orchestrator.inprocess import run_inprocess
+from orchestrator.episode.inprocess import run_inprocess
 from tests.helpers import cosim
 
 HERE = Path(__file__).resolve().parent
@@ -102,7 +102,7 @@ def test_fmpy_simulate_runs_the_exported_fmu_on_a_recorded_run(exported_pp, tmp_
     task_json = (tmp_path / "inputs.task.json").read_text()
     result = simulate_fmu(str(exported_pp), start_values={"task_json": task_json}, input=inputs,
                           output_interval=0.1, stop_time=float(inputs["time"][-1]) + 0.1, output=["v_cmd", "w_cmd"])
-    from orchestrator.logview import load_log
+    from orchestrator.record.inspect import load_log
 
     commands = [(m.v_mps, m.w_radps) for m in load_log(run / "run.mcap").messages if m.TYPE == "cmd"]
     assert [(float(r["v_cmd"]), float(r["w_cmd"])) for r in result[1:]] == commands  # row k + 1: command k

@@ -11,7 +11,7 @@ import pytest
 
 from bus_schemas.scenario import load
 from controller.base import ControllerError, make
-from orchestrator.inprocess import run_inprocess
+from orchestrator.episode.inprocess import run_inprocess
 from tests.fmi.fmus import VARIABLES, heading_fmu, model_description
 from tests.helpers import REPO, cosim
 

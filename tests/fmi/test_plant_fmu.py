@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from bus_schemas import StepRecord
-from orchestrator.logview import load_log
+from orchestrator.record.inspect import load_log
 from tests.helpers import REPO, cosim
 
 
