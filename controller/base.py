@@ -86,10 +86,8 @@ REGISTRY: dict[str, str] = {
 def make(name: str, options: Mapping[str, Any] | None = None) -> Controller:
     """Build a controller from an alias, an FMU (``fmu:PATH``) or a ``module:Class`` path, with keyword
     options. The prefixes ``fmu:`` and ``policy:`` are reserved: they win over a module of that name."""
-    if name.startswith("fmu:"):
-        from controller.fmu import make_fmu
-
-        return OrderEnforcing(make_fmu(name[len("fmu:"):], dict(options or {})))
+    if name.startswith("fmu:"):  # controller/fmu.py, loaded by name: it imports this module
+        return OrderEnforcing(_load("controller.fmu:make_fmu")(name[len("fmu:"):], dict(options or {})))
     target = REGISTRY.get(name, name)
     if ":" not in target:
         known = ", ".join(sorted(REGISTRY))
