@@ -33,8 +33,10 @@ DYNAMICS = ("kinematic", "wheeled")
 def build_parser() -> Parser:
     parser = Parser(prog="cosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in (_add_run, _add_inspect, _add_batch, _add_view, _add_plot, _add_bench, _add_lists, _add_worlds,
-                _add_train):
+    from fmi.cli import add_parser as _add_fmu
+
+    for add in (_add_run, _add_inspect, _add_batch, _add_view, _add_plot, _add_bench, _add_fmu, _add_lists,
+                _add_worlds, _add_train):
         add(sub)
     return parser
 
