@@ -54,3 +54,4 @@ class RunConfig:
     quiet: bool = False
     episode: int = 0
     view: bool = True  # write view.mcap (for Foxglove) beside run.mcap after the episode
+    inprocess: bool = False  # the plant and the controller in the orchestrator's (or a worker's) process, no bus

@@ -9,7 +9,9 @@ shared. A worker that dies mid-episode takes its plant and controller with it (t
 parent); the scheduler runs the task again on another worker, up to its
 ``distributed.scheduler.allowed-failures``, after which the episode is recorded as aborted with
 the reason. Results do not depend on which worker ran an episode or in which order (the record is
-the plant's, from scenario and seed).
+the plant's, from scenario and seed). With ``--inprocess`` the plugin keeps in-process pairs instead
+(:class:`orchestrator.batch.inprocess.InprocessPairs`): start such workers as processes of one
+thread each, since Dask's threads share one interpreter.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 from distributed.scheduler import KilledWorker
 
 from orchestrator.batch.hosts import Hosts
+from orchestrator.batch.inprocess import InprocessPairs
 from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
@@ -48,24 +51,28 @@ class EpisodeHosts(WorkerPlugin):
         self.cancel = threading.Event()
         self.lock = threading.Lock()
         self.by_thread: dict[int, Hosts] = {}
+        self.inprocess_by_thread: dict[int, InprocessPairs] = {}
 
     def teardown(self, worker: Any) -> None:
         self.cancel.set()
         with self.lock:
-            for hosts in self.by_thread.values():
-                hosts.close()
+            for pairs in (*self.by_thread.values(), *self.inprocess_by_thread.values()):
+                pairs.close()
             self.by_thread.clear()
+            self.inprocess_by_thread.clear()
 
-    def hosts(self) -> Hosts:
-        """This thread's pairs."""
+    def hosts(self, inprocess: bool = False) -> Hosts | InprocessPairs:
+        """This thread's pairs: plant and controller processes, or with ``inprocess`` in this process."""
         with self.lock:
+            if inprocess:
+                return self.inprocess_by_thread.setdefault(threading.get_ident(), InprocessPairs())
             return self.by_thread.setdefault(threading.get_ident(), Hosts(self.root / "hosts", self.cancel))
 
     def episode(self, base: RunConfig, index: int, ep: Episode) -> dict[str, Any]:
         """Run one episode here; its summary (or why it has none) and its files, as data."""
         out_dir = Path(tempfile.mkdtemp(prefix=f"{ep.label(index)}-", dir=self.root / "episodes"))
         try:
-            result = self.hosts().episode(base, index, ep, out_dir)
+            result = self.hosts(base.inprocess).episode(base, index, ep, out_dir)
             files = {p.name: p.read_bytes() for p in sorted(out_dir.iterdir())
                      if p.is_file() and not p.name.startswith(".")}
         finally:

@@ -33,7 +33,7 @@ def cosim_batch(args: argparse.Namespace) -> int:
     write_plan(out, plan)
     episodes = plan.episodes()
     base = RunConfig(scenario=scenarios[0], step_timeout_s=args.step_timeout, view=args.view,
-                     controller_options=args.controller_options)
+                     controller_options=args.controller_options, inprocess=args.inprocess)
     report = run_batch(base, episodes, out, args.jobs, quiet=args.quiet, scheduler=args.scheduler,
                        dynamics=args.dynamics)
     print(format_table(report.table))

@@ -57,7 +57,11 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
 
     interrupted = False
     try:
-        if todo and scheduler is None:
+        if todo and scheduler is None and base.inprocess:
+            from orchestrator.batch.inprocess import run_here_inprocess  # pybullet and the controllers, in workers
+
+            interrupted = run_here_inprocess(base, todo, out, jobs, done)
+        elif todo and scheduler is None:
             interrupted = run_here(base, todo, out, jobs, done)
         elif todo:  # Dask (distributed) takes about a second to load: only for --scheduler
             from orchestrator.batch.cluster import run_on_cluster

@@ -192,3 +192,17 @@ def test_with_no_retry_allowed_the_killed_workers_episode_is_aborted_with_the_re
     finally:
         with cluster.client() as client:
             client.run_on_scheduler(_allow_failures, n=old)
+
+
+def test_a_cluster_batch_in_process_gives_the_local_batchs_summaries(cluster, tmp_path):
+    local, remote = tmp_path / "local", tmp_path / "cluster"
+    done = cosim("batch", *BATCH, "--jobs", "2", "--out", str(local))
+    assert done.returncode == 0, done.stderr
+    done = cosim("batch", *BATCH, "--inprocess", "--scheduler", cluster.address, "--out", str(remote))
+    assert done.returncode == 0, done.stderr
+    here, there = _summaries(local), _summaries(remote)
+    assert len(here) == 4 and list(here) == list(there)
+    for label in here:
+        assert _without_identity(there[label]) == _without_identity(here[label]), label
+    # each worker thread kept its in-process pair between its episodes: one run id per worker
+    assert len({s["run_id"] for s in there.values()}) <= 2 and max(s["episode"] for s in there.values()) >= 1

@@ -1,0 +1,101 @@
+"""``cosim batch --inprocess``: each worker runs the plant and the controller in its own process.
+
+Here, ``jobs`` worker processes (started with ``spawn``: the batch's own threads are not copied),
+each keeping one in-process pair per controller and options (:class:`InprocessPairs`, as a local
+batch's thread keeps its plant and controller processes) and running its episodes through it one
+after the other. On a Dask cluster the worker plugin keeps the same pairs per worker thread
+(``orchestrator.batch.cluster``); Dask's threads share one interpreter, so start the workers as
+processes of one thread each (``dask worker ADDRESS --nworkers N --nthreads 1``).
+
+The record is the co-simulation's (:mod:`orchestrator.episode.inprocess_run`): the same payloads, the
+same summary.json but for the run id.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import shutil
+import signal
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
+from pathlib import Path
+
+from orchestrator.batch.plan import Episode, Result
+from orchestrator.config import RunConfig
+
+
+class InprocessPairs:
+    """One worker's in-process pairs, one per controller (and its options), reused across episodes;
+    a pair whose episode raised is replaced before the next one."""
+
+    def __init__(self) -> None:
+        self.pairs: dict[str, object] = {}
+
+    def episode(self, base: RunConfig, index: int, ep: Episode, out_dir: Path) -> Result:
+        """Run one episode into out_dir; one that cannot run is recorded as aborted, never lost."""
+        from orchestrator.episode.host import new_run_id
+        from orchestrator.episode.inprocess_run import InprocessPair, run_episode_inprocess
+
+        key = json.dumps([ep.controller, base.controller_options, base.step_timeout_s, base.view], sort_keys=True,
+                         default=str)
+        try:
+            pair = self.pairs.get(key)
+            if pair is None:
+                pair = self.pairs[key] = InprocessPair(replace(base, controller=ep.controller, quiet=True),
+                                                       new_run_id())
+            summary = run_episode_inprocess(pair, ep.scenario, ep.seed, out_dir)
+            return Result(ep, out_dir, summary.to_dict())
+        except Exception as err:  # noqa: BLE001 - recorded as the episode's reason
+            reason = f"orchestrator error: {type(err).__name__}: {err}"
+        broken = self.pairs.pop(key, None)
+        if broken is not None:
+            broken.close()
+        return Result(ep, out_dir, None, reason)
+
+    def close(self) -> None:
+        for pair in self.pairs.values():
+            pair.close()
+        self.pairs.clear()
+
+
+_PAIRS: InprocessPairs | None = None  # this worker process's
+
+
+def _start_worker() -> None:
+    """A worker process ignores Ctrl-C: the batch decides, and lets the running episodes finish."""
+    global _PAIRS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _PAIRS = InprocessPairs()
+
+
+def _episode_task(base: RunConfig, index: int, ep: Episode, out_dir: Path) -> Result:
+    shutil.rmtree(out_dir, ignore_errors=True)  # what an earlier, unfinished attempt left there
+    assert _PAIRS is not None
+    return _PAIRS.episode(base, index, ep, out_dir)
+
+
+def run_here_inprocess(base: RunConfig, todo: list[tuple[int, Episode]], out: Path, jobs: int,
+                       done: Callable[[int, Result], None]) -> bool:
+    """The episodes in ``jobs`` worker processes; True if interrupted (Ctrl-C: the episodes not
+    started are dropped, the running ones finish and their files stay for a resume)."""
+    context = multiprocessing.get_context("spawn")
+    workers = max(1, min(jobs, len(todo)))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker) as pool:
+        futures = {pool.submit(_episode_task, base, index, ep, out / ep.label(index)): (index, ep)
+                   for index, ep in todo}
+        try:
+            for future in as_completed(futures):
+                index, ep = futures[future]
+                try:
+                    result = future.result()
+                except Exception as err:  # noqa: BLE001 - a worker process that died: the episode has no summary
+                    result = Result(ep, out / ep.label(index), None, f"worker process failed: {type(err).__name__}: "
+                                                                       f"{err}")
+                done(index, result)
+        except KeyboardInterrupt:
+            for future in futures:
+                future.cancel()
+            return True
+    return False

@@ -1,0 +1,81 @@
+"""The in-process lane writes the co-simulation's record: ``cosim run --inprocess`` gives every
+channel's payloads and summary.json of ``cosim run`` through the bus, byte for byte, with the same
+run id; ``cosim batch --inprocess`` gives the bus batch's summaries but for the run id and episode."""
+
+from __future__ import annotations
+
+import collections
+import json
+from pathlib import Path
+
+import pytest
+
+import worlds
+from bus_schemas.scenario import builtin_names
+from orchestrator.record.recorder import read_log
+from tests.helpers import cosim
+
+IDENTITY = ("run_id", "episode")  # which pair ran a batch's episode, and its how-many-th
+
+
+def channels(run: Path) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = collections.defaultdict(list)
+    for topic, payload, _t in read_log(run / "run.mcap").messages:
+        out[topic].append(payload)
+    return dict(out)
+
+
+def check_same_record(tmp: Path, scenario: str, seed: int, controller: str = "fnn_flc") -> None:
+    runs = {}
+    for lane in ("bus", "inprocess"):
+        out = tmp / f"{Path(scenario).stem}-{seed}-{lane}"
+        done = cosim("run", "--scenario", scenario, "--seed", str(seed), "--controller", controller, "--run-id",
+                     "lanes", "--out", str(out), "--quiet", *(["--inprocess"] if lane == "inprocess" else []))
+        assert done.returncode in (0, 1), done.stderr
+        runs[lane] = out
+    bus, here = channels(runs["bus"]), channels(runs["inprocess"])
+    assert sorted(here) == sorted(bus) and len(bus) == 8
+    for topic in bus:
+        assert here[topic] == bus[topic], topic
+    assert (runs["inprocess"] / "summary.json").read_bytes() == (runs["bus"] / "summary.json").read_bytes()
+
+
+@pytest.mark.parametrize(("scenario", "seed", "controller"), [("fig6_crossing", 1, "fnn_flc"), ("crowd", 2, "dwa")])
+def test_run_inprocess_writes_the_cosimulations_record(tmp_path, scenario, seed, controller):
+    check_same_record(tmp_path, scenario, seed, controller)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", builtin_names())
+def test_the_same_record_on_every_builtin_scenario(tmp_path, scenario):
+    check_same_record(tmp_path, scenario, 3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["passage", "doorway", "crossing", "crowd"])
+def test_the_same_record_on_generated_worlds(tmp_path, family):
+    path = worlds.write(worlds.generate(family, 0.5, 7), tmp_path)
+    check_same_record(tmp_path, str(path), 7)
+
+
+def summaries(out: Path) -> dict[str, dict]:
+    return {p.parent.name: {k: v for k, v in json.loads(p.read_text()).items() if k not in IDENTITY}
+            for p in sorted(out.glob("0*/summary.json"))}
+
+
+def test_batch_inprocess_gives_the_bus_batchs_summaries(tmp_path):
+    argv = ["--scenario", "random_dynamic", "--scenario", "straight", "--seeds", "3,4", "--jobs", "2", "--quiet"]
+    done = cosim("batch", *argv, "--out", str(tmp_path / "bus"))
+    assert done.returncode == 0, done.stderr
+    done = cosim("batch", *argv, "--inprocess", "--out", str(tmp_path / "here"))
+    assert done.returncode == 0, done.stderr
+    bus, here = summaries(tmp_path / "bus"), summaries(tmp_path / "here")
+    assert len(bus) == 4 and here == bus
+    assert len({json.dumps(s, sort_keys=True) for s in here.values()}) == 4  # the seeds differ
+
+
+def test_bus_flags_are_refused_in_one_line(tmp_path):
+    done = cosim("run", "--inprocess", "--connect", "tcp/127.0.0.1:7447", "--out", str(tmp_path / "x"))
+    assert done.returncode == 2
+    assert done.stderr.strip() == "cosim run: --connect needs the bus; --inprocess runs without one"
+    assert not (tmp_path / "x").exists()
