@@ -36,7 +36,7 @@ def build_parser() -> Parser:
     from fmi.cli import add_parser as _add_fmu
 
     for add in (_add_run, _add_inspect, _add_batch, _add_view, _add_plot, _add_bench, _add_fmu, _add_lists,
-                _add_worlds, _add_train):
+                _add_worlds, _add_evaluate, _add_train):
         add(sub)
     return parser
 
@@ -152,6 +152,38 @@ def _add_lists(sub) -> None:
     sub.add_parser("controllers", help="list the registered controllers").set_defaults(func=_controllers)
 
 
+def _add_evaluate(sub) -> None:
+    """The parser of cosim evaluate."""
+    from worlds.cli import difficulty, family
+
+    ev = sub.add_parser("evaluate", help="controllers on generated worlds: families x difficulties x seeds of the "
+                                         "fixed split, with paired comparisons")
+    ev.set_defaults(func=_evaluate)
+    ev.add_argument("--family", type=family, action="append", default=[], metavar="NAME",
+                    help="a world family, repeatable, or all (default all)")
+    ev.add_argument("--difficulty", type=difficulty, nargs="+", default=None, metavar="D",
+                    help="difficulty levels in [0, 1] (default 0.25 0.5 0.75)")
+    ev.add_argument("--split", choices=("tune", "gate", "test"), default="tune",
+                    help="which seeds of worlds/split.py (default tune; test: the reported numbers)")
+    ev.add_argument("--worlds", type=positive_int, default=10, metavar="N",
+                    help="worlds per family and difficulty: the split's first N seeds (default %(default)s)")
+    ev.add_argument("--controller", type=variant, action="append", default=[], metavar="NAME[=JSON]",
+                    help=f"a controller and its options, repeatable (default {DEFAULTS.controller})")
+    ev.add_argument("--compare", type=variant, action="append", default=[], metavar="NAME[=JSON]",
+                    help="a controller to compare with the first, paired by world, repeatable")
+    ev.add_argument("--dynamics", choices=DYNAMICS, default=None, help="robot dynamics for every world")
+    ev.add_argument("--jobs", type=positive_int, default=DEFAULTS.batch_jobs,
+                    help="episodes at once (default %(default)s)")
+    ev.add_argument("--scheduler", type=scheduler_address, default=None, metavar="ADDRESS",
+                    help="run the episodes on this Dask cluster")
+    ev.add_argument("--inprocess", action="store_true", help="the batch's in-process lane (the same record)")
+    ev.add_argument("--step-timeout", type=seconds(STEP_TIMEOUT_MAX_S), default=DEFAULTS.step_timeout_s, metavar="S",
+                    help="as for run (default %(default)g)")
+    ev.add_argument("--out", type=Path, default=None, metavar="DIR", help="default runs/evaluate-<split>")
+    ev.add_argument("--force", action="store_true", help="replace an earlier evaluation in --out")
+    ev.add_argument("--quiet", action="store_true", help="no progress")
+
+
 def _add_worlds(sub) -> None:
     """The parser of cosim worlds (its module loads the generator only when the command runs)."""
     from worlds.cli import add_parser
@@ -199,6 +231,22 @@ def _run(args: argparse.Namespace) -> int:
     from orchestrator.episode.command import cosim_run
 
     return cosim_run(args)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from orchestrator.evaluate.command import cosim_evaluate
+
+    return cosim_evaluate(args)
+
+
+def variant(text: str):
+    """A controller and its options, ``NAME`` or ``NAME=JSON`` (cosim evaluate)."""
+    from orchestrator.evaluate.variants import parse_variant
+
+    try:
+        return parse_variant(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _batch(args: argparse.Namespace) -> int:
