@@ -1,6 +1,6 @@
 """Wall time per lock-step across two hosts, with added delay and packet loss (README, "Two machines").
 
-Two network namespaces joined by a veth pair (``tests/deploy/netns.py``; needs root and ``ip``):
+Two network namespaces joined by a veth pair (``bench/lab/netns.py``; needs root and ``ip``):
 the plant and the orchestrator on one, the controller on the other. For each setting the same
 ``straight`` episode (seed 1, about 200 steps) runs once; the wall time per step is read from the
 log (receipt times of the plant's step records). Delay comes from netem where the kernel has it,
@@ -24,8 +24,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from tests.deploy.across import run_across  # noqa: E402
-from tests.deploy.netns import NetnsUnavailable, TwoHosts, unavailable_reason  # noqa: E402
+from bench.lab.across import run_across  # noqa: E402
+from bench.lab.netns import NetnsUnavailable, TwoHosts, unavailable_reason  # noqa: E402
 
 
 def one(base: Path, name: str, each_way_ms: float = 0.0, loss_percent: int = 0) -> dict:

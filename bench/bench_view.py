@@ -24,8 +24,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from orchestrator.episode.procs import free_loopback_port  # noqa: E402
 from orchestrator.record.recorder import read_messages  # noqa: E402
-from tests.helpers import free_port  # noqa: E402
 
 
 def step_wall_ms(log: Path) -> tuple[float, int]:
@@ -67,7 +67,7 @@ def one(base: Path, name: str, scenario: str, live: bool) -> tuple[float, int, f
     argv = [sys.executable, "-m", "orchestrator", "run", "--scenario", scenario, "--out", str(out), "--quiet"]
     stop, client = threading.Event(), None
     if live:
-        port = free_port()
+        port = free_loopback_port()
         argv += ["--live", "--live-port", str(port)]
         client = threading.Thread(target=subscribe_all, args=(port, stop), daemon=True)
         client.start()

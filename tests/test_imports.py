@@ -132,3 +132,15 @@ def test_the_orchestrator_subpackages_import_nothing_when_imported():
         if path.name == "__init__.py":
             body = ast.parse(path.read_text()).body
             assert all(isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant) for n in body), name
+
+
+def test_nothing_under_bench_imports_the_tests():
+    """The benchmarks and their lab (bench/lab/) stand on the packages alone; the tests may import
+    bench/lab/, never the other way round."""
+    offenders = []
+    for path in sorted((REPO / "bench").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            offenders += [f"{path.relative_to(REPO)}: {n}" for n in names if n == "tests" or n.startswith("tests.")]
+    assert not offenders, offenders

@@ -6,12 +6,11 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
+from bench.lab.across import EPISODE_ARGS, RUN_ID  # noqa: F401 (the tests take them from here)
 from orchestrator.record.recorder import read_messages
 from tests.helpers import REPO, read_summary
 
 DEPLOY = REPO / "docs" / "deploy"
-RUN_ID = "deploy"  # one run id everywhere, so payloads compare byte for byte
-EPISODE_ARGS = ("--scenario", "straight", "--seed", "1")
 CHANNELS = ("obs", "cmd", "step", "end", "task", "world")
 # summary keys that name the run, the software or the configuration rather than what happened
 IDENTITY = {"run_id", "scenario", "controller", "seed", "episode", "schema_version", "versions", "config",

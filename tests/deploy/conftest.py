@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from bench.lab.netns import PLANT_ADDR, NetnsUnavailable, TwoHosts, unavailable_reason
 from tests.deploy.common import EPISODE_ARGS, RUN_ID, make_certs
-from tests.deploy.netns import PLANT_ADDR, NetnsUnavailable, TwoHosts, unavailable_reason
 from tests.helpers import cosim
 
 

@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from bench.lab.across import attach, run_across, serve_controller, serve_plant
+from bench.lab.netns import NetnsUnavailable
 from bus_schemas import decode
 from orchestrator.record.recorder import read_messages
-from tests.deploy.across import attach, run_across, serve_controller, serve_plant
 from tests.deploy.common import CHANNELS, RUN_ID, assert_same_episode, channel, recipe_config
-from tests.deploy.netns import NetnsUnavailable
 from tests.helpers import read_summary, wait_for, wait_for_step
 
 pytestmark = pytest.mark.slow

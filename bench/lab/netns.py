@@ -1,6 +1,6 @@
 """Two hosts on one machine: two network namespaces joined by a veth pair, with the processes run
-in them, added delay, packet loss and a cut link. Used by the deployment tests and by
-``bench/bench_network.py``.
+in them, added delay, packet loss and a cut link. Used by ``bench/bench_network.py`` and by the
+deployment tests (``tests/deploy``).
 
 The plant's host holds the plant (listening on its loopback for the orchestrator, which runs
 beside it, and on the veth address for the controller); the controller's host holds the
@@ -108,7 +108,7 @@ class TwoHosts:
                 _check("ip", "netns", "exec", self.ns[host], "tc", "qdisc", "add", "dev", self.dev[host], "root",
                        "netem", "delay", f"{each_way_ms}ms")
             return "netem", f"tcp/{PLANT_ADDR}:{PORT}"
-        self.start("plant", str(REPO / "tests" / "deploy" / "relay.py"), "--listen", f"{PLANT_ADDR}:{RELAY_PORT}",
+        self.start("plant", str(Path(__file__).with_name("relay.py")), "--listen", f"{PLANT_ADDR}:{RELAY_PORT}",
                    "--to", f"127.0.0.1:{PORT}", "--delay-ms", str(each_way_ms), log=log, module=False)
         return "relay", f"tcp/{PLANT_ADDR}:{RELAY_PORT}"
 

@@ -1,14 +1,16 @@
-"""Running cosim across the two hosts of :mod:`tests.deploy.netns`: the plant and the orchestrator
-on the plant's host, the controller on the controller's; used by the tests and by
-``bench/bench_network.py``."""
+"""Running cosim across the two hosts of :mod:`bench.lab.netns`: the plant and the orchestrator
+on the plant's host, the controller on the controller's; used by ``bench/bench_network.py`` and by
+the deployment tests."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from bench.lab.netns import PLANT_ADDR, PORT, TwoHosts
 from orchestrator.record.recorder import read_messages
-from tests.deploy.common import EPISODE_ARGS, RUN_ID
-from tests.deploy.netns import PLANT_ADDR, PORT, TwoHosts
+
+RUN_ID = "deploy"  # one run id everywhere, so payloads compare byte for byte
+EPISODE_ARGS = ("--scenario", "straight", "--seed", "1")
 
 
 def serve_plant(hosts: TwoHosts, scheme: str = "tcp", conf: Path | None = None) -> tuple[str, str]:

@@ -1,7 +1,7 @@
 """A TCP relay that delays every byte by a fixed time in each direction: added latency where the
 kernel has no netem qdisc.
 
-    python tests/deploy/relay.py --listen 10.231.0.1:7448 --to 127.0.0.1:7447 --delay-ms 20
+    python bench/lab/relay.py --listen 10.231.0.1:7448 --to 127.0.0.1:7447 --delay-ms 20
 
 Each chunk read from one side is written to the other ``--delay-ms`` after it was read, in order,
 so the round trip through the relay grows by twice the delay; the bytes are untouched (TLS passes
