@@ -1,4 +1,6 @@
-"""A README table from the batch.json files of ``cosim batch`` runs, one row per (scenario, controller).
+"""A Markdown table from the batch.json files of ``cosim batch`` runs, one row per (scenario, controller).
+
+Used for the tables of docs/results.md (e.g. "Results in crowds").
 
 Not a test. ``python bench/batch_markdown.py LABEL=DIR/batch.json ...`` prints, for each file under
 its label, success, collisions by kind (static / into a mover / by a mover), timeouts and aborts,

@@ -2,9 +2,9 @@
 
 Not a test. For each variant below it runs ``python -m orchestrator batch --controller fnn_flc
 --controller-options JSON`` (real processes through the bus) on the given scenarios and seeds, then
-prints a README table: success, collisions by kind (static / into a mover / by a mover), timeout,
-the smallest clearance, the mean time to goal and the mean cross-track RMS. Run from the repository
-root:
+prints a Markdown table (as in the ablation sections of docs/results.md): success, collisions by
+kind (static / into a mover / by a mover), timeout, the smallest clearance, the mean time to goal
+and the mean cross-track RMS. Run from the repository root:
 
     python bench/bench_ablation.py --scenario crowd --seeds 100-149 --dynamics kinematic --jobs 2 --out runs/ablation
 

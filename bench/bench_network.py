@@ -1,4 +1,6 @@
-"""Wall time per lock-step across two hosts, with added delay and packet loss (README, "Two machines").
+"""Wall time per lock-step across two hosts, with added delay and packet loss.
+
+The numbers of docs/results.md, "Latency across two machines".
 
 Two network namespaces joined by a veth pair (``bench/lab/netns.py``; needs root and ``ip``):
 the plant and the orchestrator on one, the controller on the other. For each setting the same

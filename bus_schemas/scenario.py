@@ -5,7 +5,7 @@ shared layer's one validator (:mod:`bus_schemas.spec`); the rules across tables 
 checks (:meth:`Scenario.problems`). A scenario travels typed in the ``reset`` and ``world``
 messages, so the plant, the orchestrator and the log read the same fields. Loaded from TOML files
 (``cosim run --scenario FILE``) or by name from the built-ins in ``bus_schemas/scenarios/``; every
-error names the source, the key and the fix. README.md (section Scenarios) documents every key.
+error names the source, the key and the fix. docs/scenarios.md (section Keys) documents every key.
 """
 
 from __future__ import annotations

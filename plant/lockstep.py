@@ -1,7 +1,7 @@
 """The plant stepped from outside: one episode's lock-step with no bus, in the plant node's order.
 
-:class:`LockstepPlant` is what ``plant/node.py`` runs on the bus and what an in-process master
-(``cosim bench``, the in-process lane, an FMU or a Gymnasium wrapper) steps directly::
+:class:`LockstepPlant` is what ``plant/node.py`` runs on the bus and what the in-process master
+(:mod:`orchestrator.episode.inprocess`, behind ``cosim bench``'s in-process step) steps directly::
 
     plant = LockstepPlant(run_id)
     obs = plant.reset(scenario, seed)           # the world built; plant.world_message, plant.task

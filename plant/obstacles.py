@@ -1,12 +1,14 @@
 """Static obstacle shapes: one class per shape, and the set of an episode's shapes for distance queries.
 
 A shape class says everything the plant needs about its kind (``StaticObstacle.shape`` in
-bus_schemas/scenario.py): how to draw a random one (``random_static``), its bounding radius (placement),
-the pybullet collision shape of its body, and its exact signed distance in the plane (referee,
-bouncing movers). A new shape is one subclass of :class:`Shape` added to ``SHAPES``, its name and
-size in the schema's ``SHAPE_SIZES`` and its scalar gap in ``bus_schemas.geometry.disc_gap`` (the
-load-time check that movers start clear of it). Every obstacle stands on the floor, ``height_m``
-tall, and turns only about z.
+bus_schemas/scenario.py): how to draw a random one (``random_static``), its bounding radius
+(placement), the pybullet collision shape of its body, and its exact signed distance in the plane
+(referee, bouncing movers). A new shape is one subclass of :class:`Shape` added to ``SHAPES``, its
+name and size in the schema's ``SHAPE_SIZES``, its scalar gap in ``bus_schemas.geometry.disc_gap``
+(the load-time check that movers start clear of it) and its drawing in
+``orchestrator/record/plot.py`` and ``orchestrator/view/translate.py`` (both draw every shape that
+is not a cylinder as a box). Every obstacle stands on the floor, ``height_m`` tall, and turns only
+about z.
 
 :class:`Shapes` holds the shapes of an episode as one array per kind, for vectorised queries. The
 world message describes each placed :class:`Obstacle` by :meth:`Obstacle.as_map`.

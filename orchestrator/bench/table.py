@@ -1,4 +1,4 @@
-"""The result of ``cosim bench`` as the Markdown table the README shows."""
+"""The result of ``cosim bench`` as the Markdown table docs/results.md shows ("Performance: cosim bench")."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from typing import Any
 
 
 def table(r: dict[str, Any]) -> str:
-    """The result as the Markdown table the README shows."""
+    """The result as the Markdown table docs/results.md shows."""
     m = r["machine"]
     lines = [
         f"cosim bench ({r['mode']}), scenario {r['scenario']}: {r['obstacles']} obstacles ({r['moving']} moving), "

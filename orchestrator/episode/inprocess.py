@@ -1,11 +1,12 @@
 """The one in-process master: the plant and a controller in one process, in the bus's lock-step order.
 
-In the spirit of FMPy's simulation loop (t = k * dt, each participant stepped in turn), and the
-only module that imports both ``plant`` and ``controller``. Two layers:
+In the spirit of FMPy's simulation loop (t = k * dt, each participant stepped in turn). The one
+module that steps both ``plant`` and ``controller`` (``orchestrator/bench/inproc.py``, the other that
+imports both, times this loop's parts). Two layers:
 
 - :class:`plant.lockstep.LockstepPlant`, the steppable plant: ``reset(scenario, seed) -> obs``, then
-  ``step(cmd) -> (obs, record, end)``, each message as the bus carries it (the FMU plant and the
-  Gymnasium environment step it from outside);
+  ``step(cmd) -> (obs, record, end)``, each message as the bus carries it (``plant/node.py`` serves
+  it on the bus);
 - :func:`run_inprocess`, the loop over it with a controller object.
 
 Every message goes through the codec as it would on the bus: the controller gets the decoded

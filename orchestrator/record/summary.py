@@ -1,6 +1,6 @@
 """summary.json as types: what an episode was, how it ended, its metrics, and what ran it.
 
-``Summary.to_dict()`` is summary.json (written with sorted keys, README "summary.json");
+``Summary.to_dict()`` is summary.json (written with sorted keys, described in docs/cli.md, "summary.json");
 ``Metrics.to_dict()`` is what ``cosim inspect`` recomputes from run.mcap alone. The metrics are
 computed in ``orchestrator.record.metrics``; these classes only hold them.
 """
