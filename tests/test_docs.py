@@ -1,6 +1,6 @@
-"""The README and docs/*.md: every relative link and #anchor resolves, the README stays a guide of at
-most 600 lines, and what the docs show is true (scenario files load, every summary.json key is
-described)."""
+"""The README and docs/*.md: every relative link and #anchor resolves, every path of the repository
+they name exists, the README stays a guide of at most 600 lines, docs/architecture.md names every
+module, and what the docs show is true (scenario files load, every summary.json key is described)."""
 
 from __future__ import annotations
 
@@ -18,6 +18,10 @@ FENCE = re.compile(r"^\s*(```|~~~)")
 # [text](target) and ![alt](target); a target ends at whitespace or the closing parenthesis
 LINK = re.compile(r"!?\[(?:[^\]\\]|\\.)*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
 HEADING = re.compile(r"^(#{1,6})\s+(.*?)\s*#*\s*$")
+TOP = ("bench", "bus_runtime", "bus_schemas", "controller", "docs", "orchestrator", "plant", "tests")
+# a path in the repository: one of its top-level folders, then anything up to a space, ':', '#', '<', '*', ...
+REPO_PATH = re.compile(rf"(?<![\w/.-])(?:{'|'.join(TOP)})/[\w./-]*")
+ARCHITECTURE = REPO / "docs" / "architecture.md"
 
 
 def _prose(text: str) -> list[str]:
@@ -86,6 +90,47 @@ def test_every_relative_link_and_anchor_resolves(page: Path):
         if anchor and (dest.suffix != ".md" or anchor not in anchors(dest)):
             broken.append(f"{target}: no heading with the anchor #{anchor}")
     assert not broken, f"{page.relative_to(REPO)}: " + "; ".join(broken)
+
+
+def code(path: Path) -> list[str]:
+    """The code of a page: its inline code spans and the lines of its fenced blocks."""
+    found, fenced = [], False
+    for line in path.read_text().splitlines():
+        if FENCE.match(line):
+            fenced = not fenced
+        elif fenced:
+            found.append(line)
+        else:
+            found += re.findall(r"`([^`]+)`", line)
+    return found
+
+
+def repo_paths(path: Path) -> set[str]:
+    """Every repository path a page names in its code (``plant/world.py``, ``orchestrator/batch/``,
+    ``tests/x.py`` of ``tests/x.py::test_y``); a trailing full stop is not part of it."""
+    return {p.rstrip(".") for text in code(path) for p in REPO_PATH.findall(text)}
+
+
+def test_repo_paths_are_found_in_code_only():
+    assert REPO_PATH.findall("python bench/bench_act.py --seeds 0-9") == ["bench/bench_act.py"]
+    assert REPO_PATH.findall("tests/deploy/test_secure.py::test_a") == ["tests/deploy/test_secure.py"]
+    assert REPO_PATH.findall("bus_schemas/scenarios/*.toml, .venv/bin/python, runs/x, cosim/<run>/obs") == [
+        "bus_schemas/scenarios/"]
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(REPO)))
+def test_every_repository_path_a_page_names_exists(page: Path):
+    missing = sorted(p for p in repo_paths(page) if not (REPO / p).exists())
+    assert not missing, f"{page.relative_to(REPO)} names paths that do not exist: {missing}"
+
+
+def test_the_architecture_page_names_every_module():
+    """docs/architecture.md is a listing of the tree: every module of the packages and of bench/ (but
+    the packages' __init__.py) is named there."""
+    named = repo_paths(ARCHITECTURE)
+    modules = [p.relative_to(REPO).as_posix() for top in ("bench", "bus_runtime", "bus_schemas", "controller",
+               "orchestrator", "plant") for p in sorted((REPO / top).rglob("*.py")) if p.name != "__init__.py"]
+    assert modules and not [m for m in modules if m not in named]
 
 
 def test_the_readme_is_a_guide_of_at_most_600_lines():

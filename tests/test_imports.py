@@ -134,6 +134,25 @@ def test_the_orchestrator_subpackages_import_nothing_when_imported():
             assert all(isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant) for n in body), name
 
 
+def test_each_room_imports_only_what_docs_architecture_says():
+    """docs/architecture.md, "Who imports whom": the shared layers below everything, plant/ and
+    controller/ beside each other on them, and the orchestrator's few modules that import either."""
+    rooms: dict[str, set[str]] = {}
+    for name, targets in import_graph().items():
+        for target in targets:
+            if target.split(".")[0] != name.split(".")[0]:
+                rooms.setdefault(target.split(".")[0], set()).add(name)
+    allowed = {"bus_schemas": set(PACKAGES) - {"bus_schemas"}, "bus_runtime": {"plant", "controller", "orchestrator"},
+               "controller": {"orchestrator"}, "plant": {"orchestrator"}}
+    wrong = [f"{m} -> {room}" for room, ms in rooms.items() for m in sorted(ms)
+             if m.split(".")[0] not in allowed.get(room, set())]
+    assert not wrong, wrong
+    assert {m for m in rooms["bus_runtime"] if not m.startswith("orchestrator.")} == {"plant.node", "controller.node"}
+    assert rooms["plant"] == {"orchestrator.episode.inprocess", "orchestrator.bench.inproc"}
+    assert rooms["controller"] == {"orchestrator.checks", "orchestrator.cli", "orchestrator.episode.inprocess",
+                                   "orchestrator.bench.inproc"}
+
+
 def test_nothing_under_bench_imports_the_tests():
     """The benchmarks and their lab (bench/lab/) stand on the packages alone; the tests may import
     bench/lab/, never the other way round."""
