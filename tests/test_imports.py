@@ -15,7 +15,7 @@ import pytest
 
 from tests.helpers import REPO
 
-PACKAGES = ("orchestrator", "bus_schemas", "bus_runtime", "plant", "controller")
+PACKAGES = ("orchestrator", "bus_schemas", "bus_runtime", "plant", "controller", "worlds", "fmi")
 
 
 def module_names(packages: tuple[str, ...] = PACKAGES) -> dict[str, Path]:
@@ -143,14 +143,15 @@ def test_each_room_imports_only_what_docs_architecture_says():
             if target.split(".")[0] != name.split(".")[0]:
                 rooms.setdefault(target.split(".")[0], set()).add(name)
     allowed = {"bus_schemas": set(PACKAGES) - {"bus_schemas"}, "bus_runtime": {"plant", "controller", "orchestrator"},
-               "controller": {"orchestrator"}, "plant": {"orchestrator"}}
+               "controller": {"orchestrator", "fmi"}, "plant": {"orchestrator", "fmi"}, "worlds": {"orchestrator"},
+               "fmi": {"orchestrator"}, "orchestrator": {"fmi"}}
     wrong = [f"{m} -> {room}" for room, ms in rooms.items() for m in sorted(ms)
              if m.split(".")[0] not in allowed.get(room, set())]
     assert not wrong, wrong
     assert {m for m in rooms["bus_runtime"] if not m.startswith("orchestrator.")} == {"plant.node", "controller.node"}
-    assert rooms["plant"] == {"orchestrator.episode.inprocess", "orchestrator.bench.inproc"}
-    assert rooms["controller"] == {"orchestrator.checks", "orchestrator.cli", "orchestrator.episode.inprocess",
-                                   "orchestrator.bench.inproc"}
+    assert {m for m in rooms["plant"] if m.startswith("orchestrator.")} == {"orchestrator.episode.inprocess"}
+    assert {m for m in rooms["controller"] if m.startswith("orchestrator.")} == {
+        "orchestrator.checks", "orchestrator.cli", "orchestrator.episode.inprocess"}
 
 
 def test_nothing_under_bench_imports_the_tests():

@@ -36,14 +36,15 @@ class InprocessPairs:
     def episode(self, base: RunConfig, index: int, ep: Episode, out_dir: Path) -> Result:
         """Run one episode into out_dir; one that cannot run is recorded as aborted, never lost."""
         from orchestrator.episode.host import new_run_id
-        from orchestrator.episode.inprocess_run import InprocessPair, run_episode_inprocess
+        from orchestrator.episode.inprocess import Pair
+        from orchestrator.episode.inprocess_run import run_episode_inprocess
 
         key = json.dumps([ep.controller, base.controller_options, base.step_timeout_s, base.view], sort_keys=True,
                          default=str)
         try:
             pair = self.pairs.get(key)
             if pair is None:
-                pair = self.pairs[key] = InprocessPair(replace(base, controller=ep.controller, quiet=True),
+                pair = self.pairs[key] = Pair(replace(base, controller=ep.controller, quiet=True),
                                                        new_run_id())
             summary = run_episode_inprocess(pair, ep.scenario, ep.seed, out_dir)
             return Result(ep, out_dir, summary.to_dict())

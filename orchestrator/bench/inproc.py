@@ -47,7 +47,7 @@ class _TimedController:
 def _instrumented_plant(total: list[float], split: bool):
     """A lock-step plant whose judge (record, referee, observation) and world's apply are timed,
     and with ``split`` the world's parts, which each build makes anew."""
-    from plant.lockstep import LockstepPlant
+    from orchestrator.episode.inprocess import LockstepPlant
 
     class Plant(LockstepPlant):
         def build(self, *args) -> None:
@@ -112,8 +112,7 @@ def inproc(sc, steps: int, seed: int = 0, split: bool = True) -> dict[str, float
     master: the plant's part (step record, referee, observation; then ``apply``: movers, physics
     substeps), ``act`` on the decoded observation, and the codec. Episodes of seeds seed, seed + 1,
     ... until ``steps`` steps were measured."""
-    from controller.base import make
-    from orchestrator.episode.inprocess import run_inprocess
+    from orchestrator.episode.inprocess import make, run_inprocess
 
     total = [0.0] * len(NAMES)
     samples = _Samples(total)

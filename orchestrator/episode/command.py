@@ -84,9 +84,10 @@ def _cosim_run_inprocess(args: argparse.Namespace) -> int:
     out = fresh_dir(args.out or DEFAULTS.runs_dir / run_id, args.force, "run")
     cfg = RunConfig(scenario=scenario, controller=args.controller, controller_options=args.controller_options,
                     seed=args.seed, out_dir=out, step_timeout_s=args.step_timeout, run_id=run_id, quiet=args.quiet)
-    from orchestrator.episode.inprocess_run import InprocessPair, run_episode_inprocess
+    from orchestrator.episode.inprocess import Pair
+    from orchestrator.episode.inprocess_run import run_episode_inprocess
 
-    pair = InprocessPair(cfg, run_id)
+    pair = Pair(cfg, run_id)
     try:
         summary = run_episode_inprocess(pair, scenario, args.seed, out, quiet=args.quiet)
     finally:

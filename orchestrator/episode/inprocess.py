@@ -1,13 +1,15 @@
 """The one in-process master: the plant and a controller in one process, in the bus's lock-step order.
 
 In the spirit of FMPy's simulation loop (t = k * dt, each participant stepped in turn). The one
-module that steps both ``plant`` and ``controller`` (``orchestrator/bench/inproc.py``, the other that
-imports both, times this loop's parts). Two layers:
+orchestrator module that imports both ``plant`` and ``controller``: the others (the in-process
+lane, ``cosim bench``'s in-process step, the batch's in-process workers) reach them through it
+(``LockstepPlant`` and ``make`` are its names for them too). Two layers:
 
 - :class:`plant.lockstep.LockstepPlant`, the steppable plant: ``reset(scenario, seed) -> obs``, then
   ``step(cmd) -> (obs, record, end)``, each message as the bus carries it (``plant/node.py`` serves
   it on the bus);
-- :func:`run_inprocess`, the loop over it with a controller object.
+- :func:`run_inprocess`, the loop over it with a controller object; :class:`Pair`, a plant and a
+  controller kept across episodes (the in-process lane's and a batch worker's).
 
 Every message goes through the codec as it would on the bus: the controller gets the decoded
 observation, the plant the decoded command, so an episode here gives the commands, the step
@@ -19,18 +21,43 @@ episode in the order the plant's stream has them, with its payload bytes: ``worl
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 from bus_schemas import Command, End, Observation, SchemaError, decode, encode
 from bus_schemas.scenario import Scenario, ScenarioError
-from controller.base import Controller
+from controller.base import Controller, make
 from controller.node import command, ready
 from plant.lockstep import LockstepPlant, Step
 
+if TYPE_CHECKING:
+    from orchestrator.config import RunConfig
+
 RUN_ID = "inprocess"
+__all__ = ["RUN_ID", "LockstepPlant", "Pair", "Step", "make", "run_inprocess"]
 
 OnMessage = Callable[[Any, bytes], None]
 OnStep = Callable[[Step, Command | None], None]
+
+
+class Pair:
+    """A plant and a controller in this process, reused across episodes as a batch keeps its pairs:
+    one pybullet world rebuilt by each reset, one controller object reset by each task."""
+
+    def __init__(self, cfg: RunConfig, run_id: str) -> None:  # cfg: the controller and its options
+        self.cfg = replace(cfg, run_id=run_id)
+        self.run_id = run_id
+        self.controller = make(cfg.controller, cfg.controller_options)
+        self.plant = LockstepPlant(run_id)
+        self.episodes = 0
+        self.broken = False  # never: a failure ends its episode, not the pair
+
+    def next_episode(self) -> int:
+        episode, self.episodes = self.episodes, self.episodes + 1
+        return episode
+
+    def close(self) -> None:
+        self.plant.close()
 
 
 def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name: str = "controller",

@@ -17,37 +17,14 @@ from pathlib import Path
 
 from bus_schemas import Keys, Reset, decode, encode
 from bus_schemas.scenario import Scenario
-from controller.base import make
-from orchestrator.config import RunConfig
 from orchestrator.episode.follow import INTERRUPTED_REASON
-from orchestrator.episode.inprocess import run_inprocess
+from orchestrator.episode.inprocess import Pair, run_inprocess
 from orchestrator.episode.run import Progress, summary_of, write_summary, write_view_beside
 from orchestrator.record.recorder import Recorder
 from orchestrator.record.summary import Summary
-from plant.lockstep import LockstepPlant
 
 
-class InprocessPair:
-    """A plant and a controller in this process, reused across episodes as a batch keeps its pairs:
-    one pybullet world rebuilt by each reset, one controller object reset by each task."""
-
-    def __init__(self, cfg: RunConfig, run_id: str) -> None:
-        self.cfg = replace(cfg, run_id=run_id)
-        self.run_id = run_id
-        self.controller = make(cfg.controller, cfg.controller_options)
-        self.plant = LockstepPlant(run_id)
-        self.episodes = 0
-        self.broken = False  # never: a failure ends its episode, not the pair
-
-    def next_episode(self) -> int:
-        episode, self.episodes = self.episodes, self.episodes + 1
-        return episode
-
-    def close(self) -> None:
-        self.plant.close()
-
-
-def run_episode_inprocess(pair: InprocessPair, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True,
+def run_episode_inprocess(pair: Pair, scenario: Scenario, seed: int, out_dir: Path, quiet: bool = True,
                           view: bool = True) -> Summary:
     """One episode through ``pair`` into out_dir: run.mcap and summary.json (and with ``cfg.view``
     unless ``view`` is false, view.mcap), as :func:`orchestrator.episode.run.run_episode` writes them."""
