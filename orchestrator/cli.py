@@ -25,7 +25,7 @@ from orchestrator.args import (
     seed_list,
 )
 from orchestrator.config import DEFAULTS, LIVE_HOST, LIVE_PORT, STEP_TIMEOUT_MAX_S
-from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, CosimError
+from orchestrator.errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, CosimError, disk_error, is_disk_error
 
 DYNAMICS = ("kinematic", "wheeled")
 
@@ -219,6 +219,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader of our output went away (cosim inspect ... | head)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FAILED
+    except OSError as err:
+        if not is_disk_error(err):
+            raise
+        print(f"cosim {args.command}: {disk_error(err, 'the command stopped there')}", file=sys.stderr)
         return EXIT_FAILED
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
+from orchestrator.errors import STOPPED, disk_error, is_disk_error
 
 
 class InprocessPairs:
@@ -49,6 +50,8 @@ class InprocessPairs:
             summary = run_episode_inprocess(pair, ep.scenario, ep.seed, out_dir)
             return Result(ep, out_dir, summary.to_dict())
         except Exception as err:  # noqa: BLE001 - recorded as the episode's reason
+            if is_disk_error(err):
+                raise  # the disk, not the episode: the batch stops
             reason = f"orchestrator error: {type(err).__name__}: {err}"
         broken = self.pairs.pop(key, None)
         if broken is not None:
@@ -91,6 +94,12 @@ def run_here_inprocess(base: RunConfig, todo: list[tuple[int, Episode]], out: Pa
                 index, ep = futures[future]
                 try:
                     result = future.result()
+                except OSError as err:
+                    if not is_disk_error(err):
+                        raise
+                    for other in futures:
+                        other.cancel()
+                    raise disk_error(err, STOPPED) from None
                 except Exception as err:  # noqa: BLE001 - a worker process that died: the episode has no summary
                     result = Result(ep, out / ep.label(index), None, f"worker process failed: {type(err).__name__}: "
                                                                        f"{err}")

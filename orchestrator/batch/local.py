@@ -12,6 +12,7 @@ from pathlib import Path
 from orchestrator.batch.hosts import Hosts
 from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
+from orchestrator.errors import STOPPED, disk_error
 
 
 def run_here(base: RunConfig, todo: list[tuple[int, Episode]], out: Path, jobs: int,
@@ -23,6 +24,9 @@ def run_here(base: RunConfig, todo: list[tuple[int, Episode]], out: Path, jobs: 
     cancel = threading.Event()
     workers = [_Worker(base, out, cancel) for _ in range(max(1, min(jobs, len(todo))))]
     _run_all([lambda w=w: w.run(items, done) for w in workers], cancel)
+    failed = next((w.disk_error for w in workers if w.disk_error is not None), None)
+    if failed is not None:
+        raise disk_error(failed, STOPPED) from None
     return cancel.is_set()
 
 
@@ -102,6 +106,7 @@ class _Worker:
         self.base = base
         self.out = out
         self.hosts = Hosts(out / "hosts", cancel)
+        self.disk_error: OSError | None = None  # a file it could not write: every worker stops
 
     def run(self, todo: queue.SimpleQueue, done: Callable[[int, Result], None]) -> None:
         try:
@@ -113,5 +118,8 @@ class _Worker:
                 out_dir = self.out / ep.label(index)
                 shutil.rmtree(out_dir, ignore_errors=True)  # what an earlier, unfinished attempt left there
                 done(index, self.hosts.episode(self.base, index, ep, out_dir))
+        except OSError as err:  # a disk error (the hosts let only those through): the batch stops
+            self.disk_error = err
+            self.hosts.cancel.set()
         finally:
             self.hosts.close()

@@ -86,7 +86,7 @@ def parse_seeds(text: str) -> list[int]:
     for part in text.split(","):
         part = part.strip()
         if not part:
-            continue
+            raise ValueError(f"{text!r}: an empty entry between commas; use ranges and lists like 0-9 or 1,5,7")
         lo, sep, hi = part.partition("-")
         try:
             a = int(lo)
@@ -189,6 +189,7 @@ def finished(out: Path, index: int, ep: Episode) -> Result | None:
     except (OSError, ValueError):
         return None
     ok = (isinstance(record, dict) and record.get("outcome") not in (None, "aborted")
+          and record.get("log_complete") is not False  # a log that lacks messages: run it again
           and record.get("seed") == ep.seed and record.get("scenario") == ep.scenario.name
           and (out_dir / "run.mcap").is_file())
     return Result(ep, out_dir, record) if ok else None

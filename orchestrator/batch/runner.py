@@ -18,6 +18,7 @@ episodes without a finished summary.
 from __future__ import annotations
 
 import json
+import sys
 import threading
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from orchestrator.batch.plan import Episode, Result, finished
 from orchestrator.batch.report import write_reports
 from orchestrator.batch.table import Report, table
 from orchestrator.config import RunConfig
+from orchestrator.errors import disk_error, is_disk_error
 
 
 def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, quiet: bool = False,
@@ -34,14 +36,10 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
     cluster at ``scheduler``; returns (and writes out/batch.json, results.csv, report.md) the results
     of all of them and the table."""
     out.mkdir(parents=True, exist_ok=True)
-    results: dict[int, Result] = {}
-    todo: list[tuple[int, Episode]] = []
-    for index, ep in enumerate(episodes):
-        done = finished(out, index, ep)
-        if done is not None:
-            results[index] = done
-        else:
-            todo.append((index, ep))
+    results, todo, torn = _resume(out, episodes)
+    if torn:  # said even with --quiet: results of an earlier run are being replaced
+        print(f"cosim batch: {torn} episode(s) left torn by an earlier run (a summary without run.mcap, a run.mcap "
+              "without a summary, an aborted or incomplete log) run again", file=sys.stderr, flush=True)
     bar = None
     if not quiet and todo:
         from tqdm import tqdm
@@ -72,8 +70,35 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
             bar.close()
     ordered = [results[i] for i in sorted(results)]
     report = Report(episodes=ordered, table=table(ordered), ran=len(todo))
-    (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
-    write_reports(out, ordered, base, dynamics)
+    _write_files(out, report, base, dynamics)
     if interrupted:
         raise KeyboardInterrupt
     return report
+
+
+def _resume(out: Path, episodes: list[Episode]) -> tuple[dict[int, Result], list[tuple[int, Episode]], int]:
+    """The finished episodes' results, the episodes to run, and how many of those an earlier run left torn."""
+    results: dict[int, Result] = {}
+    todo: list[tuple[int, Episode]] = []
+    torn = 0
+    for index, ep in enumerate(episodes):
+        done = finished(out, index, ep)
+        if done is not None:
+            results[index] = done
+        else:
+            todo.append((index, ep))
+            directory = out / ep.label(index)
+            torn += directory.is_dir() and any(directory.iterdir())
+    return results, todo, torn
+
+
+def _write_files(out: Path, report: Report, base: RunConfig, dynamics: str | None) -> None:
+    """batch.json, results.csv and report.md; a full disk is one line (the episodes are kept)."""
+    try:
+        (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
+        write_reports(out, report.episodes, base, dynamics)
+    except OSError as err:
+        if not is_disk_error(err):
+            raise
+        raise disk_error(err, "the episodes are kept, the batch's reports are not (or only in part): free the "
+                              "disk and run the same command again to write them") from None

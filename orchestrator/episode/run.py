@@ -136,8 +136,14 @@ def write_view_beside(log: Path) -> None:
 def write_summary(out_dir: Path, summary: Summary) -> None:
     """summary.json, atomically: a reader sees the old file or the new one, never a part."""
     tmp = out_dir / f".summary.json.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps(summary.to_dict(), indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, out_dir / "summary.json")
+    try:
+        tmp.write_text(json.dumps(summary.to_dict(), indent=2, sort_keys=True) + "\n")
+        os.replace(tmp, out_dir / "summary.json")
+    except OSError as err:  # a full disk: no half-written summary is left behind, and the path is named
+        tmp.unlink(missing_ok=True)
+        if err.filename is None:
+            err.filename = str(tmp)
+        raise
 
 
 def run(cfg: RunConfig, cancel: threading.Event | None = None,

@@ -52,11 +52,14 @@ class Recorder:
             )
             self._channels[key] = channel
             self._seq[key] = 0
-        self._writer.add_message(
-            channel_id=channel, log_time=log_time_ns, data=payload,
-            publish_time=log_time_ns,
-            sequence=self._seq[key],
-        )
+        try:
+            self._writer.add_message(
+                channel_id=channel, log_time=log_time_ns, data=payload,
+                publish_time=log_time_ns,
+                sequence=self._seq[key],
+            )
+        except OSError as err:  # a full disk: the log is named
+            raise self._named(err) from None
         self._seq[key] += 1
         self.count += 1
         if self._unflushed_since is None:
@@ -67,7 +70,10 @@ class Recorder:
         """Close the chunk in progress and flush it to the file if it is older than the period."""
         since = self._unflushed_since
         if since is not None and time.monotonic() - since >= self.flush_period_s:
-            self._writer.flush()
+            try:
+                self._writer.flush()
+            except OSError as err:
+                raise self._named(err) from None
             self._unflushed_since = None
 
     def add_metadata(self, name: str, data: dict[str, Any]) -> None:
@@ -75,9 +81,18 @@ class Recorder:
 
     def close(self) -> None:
         if self._file is not None:
-            self._writer.finish()
-            self._file.close()
-            self._file = None
+            try:
+                self._writer.finish()
+                self._file.close()
+            except OSError as err:
+                raise self._named(err) from None
+            finally:
+                self._file = None
+
+    def _named(self, err: OSError) -> OSError:
+        if err.filename is None:
+            err.filename = str(self.path)
+        return err
 
 
 @dataclass
