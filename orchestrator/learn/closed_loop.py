@@ -59,7 +59,7 @@ def objective(params: fnn.FnnParams, starts: Sequence[offsets.Start], horizon_s:
     """Mean ISE (d and theta_e) over the starts, with the paper's system around ``params``, plus
     ``settle_weight`` times the mean settling time [s] (0: the ISE alone)."""
     from controller.builtin.policy import NetworkPolicy
-    from plant.lockstep import LockstepPlant
+    from orchestrator.episode.inprocess import LockstepPlant
 
     with LockstepPlant("train") as plant:
         total = 0.0

@@ -32,7 +32,7 @@ def _network(source: str | None) -> fnn.FnnParams:
 def _row(args: tuple) -> tuple[float, float, float, int]:
     source, starts, horizon_s = args
     from controller.builtin.policy import NetworkPolicy
-    from plant.lockstep import LockstepPlant
+    from orchestrator.episode.inprocess import LockstepPlant
 
     network = _network(source)
     rms, ise, settle, settled = [], [], [], 0

@@ -56,7 +56,7 @@ class InProcess:
     name = "inprocess"
 
     def __init__(self, run_id: str = "inprocess") -> None:
-        from plant.lockstep import LockstepPlant  # pybullet: only for this transport
+        from orchestrator.episode.inprocess import LockstepPlant  # pybullet: only for this transport
 
         self.run_id = run_id
         self.plant = LockstepPlant(run_id)

@@ -1,8 +1,10 @@
 """Generated worlds for the environment: a family and a difficulty drawn per reset (curricula).
 
-``worlds={"family": ["passage", ...], "difficulty": [0.2, 0.8]}`` (lists are drawn from uniformly, a
-pair of numbers as a range) or ``reset(options={"family": ..., "difficulty": ...})``; the world is
-``worlds.generate(family, difficulty, seed)`` of the world generator, with the reset's seed.
+``worlds={"family": ["passage", "crowd"], "difficulty": [0.2, 0.8]}`` (a list of names is drawn from
+uniformly, a pair of numbers is a range drawn from uniformly; a single value stays), overridden per
+reset by ``reset(options={"family": ..., "difficulty": ...})``. The world is the world generator's
+``worlds.generate(family, difficulty, seed)`` (:mod:`worlds`) with the reset's seed, so a reset with
+seed s gives the world ``cosim worlds`` writes for that family, difficulty and seed.
 """
 
 from __future__ import annotations
@@ -19,12 +21,13 @@ def _pick(value, rng):
 
 
 def draw_world(worlds: dict, options: dict, seed: int, rng) -> Scenario:
-    try:
-        from worlds import generate
-    except ImportError as err:
-        raise ValueError("generated worlds need the world generator (the worlds package), which is not installed") \
-            from err
+    from worlds import WorldError, generate
+
     spec = {**worlds, **{k: v for k, v in options.items() if k in ("family", "difficulty")}}
-    if "family" not in spec:
-        raise ValueError("a generated world needs a family (worlds={'family': ...} or reset options)")
-    return generate(_pick(spec["family"], rng), _pick(spec.get("difficulty", 0.5), rng), seed)
+    unknown = sorted(set(spec) - {"family", "difficulty"})
+    if unknown or "family" not in spec:
+        raise ValueError("generated worlds take a family and a difficulty (worlds={'family': ..., 'difficulty': ...})")
+    try:
+        return generate(_pick(spec["family"], rng), _pick(spec.get("difficulty", 0.5), rng), seed).scenario
+    except WorldError as err:
+        raise ValueError(str(err)) from err

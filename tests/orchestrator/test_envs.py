@@ -222,3 +222,22 @@ def test_ctrl_c_during_training_leaves_no_process():
     finally:
         if learner.poll() is None:
             learner.kill()
+
+
+def test_generated_worlds_are_drawn_per_reset_from_the_generator():
+    from worlds import generate
+
+    env = PathTrackingEnv("fig4_static", transport="inprocess",
+                          worlds={"family": ["passage", "crowd"], "difficulty": [0.2, 0.8]})
+    try:
+        names = set()
+        for seed in range(4):
+            env.reset(seed=seed)
+            names.add(env.unwrapped.scenario_now.name.split("_")[0])
+        assert names <= {"passage", "crowd"} and len(names) == 2
+        env.reset(seed=5, options={"family": "trap", "difficulty": 0.3})
+        assert env.unwrapped.scenario_now == generate("trap", 0.3, 5).scenario
+        with pytest.raises(ValueError, match="family"):
+            env.reset(seed=1, options={"family": "nowhere"})
+    finally:
+        env.close()
