@@ -79,8 +79,8 @@ class PathTrackingEnv(gym.Env):
 
     @property
     def pids(self) -> list[int]:
-        """The ids of the plant processes this environment started (none in process)."""
-        return list(self.transport.pids)
+        """The ids of the plant processes this environment started (none in process, none once closed)."""
+        return list(self.transport.pids) if self.transport is not None else []
 
     # -- the episode -----------------------------------------------------------------------------------
 

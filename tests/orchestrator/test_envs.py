@@ -191,7 +191,7 @@ def test_close_mid_episode_ends_the_plant():
     assert pids and not gone(pids[0])
     env.close()
     env.close()  # twice is fine
-    assert all(gone(p) for p in pids)
+    assert all(gone(p) for p in pids) and env.pids == []
 
 
 LEARNER = """
