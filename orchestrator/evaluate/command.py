@@ -32,7 +32,7 @@ def cosim_evaluate(args: argparse.Namespace) -> int:
                                           *args.compare]}.values())
     for v in variants:
         check_controller(v.controller, v.options)
-    plan = plan_dict(families, levels, args.split, seeds, variants, args.dynamics, args.step_timeout)
+    plan = plan_dict(families, levels, args.split, seeds, args.dynamics, args.step_timeout)
     out = args.out or DEFAULTS.runs_dir / f"evaluate-{args.split}"
     out = out_dir(out) if not args.force and out.is_dir() and check_resumable(out, plan) else \
         fresh_dir(out, args.force, "evaluation")

@@ -67,10 +67,12 @@ def episodes(worlds_: list[World], variant: Variant) -> list[Episode]:
                     str(w.path) if not w.name.endswith(STATIC_SUFFIX) else "") for w in worlds_]
 
 
-def plan_dict(families: list[str], levels: list[float], split: str, seeds: list[int], variants: list[Variant],
-              dynamics: str | None, step_timeout_s: float) -> dict[str, Any]:
-    return {"families": families, "difficulties": levels, "split": split, "seeds": seeds,
-            "variants": [[v.controller, v.options] for v in variants], "dynamics": dynamics,
+def plan_dict(families: list[str], levels: list[float], split: str, seeds: list[int], dynamics: str | None,
+              step_timeout_s: float) -> dict[str, Any]:
+    """The worlds of an evaluation and how every episode runs. The controllers are not part of it:
+    each variant is a batch of its own (with its own plan) in its own directory, so a controller can
+    be added to an evaluation later, and the report covers the ones named."""
+    return {"families": families, "difficulties": levels, "split": split, "seeds": seeds, "dynamics": dynamics,
             "step_timeout_s": step_timeout_s}
 
 
