@@ -150,7 +150,8 @@ def test_each_room_imports_only_what_docs_architecture_says():
     assert not wrong, wrong
     assert {m for m in rooms["bus_runtime"] if not m.startswith("orchestrator.")} == {"plant.node", "controller.node"}
     assert {m for m in rooms["plant"] if m.startswith("orchestrator.")} == {"orchestrator.episode.inprocess"}
-    assert {m for m in rooms["controller"] if m.startswith("orchestrator.") and not m.startswith("orchestrator.learn.")} \
+    learning = "orchestrator.learn."  # the learning observation and policies: controller parts, no plant
+    assert {m for m in rooms["controller"] if m.startswith("orchestrator.") and not m.startswith(learning)} \
         == {"orchestrator.checks", "orchestrator.cli", "orchestrator.episode.inprocess"}
 
 
