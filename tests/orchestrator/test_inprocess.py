@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import worlds
 from bus_schemas import Command, Observation, decode
 from bus_schemas.scenario import builtin_names, load
 from controller.base import make
@@ -22,7 +23,7 @@ FAST = (("fig6_crossing", 0, "fnn_flc"), ("crowd", 2, "dwa"))
 
 
 def bus_payloads(tmp: Path, scenario: str, seed: int, controller: str) -> tuple[dict[str, list[bytes]], bytes]:
-    out = tmp / f"{scenario}-{seed}-{controller}"
+    out = tmp / f"{Path(scenario).stem}-{seed}-{controller}"
     done = cosim("run", "--scenario", scenario, "--seed", str(seed), "--controller", controller,
                  "--run-id", "same", "--out", str(out), "--quiet")
     assert done.returncode in (0, 1), done.stderr
@@ -57,6 +58,13 @@ def test_same_payloads_as_the_bus(tmp_path, scenario, seed, controller):
 @pytest.mark.parametrize("scenario", builtin_names())
 def test_same_payloads_as_the_bus_on_every_builtin_scenario(tmp_path, scenario):
     check_same(tmp_path, scenario, 1, "fnn_flc")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["passage", "doorway", "crossing", "crowd"])
+def test_same_payloads_as_the_bus_on_generated_worlds(tmp_path, family):
+    path = worlds.write(worlds.generate(family, 0.5, 7), tmp_path)
+    check_same(tmp_path, str(path), 7, "fnn_flc")
 
 
 def test_the_order_of_the_plants_stream_and_a_reused_plant():

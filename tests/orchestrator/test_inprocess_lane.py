@@ -1,6 +1,8 @@
 """The in-process lane writes the co-simulation's record: ``cosim run --inprocess`` gives every
 channel's payloads and summary.json of ``cosim run`` through the bus, byte for byte, with the same
-run id; ``cosim batch --inprocess`` gives the bus batch's summaries but for the run id and episode."""
+run id; ``cosim batch --inprocess`` gives the bus batch's summaries but for the run id and episode.
+(Every built-in scenario and generated worlds: the master's payloads against the bus's, in
+tests/orchestrator/test_inprocess.py.)"""
 
 from __future__ import annotations
 
@@ -10,8 +12,6 @@ from pathlib import Path
 
 import pytest
 
-import worlds
-from bus_schemas.scenario import builtin_names
 from orchestrator.record.recorder import read_log
 from tests.helpers import cosim
 
@@ -43,19 +43,6 @@ def check_same_record(tmp: Path, scenario: str, seed: int, controller: str = "fn
 @pytest.mark.parametrize(("scenario", "seed", "controller"), [("fig6_crossing", 1, "fnn_flc"), ("crowd", 2, "dwa")])
 def test_run_inprocess_writes_the_cosimulations_record(tmp_path, scenario, seed, controller):
     check_same_record(tmp_path, scenario, seed, controller)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("scenario", builtin_names())
-def test_the_same_record_on_every_builtin_scenario(tmp_path, scenario):
-    check_same_record(tmp_path, scenario, 3)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("family", ["passage", "doorway", "crossing", "crowd"])
-def test_the_same_record_on_generated_worlds(tmp_path, family):
-    path = worlds.write(worlds.generate(family, 0.5, 7), tmp_path)
-    check_same_record(tmp_path, str(path), 7)
 
 
 def summaries(out: Path) -> dict[str, dict]:
