@@ -23,7 +23,8 @@ set by the clearance. Here the gaps are found on the robot's disc, not on rays:
 - Tracks slower than ``still_mps`` count as static here (:func:`slow_as_static`): a wall seen at a
   grazing angle splits into short clusters whose centroids slide as the robot moves, phantom movers.
 - :attr:`GapFinder.facing`: the heading found lies within ``facing_rad`` of the carrot's direction
-  (the robot faces an open gap: boundary following is not started, or is left, there).
+  and is free for ``facing_free_m`` (the robot faces a gap it sees through, not the inside of a
+  pocket: boundary following is not started, or is left, there).
 Pure: no I/O, no clock.
 """
 
@@ -53,7 +54,8 @@ class GapConfig:
     memory_s: float = 0.5  # static hit points are remembered this long [s]
     gain_w: float = 2.5  # turn rate per rad of heading error [1/s]
     turn_in_place_rad: float = math.radians(50.0)  # beyond this heading error, turn in place
-    facing_rad: float = math.radians(60.0)  # a gap this near the carrot's direction is one the robot faces
+    facing_rad: float = math.radians(60.0)  # a gap this near the carrot's direction ...
+    facing_free_m: float = 2.5  # ... and seen through this far is one the robot faces [m]
     still_mps: float = 0.15  # tracks slower than this are static geometry here (a wall's ends, sliding) [m/s]
 
     def __post_init__(self) -> None:
@@ -168,7 +170,9 @@ class GapFinder:
         need = min(self.config.need_m, max(math.hypot(dx, dy), 0.3))
         desired = wrap_angle(math.atan2(dy, dx) - theta)
         heading = choose_heading(self.free, self.headings, desired, need, self.config)
-        self.facing = heading is not None and abs(wrap_angle(heading - desired)) <= self.config.facing_rad
+        cfg = self.config
+        self.facing = (heading is not None and abs(wrap_angle(heading - desired)) <= cfg.facing_rad
+                       and float(np.interp(heading, self.headings, self.free)) >= cfg.facing_free_m)
         return heading
 
     def through(self, pose: tuple[float, float, float], segment: int, points: list[complex],
