@@ -20,6 +20,8 @@ set by the clearance. Here the gaps are found on the robot's disc, not on rays:
   on its centre line, a wide opening towards the path).
 - :func:`command`: turn towards the heading (in place beyond ``turn_in_place_rad``), at a speed that
   falls with the heading error and with the side clearance.
+- With a track at least ``still_mps`` fast within ``mover_near_m`` there is no heading (the FLC and
+  the crowd additions, tuned on movers, avoid as before).
 - Tracks slower than ``still_mps`` count as static here (:func:`slow_as_static`): a wall seen at a
   grazing angle splits into short clusters whose centroids slide as the robot moves, phantom movers.
 - :attr:`GapFinder.facing`: the heading found lies within ``facing_rad`` of the carrot's direction
@@ -57,6 +59,7 @@ class GapConfig:
     facing_rad: float = math.radians(60.0)  # a gap this near the carrot's direction ...
     facing_free_m: float = 2.5  # ... and seen through this far is one the robot faces [m]
     still_mps: float = 0.15  # tracks slower than this are static geometry here (a wall's ends, sliding) [m/s]
+    mover_near_m: float = 2.5  # a faster track this near: no gap steer (the crowd additions handle movers) [m]
 
     def __post_init__(self) -> None:
         if self.n_headings < 8 or min(self.margin_m, self.memory_s) < 0.0 or self.need_m <= 0.0:
@@ -158,6 +161,9 @@ class GapFinder:
         ``points``: this scan's hits (world frame), ``velocities`` their tracks' (empty: all static);
         the static ones are remembered for the next ``memory_s``."""
         x, y, theta = pose
+        robot, cfg = complex(x, y), self.config
+        near = any(abs(v) >= cfg.still_mps and abs(p - robot) < cfg.mover_near_m
+                   for p, v in zip(points, velocities, strict=False))  # velocities may be empty: all static
         now = np.array(points, dtype=complex)
         pts = np.concatenate([*self._memory, now])
         slow = self.config.still_mps
@@ -169,8 +175,7 @@ class GapFinder:
         dx, dy = carrot[0] - x, carrot[1] - y
         need = min(self.config.need_m, max(math.hypot(dx, dy), 0.3))
         desired = wrap_angle(math.atan2(dy, dx) - theta)
-        heading = choose_heading(self.free, self.headings, desired, need, self.config)
-        cfg = self.config
+        heading = None if near else choose_heading(self.free, self.headings, desired, need, cfg)
         self.facing = (heading is not None and abs(wrap_angle(heading - desired)) <= cfg.facing_rad
                        and float(np.interp(heading, self.headings, self.free)) >= cfg.facing_free_m)
         return heading
