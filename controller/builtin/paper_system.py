@@ -51,8 +51,9 @@ past the corner, :mod:`controller.parts.corners`), ``corner_speed`` (v capped by
 change and the distance to the corner, and just past a corner by the heading error),
 ``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
 ``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`); for
-gaps (in ``traps``): ``gap_steer`` (while avoiding, drive through the open gap nearest the path, follow-the-gap,
-:mod:`controller.parts.gaps`, instead of the FLC; the filter then checks it against movers only).
+gaps (opt-in, preset ``passages`` = ``traps`` + it): ``gap_steer`` (while avoiding, drive through the
+open gap nearest the path, follow-the-gap, :mod:`controller.parts.gaps`, instead of the FLC; the
+filter then checks it against movers only).
 """
 
 from __future__ import annotations
@@ -88,7 +89,8 @@ ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged
 PRESETS: dict[str, dict[str, bool]] = {
     "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
     "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
-    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False},  # crowd + corners + boundary following
+    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # crowd + corners + following
+    "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False},  # traps + gap_steer (opt-in, see docs)
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
