@@ -54,12 +54,14 @@ def cosim_run(sc_arg: str, seed: int, out: Path) -> tuple[float, int, float, flo
     return (ts[-1] - ts[0]) / 1e9, len(ts) - 1, (ts[0] - launched) / 1e9, wall
 
 
-def cosim_batch(sc_arg: str, seeds: int, jobs: int, out: Path) -> dict[str, Any]:
-    """One ``cosim batch``: its wall time [s] (``wall_s``), the gaps between one worker's consecutive
-    episodes [s] (``gaps_s``, with one worker), the steps' share of the wall [s] (``steps_s``) and the
-    steady-state throughput [steps/s] (``steps_per_s``, see :func:`steady_rate`)."""
+def cosim_batch(sc_arg: str, seeds: int, jobs: int, out: Path, inprocess: bool = False) -> dict[str, Any]:
+    """One ``cosim batch`` (with ``inprocess``, ``cosim batch --inprocess``): its wall time [s]
+    (``wall_s``), the gaps between one worker's consecutive episodes [s] (``gaps_s``, with one
+    worker), the steps' share of the wall [s] (``steps_s``), the steady-state throughput [steps/s]
+    (``steps_per_s``, see :func:`steady_rate`) and the same in episodes [1/s] (``eps_per_s``: over
+    the batch's mean observations per episode)."""
     wall = _cosim(["batch", "--scenario", sc_arg, "--controller", CONTROLLER, "--seeds", f"0-{seeds - 1}",
-                   "--jobs", str(jobs), "--out", str(out), "--quiet", "--force"])
+                   "--jobs", str(jobs), "--out", str(out), "--quiet", "--force", *(["--inprocess"] * inprocess)])
     episodes = []  # (worker's run id, observation log times [ns]) of each episode
     for log in sorted(out.glob("*/run.mcap")):
         run_id, ts = obs_times_by_run(log)
@@ -68,7 +70,9 @@ def cosim_batch(sc_arg: str, seeds: int, jobs: int, out: Path) -> dict[str, Any]
     spans = sorted((ts[0], ts[-1]) for _, ts in episodes)
     steps = sum(b - a for a, b in spans) / 1e9
     gaps = [(nxt[0] - prev[1]) / 1e9 for prev, nxt in zip(spans, spans[1:], strict=False)] if jobs == 1 else []
-    return {"wall_s": wall, "gaps_s": gaps, "steps_s": steps, "steps_per_s": steady_rate(episodes)}
+    rate = steady_rate(episodes)
+    per_episode = sum(len(ts) for _, ts in episodes) / len(episodes) if episodes else float("nan")
+    return {"wall_s": wall, "gaps_s": gaps, "steps_s": steps, "steps_per_s": rate, "eps_per_s": rate / per_episode}
 
 
 def steady_rate(episodes: list[tuple[str, list[int]]]) -> float:

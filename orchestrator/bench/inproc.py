@@ -107,11 +107,14 @@ class _Samples:
                 s[name].append(d[name])
 
 
-def inproc(sc, steps: int, seed: int = 0, split: bool = True) -> dict[str, float]:
-    """Medians [us] of one control step of the plant and the controller through the in-process
-    master: the plant's part (step record, referee, observation; then ``apply``: movers, physics
-    substeps), ``act`` on the decoded observation, and the codec. Episodes of seeds seed, seed + 1,
-    ... until ``steps`` steps were measured."""
+def inproc(sc, steps: int | None = None, seed: int = 0, split: bool = True) -> dict[str, float]:
+    """Means [us] of one control step of the plant and the controller through the in-process master:
+    the plant's part (step record, referee, observation; then ``apply``: movers, physics substeps),
+    ``act`` on the decoded observation, and the codec (with the rest of the master's step).
+
+    ``steps`` None: the whole episode of ``seed``, the steps a ``cosim run`` of that seed takes (one
+    block of the bench's interleaved series); else episodes of seeds seed, seed + 1, ... until
+    ``steps`` steps were measured. Means, not medians: the co-simulation's step is a mean too."""
     from controller.base import make
     from orchestrator.episode.inprocess import run_inprocess
 
@@ -120,12 +123,12 @@ def inproc(sc, steps: int, seed: int = 0, split: bool = True) -> dict[str, float
     controller = _TimedController(make(CONTROLLER, {}), total)
     with _instrumented_plant(total, split) as plant:
         episode = 0
-        while len(samples.s["plant"]) < steps:
+        while episode == 0 or (steps is not None and len(samples.s["plant"]) < steps):
             samples.before = None
+            left = None if steps is None else steps - len(samples.s["plant"]) + WARM_UP_STEPS + 2
             run_inprocess(sc, seed + episode, controller, name=CONTROLLER, run_id=RUN_ID, episode=episode,
-                          plant=plant, on_step=samples.on_step,
-                          max_steps=steps - len(samples.s["plant"]) + WARM_UP_STEPS + 2)
+                          plant=plant, on_step=samples.on_step, max_steps=left)
             episode += 1
-    out = {f"{name}_us": statistics.median(v) * 1e6 for name, v in samples.s.items() if v}
+    out = {f"{name}_us": statistics.fmean(v) * 1e6 for name, v in samples.s.items() if v}
     out["plant_step_us"] = out.pop("plant_us")
     return out

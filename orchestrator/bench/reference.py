@@ -18,19 +18,21 @@ class Mode:
     """How much of everything one ``cosim bench`` measures."""
 
     name: str
-    round_trips: int  # zenoh and TCP ping-pongs
-    inproc_steps: int  # per in-process episode (the reference scenario)
-    scaling_steps: int  # per in-process scaling point
-    cosim_runs: int  # `cosim run` of the reference scenario (their step times pooled)
-    batch_seeds: int  # episodes of each batch (1 and 2 workers)
+    round_trips: int  # TCP ping-pongs (once), and the zenoh ones of the first block
+    blocks: int  # interleaved step blocks of the reference scenario (seeds 0 ..)
+    block_round_trips: int  # zenoh round trips in each step block
+    scaling_blocks: int  # interleaved step blocks of each scaling point
+    batch_seeds: int  # episodes of each batch (1 and 2 workers, co-simulated and in process)
+    batch_blocks: int  # interleaved blocks of the four batches
     bus_scaling: bool  # also `cosim run` at each scaling point
+    max_steps: int | None = None  # in-process steps per block (None: the whole episode, as `cosim run`)
 
 
 MODES = {
-    "full": Mode("full", 5000, 1500, 400, 3, 20, True),
-    "quick": Mode("quick", 2000, 400, 150, 1, 6, True),
+    "full": Mode("full", 5000, 9, 500, 3, 12, 3, True),
+    "quick": Mode("quick", 2000, 5, 400, 2, 8, 2, True),
     # for tests: seconds, numbers not meaningful; 4 episodes, so that both workers of the batch run at once
-    "tiny": Mode("tiny", 200, 60, 30, 1, 4, False),
+    "tiny": Mode("tiny", 200, 2, 50, 1, 4, 1, False, max_steps=30),
 }
 
 

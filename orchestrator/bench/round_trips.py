@@ -13,6 +13,8 @@ import time
 from orchestrator.bench.reference import RUN_ID
 from orchestrator.errors import RunError
 
+ECHO_IDLE_S = 900.0  # the echo waits this long between blocks of round trips
+
 
 def payloads(sc) -> tuple[bytes, bytes]:
     """An encoded observation and command of the scenario's size."""
@@ -26,47 +28,66 @@ def payloads(sc) -> tuple[bytes, bytes]:
     return encode(obs), encode(cmd)
 
 
-def zenoh_rtt(n: int, obs: bytes, cmd: bytes) -> list[float]:
-    """Round trips [s]: an observation from a plant-configured router session, the command back from a
-    controller-configured client session in another process (``python -m orchestrator.bench echo``)."""
-    from bus_runtime.inbox import Inbox
-    from bus_runtime.transport import BusOptions, open_session
-    from bus_schemas import Keys
-    from orchestrator.episode.procs import free_loopback_port
+class ZenohPing:
+    """A plant-configured router session and an echo process (``python -m orchestrator.bench echo``)
+    answering from a controller-configured client session, kept up so that blocks of round trips can
+    be measured between other measurements (:meth:`times`). A context manager."""
 
-    endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
-    keys = Keys(RUN_ID)
-    session = open_session("plant", BusOptions(listen=(endpoint,)))
-    inbox = Inbox()
-    subs = [session.declare_subscriber(keys.msg("cmd"), inbox.on_sample),
-            session.liveliness().declare_subscriber(keys.alive("controller"), inbox.on_alive, history=True)]
-    pub = session.declare_publisher(keys.msg("obs"))
-    child = subprocess.Popen([sys.executable, "-m", "orchestrator.bench", "echo", endpoint, str(len(cmd))],
-                             stdin=subprocess.DEVNULL)
-    times: list[float] = []
-    try:
+    def __init__(self, obs: bytes, cmd: bytes) -> None:
+        self.obs, self.cmd = obs, cmd
+
+    def __enter__(self) -> ZenohPing:
+        from bus_runtime.inbox import Inbox
+        from bus_runtime.transport import BusOptions, open_session
+        from bus_schemas import Keys
+        from orchestrator.episode.procs import free_loopback_port
+
+        endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+        keys = Keys(RUN_ID)
+        self.session = open_session("plant", BusOptions(listen=(endpoint,)))
+        self.inbox = inbox = Inbox()
+        self.subs = [self.session.declare_subscriber(keys.msg("cmd"), inbox.on_sample),
+                     self.session.liveliness().declare_subscriber(keys.alive("controller"), inbox.on_alive,
+                                                                  history=True)]
+        self.pub = self.session.declare_publisher(keys.msg("obs"))
+        self.child = subprocess.Popen([sys.executable, "-m", "orchestrator.bench", "echo", endpoint,
+                                       str(len(self.cmd))], stdin=subprocess.DEVNULL)
         event = inbox.get(30.0)
         if event is None or event.kind != "alive":
+            self.__exit__()
             raise RunError("the echo process did not come up")
-        for i in range(n + 50):
+        self.times(50)  # warm-up
+        return self
+
+    def times(self, n: int) -> list[float]:
+        """n round trips [s]: an observation out, the command back."""
+        out = []
+        for _ in range(n):
             t0 = time.perf_counter()
-            pub.put(obs)
-            if inbox.get(10.0) is None:
+            self.pub.put(self.obs)
+            if self.inbox.get(10.0) is None:
                 raise RunError("the echo process stopped answering")
-            if i >= 50:
-                times.append(time.perf_counter() - t0)
-        pub.put(b"q")
-    finally:
+            out.append(time.perf_counter() - t0)
+        return out
+
+    def __exit__(self, *exc) -> None:
         try:
-            child.wait(timeout=10)
+            self.pub.put(b"q")
+            self.child.wait(timeout=10)
         except subprocess.TimeoutExpired:
-            child.kill()
-            child.wait()
-        for sub in subs:
-            sub.undeclare()
-        pub.undeclare()
-        session.close()
-    return times
+            self.child.kill()
+            self.child.wait()
+        finally:
+            for sub in self.subs:
+                sub.undeclare()
+            self.pub.undeclare()
+            self.session.close()
+
+
+def zenoh_rtt(n: int, obs: bytes, cmd: bytes) -> list[float]:
+    """n round trips [s] through a fresh :class:`ZenohPing`."""
+    with ZenohPing(obs, cmd) as ping:
+        return ping.times(n)
 
 
 def echo(endpoint: str, cmd_bytes: int) -> None:
@@ -84,7 +105,7 @@ def echo(endpoint: str, cmd_bytes: int) -> None:
         sub = session.declare_subscriber(keys.msg("obs"), inbox.on_sample)
         token = session.liveliness().declare_token(keys.alive("controller"))
         while True:
-            event = inbox.get(30.0)
+            event = inbox.get(ECHO_IDLE_S)
             if event is None or event.payload == b"q":
                 break
             pub.put(cmd)

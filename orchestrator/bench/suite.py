@@ -1,21 +1,25 @@
 """``cosim bench``: what one lock-step costs, measured side by side on the same machine state.
 
-Everything is measured in one invocation, so the ratios compare numbers taken under the same load:
+Everything is measured in one invocation, and every ratio within interleaved blocks
+(:mod:`orchestrator.bench.interleave`), so that a ratio compares numbers taken under the same load:
 
 - the floor: the bare zenoh round trip between two processes with the lock-step's own session
   configuration and topology (the plant's router session, a controller client), primitives (a
   publisher each way, a callback subscriber feeding an :class:`~bus_runtime.inbox.Inbox` read by the
-  main thread) and payload sizes (one observation, one command); a plain TCP ping-pong beside it;
-- in-process: the plant's ``World`` and the controller object of the reference scenario called in
-  one process with no bus, split into its parts (rays, physics substeps, movers, clearance,
-  referee; ``act``; the codec);
+  main thread) and payload sizes (one observation, one command), a block of them in each step block;
+  a plain TCP ping-pong beside it, once;
+- in-process: the plant and the controller of the reference scenario stepped by the in-process
+  master, no bus, split into its parts (rays, physics substeps, movers, clearance, referee; ``act``;
+  the codec), the episode of each block's seed;
 - through the bus: ``cosim run`` as a user runs it (plant and controller processes, the orchestrator
-  logging), its step time from the observations' spacing in run.mcap, its start-up from the launch
-  to the first observation; ``cosim batch`` with 1 and 2 workers;
-- scaling: the step in process and through the bus against the number of obstacles and of rays.
+  logging) of the same scenario and seed, its step time from the observations' spacing in run.mcap,
+  its start-up from the launch to the first observation;
+- batches: ``cosim batch`` and ``cosim batch --inprocess`` with 1 and 2 workers, in blocks of four;
+- scaling: the step in process and through the bus against the number of obstacles and of rays,
+  each point in its own interleaved blocks.
 
 The reference scenario is the built-in ``bench`` (30 obstacles, 5 of them moving, 32 rays, the
-default control period. ``orchestrator.bench.inproc`` is the one orchestrator module that imports
+default control period). ``orchestrator.bench.inproc`` is the one orchestrator module that imports
 ``plant`` and ``controller`` objects into its own process (for the in-process measurement only).
 """
 
@@ -29,8 +33,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from orchestrator.bench.bus_runs import cosim_batch, cosim_run
-from orchestrator.bench.inproc import inproc
+from orchestrator.bench.interleave import batch_series, spread, step_series
 from orchestrator.bench.reference import (
     CONTROLLER,
     OBSTACLE_COUNTS,
@@ -40,7 +43,7 @@ from orchestrator.bench.reference import (
     scenario,
     scenario_toml,
 )
-from orchestrator.bench.round_trips import payloads, tcp_rtt, zenoh_rtt
+from orchestrator.bench.round_trips import ZenohPing, payloads, tcp_rtt
 
 
 def _med_us(times: list[float]) -> float:
@@ -66,61 +69,46 @@ def machine() -> dict[str, Any]:
 
 
 def run_bench(mode: Mode, say=lambda text: None, workdir: Path | None = None) -> dict[str, Any]:
-    """Measure everything; returns the JSON-able result (medians in microseconds unless named otherwise)."""
+    """Measure everything; returns the JSON-able result (microseconds unless named otherwise). Each
+    figure of the interleaved series is its median over the blocks, with ``_min`` and ``_max``."""
     from orchestrator.episode.run import versions
 
     sc = scenario()
     out: dict[str, Any] = {"scenario": REFERENCE, "mode": mode.name, "controller": CONTROLLER,
                            "rays": sc.sensor.rays, "obstacles": sc.random_static.count + sc.random_moving.count,
                            "moving": sc.random_moving.count, "control_dt_s": sc.sim.control_dt_s,
-                           "machine": machine(), "versions": versions()}
+                           "machine": machine(), "versions": versions(), "blocks": mode.blocks,
+                           "batch_blocks": mode.batch_blocks, "batch_episodes": mode.batch_seeds}
     obs, cmd = payloads(sc)
     out.update(obs_bytes=len(obs), cmd_bytes=len(cmd))
-    say("bare round trips (zenoh, TCP)")
-    z = zenoh_rtt(mode.round_trips, obs, cmd)
-    out.update(zenoh_rtt_us=_med_us(z), zenoh_rtt_p99_us=_p99_us(z))
+    say("bare TCP round trips")
     out["tcp_rtt_us"] = _med_us(tcp_rtt(mode.round_trips, obs, cmd))
-    say("in-process step")
-    out.update(inproc(sc, mode.inproc_steps))
-    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
+    with tempfile.TemporaryDirectory(dir=workdir) as tmp, ZenohPing(obs, cmd) as ping:
         base = Path(tmp)
-        say("cosim run")
-        per_step, startups = [], []
-        for i in range(mode.cosim_runs):
-            span, n, startup, _wall = cosim_run(REFERENCE, i, base / f"run{i}")
-            per_step.append(span / n)
-            startups.append(startup)
-        out.update(cosim_step_us=_med_us(per_step), startup_s=statistics.median(startups))
-        out["cosim_over_inproc"] = out["inproc_step_us"] / out["cosim_step_us"]
-        out["bus_overhead_ratio"] = (out["cosim_step_us"] - out["inproc_step_us"]) / out["zenoh_rtt_us"]
-        say("cosim batch, 1 and 2 workers")
-        one = cosim_batch(REFERENCE, mode.batch_seeds, 1, base / "batch1")
-        two = cosim_batch(REFERENCE, mode.batch_seeds, 2, base / "batch2")
-        gaps = one["gaps_s"]
-        out.update(batch_episodes=mode.batch_seeds, batch_wall_1_s=one["wall_s"], batch_wall_2_s=two["wall_s"],
-                   batch_steps_per_s_1=one["steps_per_s"], batch_steps_per_s_2=two["steps_per_s"],
-                   batch_speedup_2=two["steps_per_s"] / one["steps_per_s"],
-                   batch_wall_speedup_2=one["wall_s"] / two["wall_s"],
-                   episode_overhead_ms=statistics.median(gaps) * 1e3 if gaps else float("nan"),
-                   batch_overhead_per_episode_ms=(one["wall_s"] - one["steps_s"]) / mode.batch_seeds * 1e3)
-        say("scaling with obstacles and rays")
-        out["scaling"] = _scaling(mode, base)
+        z = ping.times(mode.round_trips)
+        out.update(zenoh_rtt_p99_us=_p99_us(z))
+        say(f"{mode.blocks} interleaved blocks: in-process episode, zenoh round trips, cosim run")
+        out.update(spread(step_series(sc, REFERENCE, mode.blocks, base, ping, mode.block_round_trips,
+                                      max_steps=mode.max_steps)))
+        say(f"{mode.batch_blocks} interleaved blocks of cosim batch, 1 and 2 workers, co-simulated and in process")
+        out.update(spread(batch_series(REFERENCE, mode.batch_seeds, mode.batch_blocks, base)))
+        say("scaling with obstacles and rays, interleaved as above")
+        out["scaling"] = _scaling(mode, base, ping)
+    out["load_avg_1m_end"] = round(os.getloadavg()[0], 2)
     return out
 
 
-def _scaling(mode: Mode, base: Path) -> list[dict[str, Any]]:
+def _scaling(mode: Mode, base: Path, ping) -> list[dict[str, Any]]:
     rows = []
     points = [("obstacles", n, scenario(obstacles=n)) for n in OBSTACLE_COUNTS]
     points += [("rays", n, scenario(rays=n)) for n in RAY_COUNTS]
+    keep = ("inproc_step_us", "plant_step_us", "act_us", "codec_us", "cosim_step_us", "zenoh_rtt_us",
+            "cosim_over_inproc", "bus_overhead_ratio")
     for axis, n, sc in points:
-        part = inproc(sc, mode.scaling_steps, split=False)
-        row = {"axis": axis, "n": n, "obstacles": sc.random_static.count + sc.random_moving.count,
-               "rays": sc.sensor.rays, "inproc_step_us": part["inproc_step_us"], "plant_step_us": part["plant_step_us"],
-               "act_us": part["act_us"], "codec_us": part["codec_us"]}
-        if mode.bus_scaling:
-            path = base / f"{sc.name}.toml"
-            path.write_text(scenario_toml(sc))
-            span, n, _, _ = cosim_run(str(path), 0, base / sc.name)
-            row["cosim_step_us"] = span / n * 1e6
-        rows.append(row)
+        path = base / f"{sc.name}.toml"
+        path.write_text(scenario_toml(sc))
+        got = spread(step_series(sc, str(path), mode.scaling_blocks, base, ping, mode.block_round_trips,
+                                 bus=mode.bus_scaling, max_steps=mode.max_steps, split=False), suffixes=False)
+        rows.append({"axis": axis, "n": n, "obstacles": sc.random_static.count + sc.random_moving.count,
+                     "rays": sc.sensor.rays, **{k: got[k] for k in keep if k in got}})
     return rows

@@ -5,20 +5,31 @@ from __future__ import annotations
 from typing import Any
 
 
+def _value(r: dict[str, Any], key: str, fmt: str) -> str:
+    """The median, and where the result has them its spread over the blocks: ``m (min-max)``."""
+    text = format(r[key], fmt)
+    if f"{key}_min" in r:
+        text += f" ({format(r[key + '_min'], fmt)} to {format(r[key + '_max'], fmt)})"
+    return text
+
+
 def table(r: dict[str, Any]) -> str:
     """The result as the Markdown table the README shows."""
     m = r["machine"]
     lines = [
         f"cosim bench ({r['mode']}), scenario {r['scenario']}: {r['obstacles']} obstacles ({r['moving']} moving), "
         f"{r['rays']} rays, dt {r['control_dt_s']:g} s, controller {r['controller']}",
-        f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_avg_1m']} (1 min) at the start, Python {m['python']}",
+        f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_avg_1m']} (1 min) at the start, "
+        f"{r.get('load_avg_1m_end', '?')} at the end, Python {m['python']}",
+        f"medians over {r['blocks']} interleaved step blocks and {r['batch_blocks']} batch blocks "
+        f"({r['batch_episodes']} episodes per batch), (min to max) over the blocks",
         "",
         "| measure | value | target |",
         "| --- | --- | --- |",
     ]
 
     def row(label: str, key: str, fmt: str, target: str = "") -> None:
-        lines.append(f"| {label} | {format(r[key], fmt)} | {target} |")
+        lines.append(f"| {label} | {_value(r, key, fmt)} | {target} |")
 
     row("zenoh round trip, median [us]", "zenoh_rtt_us", ".0f")
     row("zenoh round trip, p99 [us]", "zenoh_rtt_p99_us", ".0f")
@@ -31,20 +42,25 @@ def table(r: dict[str, Any]) -> str:
         if key in r:
             row(f"- {label} [us]", key, ".0f")
     row("act (fnn_flc) [us]", "act_us", ".0f", "< 100")
-    row("codec obs + cmd [us]", "codec_us", ".0f")
+    row("codec obs + cmd, rest of the master [us]", "codec_us", ".0f")
     row("co-simulation step (cosim run) [us]", "cosim_step_us", ".0f")
     row("co-sim rate / in-process rate", "cosim_over_inproc", ".2f")
-    row("bus overhead / zenoh round trip", "bus_overhead_ratio", ".2f", "<= 1.3")
+    row("bus overhead / zenoh round trip", "bus_overhead_ratio", ".2f", "<= 1.5")
     row("start-up to first observation [s]", "startup_s", ".2f", "< 0.8")
     row("episode overhead in a batch [ms]", "episode_overhead_ms", ".0f", "< 50")
-    row(f"batch speed-up, 2 workers ({r['batch_episodes']} episodes, steady state)", "batch_speedup_2", ".2f",
-        ">= 1.7")
-    if "batch_wall_speedup_2" in r:
-        row("- the same by wall time (start-up and tail included)", "batch_wall_speedup_2", ".2f")
-    lines += ["", "| scaling | obstacles | rays | in-process step [us] | plant [us] | act [us] | co-sim step [us] |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
+    row("batch, 1 co-simulated worker [episodes/s]", "batch_eps_per_s_1", ".2f")
+    row("batch speed-up, 2 co-simulated workers (steady state)", "batch_speedup_2", ".2f", ">= 1.7")
+    row("- the same by wall time (start-up and tail included)", "batch_wall_speedup_2", ".2f")
+    row("batch, 1 in-process worker [episodes/s]", "inproc_batch_eps_per_s", ".2f")
+    row("1 in-process worker / 1 co-simulated worker", "inproc_over_cosim_batch", ".2f", ">= 2.5")
+    row("batch speed-up, 2 in-process workers (steady state)", "inproc_batch_speedup_2", ".2f", ">= 1.85")
+    lines += ["", "| scaling | obstacles | rays | in-process step [us] | plant [us] | act [us] | co-sim step [us] "
+              "| co-sim rate / in-process | bus overhead / rtt |", "|" + " --- |" * 9]
     for s in r["scaling"]:
-        cosim = f"{s['cosim_step_us']:.0f}" if "cosim_step_us" in s else "-"
-        lines.append(f"| {s['axis']} | {s['obstacles']} | {s['rays']} | {s['inproc_step_us']:.0f} | "
-                     f"{s['plant_step_us']:.0f} | {s['act_us']:.0f} | {cosim} |")
+        def cell(key: str, fmt: str, s=s) -> str:
+            return format(s[key], fmt) if key in s else "-"
+
+        lines.append(f"| {s['axis']} | {s['obstacles']} | {s['rays']} | {cell('inproc_step_us', '.0f')} | "
+                     f"{cell('plant_step_us', '.0f')} | {cell('act_us', '.0f')} | {cell('cosim_step_us', '.0f')} | "
+                     f"{cell('cosim_over_inproc', '.2f')} | {cell('bus_overhead_ratio', '.2f')} |")
     return "\n".join(lines)

@@ -16,7 +16,10 @@ from orchestrator.bench import bus_runs, inproc, reference, round_trips, suite
 
 KEYS = ("zenoh_rtt_us", "zenoh_rtt_p99_us", "tcp_rtt_us", "inproc_step_us", "plant_step_us", "act_us", "codec_us",
         "ray_batch_us", "cosim_step_us", "cosim_over_inproc", "bus_overhead_ratio", "startup_s",
-        "episode_overhead_ms", "batch_speedup_2")
+        "episode_overhead_ms", "batch_speedup_2", "inproc_batch_eps_per_s", "inproc_batch_speedup_2",
+        "inproc_over_cosim_batch")
+SPREAD = ("cosim_over_inproc", "bus_overhead_ratio", "batch_speedup_2", "inproc_batch_speedup_2",
+          "inproc_over_cosim_batch")  # ratios from interleaved blocks: with their min and max
 PARTS = ("plant_step_us", "act_us", "codec_us", "ray_batch_us", "rays_us", "physics_us", "movers_us", "clearance_us",
          "referee_us", "inproc_step_us")
 
@@ -75,9 +78,12 @@ def test_tiny_bench_writes_every_key(tmp_path):
     for key in KEYS:
         assert isinstance(result[key], float) and math.isfinite(result[key]), key
         assert result[key] > 0.0 or key == "bus_overhead_ratio", key  # a difference: noise can make it <= 0
+    for key in SPREAD:
+        assert result[f"{key}_min"] <= result[key] <= result[f"{key}_max"], key
     axes = {(row["axis"], row["n"]) for row in result["scaling"]}
     assert axes == {("obstacles", n) for n in reference.OBSTACLE_COUNTS} | {("rays", n) for n in reference.RAY_COUNTS}
     assert "| bus overhead / zenoh round trip |" in done.stdout
+    assert "| 1 in-process worker / 1 co-simulated worker |" in done.stdout
 
 
 @pytest.mark.parametrize("where", ["missing/x.json", "."])
@@ -91,6 +97,14 @@ def test_an_unusable_json_path_is_one_line_before_anything_is_measured(tmp_path,
     assert main(["bench", "--tiny", "--json", str(tmp_path / where)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("cosim bench: --json ") and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_spread_is_the_median_and_the_extremes_over_the_blocks():
+    from orchestrator.bench.interleave import spread
+
+    got = spread([{"a": 3.0, "b": 1.0}, {"a": 1.0}, {"a": 2.0, "b": 5.0}])
+    assert got == {"a": 2.0, "a_min": 1.0, "a_max": 3.0, "b": 3.0, "b_min": 1.0, "b_max": 5.0}
+    assert spread([{"a": 1.0}, {"a": 2.0}], suffixes=False) == {"a": 1.5}
 
 
 def test_steady_rate_counts_only_the_window_where_every_worker_runs():
