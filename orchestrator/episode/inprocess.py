@@ -11,8 +11,10 @@ only module that imports both ``plant`` and ``controller``. Two layers:
 Every message goes through the codec as it would on the bus: the controller gets the decoded
 observation, the plant the decoded command, so an episode here gives the commands, the step
 records and the end of the same episode co-simulated. ``on_message`` sees every message of the
-episode in the order the plant's stream has them, with its payload bytes: ``world``, ``task``,
-``ready``, then per step ``obs``, ``step``, ``cmd``, and at the end the last ``step`` and ``end``.
+episode in the order the plant's stream has them, as its receiver decodes it, with its payload
+bytes: ``world``, ``task``, ``ready``, then per step ``obs``, ``step``, ``cmd``, and at the end the
+last ``step`` and ``end``. Each payload is decoded once: the decoded observation the controller gets
+and the decoded command the plant applies are the ones ``on_message`` sees.
 """
 
 from __future__ import annotations
@@ -46,18 +48,17 @@ def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name
     """
     own = plant is None
     plant = LockstepPlant(run_id) if own else plant
-    say = on_message or (lambda msg, payload: None)
+    say = on_message or _silent
     try:
         try:  # as the plant node ends an episode it cannot build or describe
             plant.build(scenario, seed, episode)
         except ScenarioError as err:
             return _abort(plant, say, f"plant rejected the scenario: {err}")
         try:
-            world = plant.world_message
-            say(world, encode(world))
+            _said(say, plant.world_message)
         except SchemaError as err:
             return _abort(plant, say, f"plant cannot describe this world on the bus: {err}")
-        task = decode(_said(say, plant.task))
+        task = _said(say, plant.task, need=True)
         try:
             controller.reset(task)
             _said(say, ready(run_id, task, name, controller))
@@ -65,14 +66,14 @@ def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name
             return _abort(plant, say, f"controller {name} failed to reset: {type(err).__name__}: {err}")
         step = plant.judge()
         while step.end is None:
-            obs: Observation = decode(_said(say, step.obs))
+            obs: Observation = _said(say, step.obs, need=True)
             _said(say, step.record)
             if max_steps is not None and plant.k >= max_steps:  # as a plant shut down while it waits
                 if on_step:
                     on_step(step, None)
                 return _abort(plant, say, f"stopped by the caller at step {plant.k} (max_steps {max_steps})")
             try:
-                cmd = decode(_said(say, command(run_id, obs, controller.act(obs))))
+                cmd = _said(say, command(run_id, obs, controller.act(obs)), need=True)
             except Exception as err:  # noqa: BLE001
                 if on_step:
                     on_step(step, None)
@@ -90,10 +91,19 @@ def run_inprocess(scenario: Scenario, seed: int, controller: Controller, *, name
             plant.close()
 
 
-def _said(say: OnMessage, msg) -> bytes:
+def _silent(msg, payload: bytes) -> None:
+    pass
+
+
+def _said(say: OnMessage, msg, need: bool = False) -> Any:
+    """Encode msg as the bus carries it; the message decoded from those bytes (what its receiver
+    gets), decoded only if someone reads it (``need``, or an ``on_message``)."""
     payload = encode(msg)
-    say(msg, payload)
-    return payload
+    if not need and say is _silent:
+        return None
+    decoded = decode(payload)
+    say(decoded, payload)
+    return decoded
 
 
 def _abort(plant: LockstepPlant, say: OnMessage, reason: str) -> End:

@@ -60,7 +60,7 @@ def run_episode_inprocess(pair: InprocessPair, scenario: Scenario, seed: int, ou
 
     def log(msg, payload: bytes) -> None:
         recorder.write(keys.msg(msg.TYPE), payload, time.time_ns())
-        messages.append(decode(payload))  # the summary reads the messages as the follower decodes them
+        messages.append(msg)  # decoded from payload (once, by the master): as the follower decodes them
 
     def step(step, cmd) -> None:
         progress.update(step.record.k, step.record.t_s, cmd.behaviour if cmd else None)
@@ -69,7 +69,8 @@ def run_episode_inprocess(pair: InprocessPair, scenario: Scenario, seed: int, ou
     reset = Reset(run_id=pair.run_id, episode=cfg.episode, k=0, seed=seed, scenario=scenario,
                   step_timeout_s=cfg.step_timeout_s)
     try:
-        log(reset, encode(reset))
+        payload = encode(reset)
+        log(decode(payload), payload)
         run_inprocess(scenario, seed, pair.controller, name=cfg.controller, run_id=pair.run_id,
                       episode=cfg.episode, plant=pair.plant, on_message=log, on_step=step)
     except KeyboardInterrupt:
