@@ -9,6 +9,10 @@ says what is wrong. Encoding runs the same checks, so nothing invalid is sent.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import types
+import typing
 from typing import Any
 
 import msgpack
@@ -23,11 +27,27 @@ SCHEMA_VERSION = 5  # 2: step records carry the applied command; 3: and the kind
 # cosim is installed
 MAX_MESSAGE_BYTES = 16 * 1024 * 1024
 
-__all__ = ["MAX_MESSAGE_BYTES", "SCHEMA_VERSION", "SchemaError", "decode", "decode_map", "encode"]
+__all__ = ["MAX_MESSAGE_BYTES", "SCHEMA_VERSION", "SchemaError", "decode", "decode_map", "encode",
+           "encode_decoded"]
 
 
 def encode(message: Any) -> bytes:
     """Validate a message and pack it to msgpack bytes."""
+    return _encode(message)[0]
+
+
+def encode_decoded(message: Any) -> tuple[bytes, Any]:
+    """``(encode(message), decode(encode(message)))``, for a sender that also needs the message as its
+    receiver will decode it (the in-process master). For kinds whose every field is a typed value
+    (no free-form map) the decoded message is built from the validated fields that were packed,
+    without unpacking: those fields are what decoding the bytes gives, value for value and type for
+    type (floats as float, arrays as tuples, tables as their dataclasses; ``tests/bus_schemas``
+    checks it). Other kinds are decoded from the bytes."""
+    payload, cls, fields = _encode(message)
+    return payload, cls(**fields) if _typed(cls) else decode(payload)
+
+
+def _encode(message: Any) -> tuple[bytes, type, dict[str, Any]]:
     cls = type(message)
     if MESSAGE_TYPES.get(getattr(cls, "TYPE", None)) is not cls:
         raise SchemaError(f"not a bus message: {cls.__name__}")
@@ -36,7 +56,21 @@ def encode(message: Any) -> bytes:
         raw[name] = plain(raw[name])
     fields = fields_of(cls, raw)
     check_problems(message)
-    return msgpack.packb({"v": SCHEMA_VERSION, "type": cls.TYPE, **fields}, use_bin_type=True, default=shallow_map)
+    payload = msgpack.packb({"v": SCHEMA_VERSION, "type": cls.TYPE, **fields}, use_bin_type=True, default=shallow_map)
+    return payload, cls, fields
+
+
+@functools.cache
+def _typed(tp: Any) -> bool:
+    """True if values of ``tp`` hold only typed scalars, arrays and tables (no free-form ``dict``)."""
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        hints = typing.get_type_hints(tp)
+        return all(_typed(hints[f.name]) for f in dataclasses.fields(tp))
+    if tp in (float, int, str, bool, type(None)):
+        return True
+    if isinstance(tp, types.UnionType) or typing.get_origin(tp) is tuple:
+        return all(_typed(a) for a in typing.get_args(tp) if a is not Ellipsis)
+    return False
 
 
 def decode(payload: bytes, expect: type | None = None) -> Any:

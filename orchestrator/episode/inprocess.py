@@ -22,7 +22,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from bus_schemas import Command, End, Observation, SchemaError, decode, encode
+from bus_schemas import Command, End, Observation, SchemaError, encode
+from bus_schemas.codec import encode_decoded
 from bus_schemas.scenario import Scenario, ScenarioError
 from controller.base import Controller
 from controller.node import command, ready
@@ -97,11 +98,12 @@ def _silent(msg, payload: bytes) -> None:
 
 def _said(say: OnMessage, msg, need: bool = False) -> Any:
     """Encode msg as the bus carries it; the message decoded from those bytes (what its receiver
-    gets), decoded only if someone reads it (``need``, or an ``on_message``)."""
-    payload = encode(msg)
+    gets, :func:`~bus_schemas.codec.encode_decoded`) if someone reads it (``need``, or an
+    ``on_message``)."""
     if not need and say is _silent:
+        encode(msg)  # validated as the bus would, whoever reads it
         return None
-    decoded = decode(payload)
+    payload, decoded = encode_decoded(msg)
     say(decoded, payload)
     return decoded
 

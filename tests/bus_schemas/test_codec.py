@@ -149,3 +149,19 @@ def test_keys_are_namespaced_by_run_id():
     for bad in ["", "a/b", "x*", "a b", "r" * 65]:
         with pytest.raises(ValueError, match="invalid run id"):
             validate_run_id(bad)
+
+
+def test_encode_decoded_gives_what_decoding_gives_type_for_type():
+    import numpy as np
+
+    from bus_schemas import Observation, Ready
+    from bus_schemas.codec import encode_decoded
+    from tests.orchestrator.test_inprocess import same_value
+
+    f = np.float64
+    obs = Observation("r", 0, 3, f(0.3), f(1.0), 2, f(0.5), 0.2, 0.1, [f(1.0), 2.0], (0.0, f(1.5)))
+    ready = Ready("r", 0, 0, "fnn_flc", {"gain": f(0.5), "pair": (1, 2.0)})
+    for msg in (obs, ready):
+        payload, decoded = encode_decoded(msg)
+        assert payload == encode(msg)
+        assert same_value(decoded, decode(payload))

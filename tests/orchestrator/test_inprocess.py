@@ -5,6 +5,7 @@ bus, in the plant's order, from the same reset."""
 from __future__ import annotations
 
 import collections
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -32,11 +33,31 @@ def bus_payloads(tmp: Path, scenario: str, seed: int, controller: str) -> tuple[
     return got, got.pop("reset")[0]
 
 
+def same_value(a, b) -> bool:
+    """a == b, and of the same type all the way down (a float is no numpy float, a tuple no list)."""
+    if type(a) is not type(b):
+        return False
+    if dataclasses.is_dataclass(a):
+        return all(same_value(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, dict):
+        return list(a) == list(b) and all(same_value(a[k], b[k]) for k in a)
+    return a == b
+
+
 def inprocess_payloads(reset_payload: bytes, controller: str, plant=None) -> dict[str, list[bytes]]:
+    """The payloads of the in-process episode by kind; every message the master hands on (and gives
+    the controller and the plant) is the one decoding its payload gives, type for type."""
     reset = decode(reset_payload)
     got: dict[str, list[bytes]] = collections.defaultdict(list)
+
+    def seen(msg, payload: bytes) -> None:
+        assert same_value(msg, decode(payload)), msg.TYPE
+        got[msg.TYPE].append(payload)
+
     run_inprocess(reset.scenario, reset.seed, make(controller, {}), name=controller, run_id=reset.run_id,
-                  episode=reset.episode, plant=plant, on_message=lambda msg, payload: got[msg.TYPE].append(payload))
+                  episode=reset.episode, plant=plant, on_message=seen)
     return got
 
 
