@@ -3,6 +3,7 @@ observations' log times in their run.mcap files."""
 
 from __future__ import annotations
 
+import resource
 import subprocess
 import sys
 import time
@@ -13,16 +14,19 @@ from orchestrator.bench.reference import CONTROLLER
 from orchestrator.errors import RunError
 
 
-def _cosim(args: list[str]) -> float:
-    """Run ``cosim ARGS`` (this interpreter, this code) and return its wall time [s]."""
+def _cosim(args: list[str]) -> tuple[float, float]:
+    """Run ``cosim ARGS`` (this interpreter, this code) and return its wall time and the CPU time
+    (user and system) of it and every process it waited for (participants, worker processes) [s]."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "orchestrator", *args], stdin=subprocess.DEVNULL,
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         tail = done.stderr.strip().splitlines()[-1:] or [""]
         raise RunError(f"cosim {' '.join(args[:3])} exited {done.returncode}: {tail[0]}")
-    return wall
+    return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
 
 def obs_times_by_run(log: Path) -> tuple[str, list[int]]:
@@ -48,8 +52,8 @@ def cosim_run(sc_arg: str, seed: int, out: Path) -> tuple[float, int, float, flo
     when the orchestrator's receiving thread is scheduled late, so their spacing says little).
     Start-up is from the launch to the first observation."""
     launched = time.time_ns()
-    wall = _cosim(["run", "--scenario", sc_arg, "--seed", str(seed), "--controller", CONTROLLER, "--out", str(out),
-                   "--quiet", "--force"])
+    wall, _cpu = _cosim(["run", "--scenario", sc_arg, "--seed", str(seed), "--controller", CONTROLLER,
+                         "--out", str(out), "--quiet", "--force"])
     _, ts = obs_times_by_run(out / "run.mcap")
     return (ts[-1] - ts[0]) / 1e9, len(ts) - 1, (ts[0] - launched) / 1e9, wall
 
@@ -59,8 +63,10 @@ def cosim_batch(sc_arg: str, seeds: int, jobs: int, out: Path, inprocess: bool =
     (``wall_s``), the gaps between one worker's consecutive episodes [s] (``gaps_s``, with one
     worker), the steps' share of the wall [s] (``steps_s``), the steady-state throughput [steps/s]
     (``steps_per_s``, see :func:`steady_rate`) and the same in episodes [1/s] (``eps_per_s``: over
-    the batch's mean observations per episode)."""
-    wall = _cosim(["batch", "--scenario", sc_arg, "--controller", CONTROLLER, "--seeds", f"0-{seeds - 1}",
+    the batch's mean observations per episode), and its CPU time per episode [s] over all its
+    processes, start-up included (``cpu_per_episode_s``: what bounds the throughput when the cores
+    are busy, as they are with two workers on two cores or with other work on the machine)."""
+    wall, cpu = _cosim(["batch", "--scenario", sc_arg, "--controller", CONTROLLER, "--seeds", f"0-{seeds - 1}",
                    "--jobs", str(jobs), "--out", str(out), "--quiet", "--force", *(["--inprocess"] * inprocess)])
     episodes = []  # (worker's run id, observation log times [ns]) of each episode
     for log in sorted(out.glob("*/run.mcap")):
@@ -72,7 +78,8 @@ def cosim_batch(sc_arg: str, seeds: int, jobs: int, out: Path, inprocess: bool =
     gaps = [(nxt[0] - prev[1]) / 1e9 for prev, nxt in zip(spans, spans[1:], strict=False)] if jobs == 1 else []
     rate = steady_rate(episodes)
     per_episode = sum(len(ts) for _, ts in episodes) / len(episodes) if episodes else float("nan")
-    return {"wall_s": wall, "gaps_s": gaps, "steps_s": steps, "steps_per_s": rate, "eps_per_s": rate / per_episode}
+    return {"wall_s": wall, "gaps_s": gaps, "steps_s": steps, "steps_per_s": rate, "eps_per_s": rate / per_episode,
+            "cpu_per_episode_s": cpu / max(1, len(episodes))}
 
 
 def steady_rate(episodes: list[tuple[str, list[int]]]) -> float:

@@ -12,7 +12,8 @@ from typing import Any
 from orchestrator.bench.reference import CONTROLLER, RUN_ID
 
 WARM_UP_STEPS = 3  # the first steps of each episode are not measured
-NAMES = ("judge", "apply", "act", "ray_batch", "rays", "physics", "movers", "clearance_rec", "clearance_apply")
+NAMES = ("judge", "apply", "act", "act_cpu", "ray_batch", "rays", "physics", "movers", "clearance_rec",
+         "clearance_apply")
 SLOT = {name: i for i, name in enumerate(NAMES)}
 
 
@@ -31,11 +32,20 @@ def _timed(fn, total: list[float], name: str):
 
 
 class _TimedController:
-    """Forwards to a controller, timing act()."""
+    """Forwards to a controller, timing act() in wall and in this thread's CPU time."""
 
     def __init__(self, inner, total: list[float]) -> None:
         self.inner = inner
-        self.act = _timed(inner.act, total, "act")
+        timed, cpu = _timed(inner.act, total, "act"), SLOT["act_cpu"]
+
+        def act(obs):
+            t0 = time.thread_time()
+            try:
+                return timed(obs)
+            finally:
+                total[cpu] += time.thread_time() - t0
+
+        self.act = act
 
     def params(self) -> dict[str, Any]:
         return self.inner.params()
@@ -86,7 +96,8 @@ class _Samples:
     def __init__(self, total: list[float]) -> None:
         self.total = total
         self.s: dict[str, list[float]] = {k: [] for k in (
-            "plant", "act", "codec", "ray_batch", "rays", "physics", "movers", "clearance", "referee", "inproc_step")}
+            "plant", "act", "act_cpu", "codec", "ray_batch", "rays", "physics", "movers", "clearance", "referee",
+            "inproc_step")}
         self.before: tuple[list[float], float] | None = None
 
     def on_step(self, step, cmd) -> None:
@@ -98,6 +109,7 @@ class _Samples:
         plant, s = d["judge"] + d["apply"], self.s
         s["plant"].append(plant)
         s["act"].append(d["act"])
+        s["act_cpu"].append(d["act_cpu"])
         s["inproc_step"].append(plant + d["act"])
         s["codec"].append(t - before[1] - plant - d["act"])  # the codec and the rest of the master's step
         if d["rays"]:

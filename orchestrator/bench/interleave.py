@@ -82,6 +82,9 @@ def batch_series(sc_arg: str, seeds: int, blocks: int, base: Path) -> list[dict[
             "inproc_batch_eps_per_s": i1["eps_per_s"], "inproc_batch_eps_per_s_2": i2["eps_per_s"],
             "inproc_batch_speedup_2": i2["steps_per_s"] / i1["steps_per_s"],
             "inproc_over_cosim_batch": i1["steps_per_s"] / c1["steps_per_s"],
+            "batch_cpu_ms_per_episode": c1["cpu_per_episode_s"] * 1e3,
+            "inproc_batch_cpu_ms_per_episode": i1["cpu_per_episode_s"] * 1e3,
+            "inproc_over_cosim_batch_cpu": c1["cpu_per_episode_s"] / i1["cpu_per_episode_s"],
         })
     return rows
 

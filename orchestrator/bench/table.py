@@ -42,6 +42,8 @@ def table(r: dict[str, Any]) -> str:
         if key in r:
             row(f"- {label} [us]", key, ".0f")
     row("act (fnn_flc) [us]", "act_us", ".0f", "< 100")
+    if "act_cpu_us" in r:
+        row("- its CPU time [us]", "act_cpu_us", ".0f")
     row("codec obs + cmd, rest of the master [us]", "codec_us", ".0f")
     row("co-simulation step (cosim run) [us]", "cosim_step_us", ".0f")
     row("co-sim rate / in-process rate", "cosim_over_inproc", ".2f")
@@ -54,6 +56,10 @@ def table(r: dict[str, Any]) -> str:
     row("batch, 1 in-process worker [episodes/s]", "inproc_batch_eps_per_s", ".2f")
     row("1 in-process worker / 1 co-simulated worker", "inproc_over_cosim_batch", ".2f", ">= 2.5")
     row("batch speed-up, 2 in-process workers (steady state)", "inproc_batch_speedup_2", ".2f", ">= 1.85")
+    if "inproc_over_cosim_batch_cpu" in r:
+        row("CPU per episode, 1 co-simulated worker, all processes [ms]", "batch_cpu_ms_per_episode", ".0f")
+        row("CPU per episode, 1 in-process worker [ms]", "inproc_batch_cpu_ms_per_episode", ".0f")
+        row("- co-simulated CPU / in-process CPU", "inproc_over_cosim_batch_cpu", ".2f")
     lines += ["", "| scaling | obstacles | rays | in-process step [us] | plant [us] | act [us] | co-sim step [us] "
               "| co-sim rate / in-process | bus overhead / rtt |", "|" + " --- |" * 9]
     for s in r["scaling"]:
