@@ -57,7 +57,7 @@ class _TimedController:
 def _instrumented_plant(total: list[float], split: bool):
     """A lock-step plant whose judge (record, referee, observation) and world's apply are timed,
     and with ``split`` the world's parts, which each build makes anew."""
-    from plant.lockstep import LockstepPlant
+    from orchestrator.episode.inprocess import LockstepPlant
 
     class Plant(LockstepPlant):
         def build(self, *args) -> None:
@@ -127,8 +127,7 @@ def inproc(sc, steps: int | None = None, seed: int = 0, split: bool = True) -> d
     ``steps`` None: the whole episode of ``seed``, the steps a ``cosim run`` of that seed takes (one
     block of the bench's interleaved series); else episodes of seeds seed, seed + 1, ... until
     ``steps`` steps were measured. Means, not medians: the co-simulation's step is a mean too."""
-    from controller.base import make
-    from orchestrator.episode.inprocess import run_inprocess
+    from orchestrator.episode.inprocess import make, run_inprocess
 
     total = [0.0] * len(NAMES)
     samples = _Samples(total)

@@ -1,4 +1,4 @@
-"""The result of ``cosim bench`` as the Markdown table the README shows."""
+"""The result of ``cosim bench`` as the Markdown table docs/results.md shows ("Performance: cosim bench")."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def _value(r: dict[str, Any], key: str, fmt: str) -> str:
 
 
 def table(r: dict[str, Any]) -> str:
-    """The result as the Markdown table the README shows."""
+    """The result as the Markdown table docs/results.md shows."""
     m = r["machine"]
     lines = [
         f"cosim bench ({r['mode']}), scenario {r['scenario']}: {r['obstacles']} obstacles ({r['moving']} moving), "
