@@ -110,6 +110,14 @@ class Ready:
     params: dict = spec()
 
 
+def recorded_name(controller: str) -> str:
+    """A controller's name as ``ready`` (and so the record) carries it: ``fmu:PATH`` by the FMU's file
+    name (``fmu:heading.fmu``; its sha256 is in the params), never by where the file lies; any other as given."""
+    if controller.startswith("fmu:"):
+        return "fmu:" + controller[len("fmu:"):].replace("\\", "/").rstrip("/").rsplit("/", 1)[-1]
+    return controller
+
+
 @dataclass(frozen=True)
 class Observation:
     """Plant -> controller: what the robot senses at t = k * dt (odometry and range readings)."""

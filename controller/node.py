@@ -27,6 +27,7 @@ from bus_schemas import (
     encode,
     validate_run_id,
 )
+from bus_schemas.messages import recorded_name
 from controller.base import REGISTRY, Action, Controller, ControllerError, make
 
 
@@ -140,8 +141,9 @@ class ControllerNode:
 
 
 def ready(run_id: str, task: Task, name: str, controller: Controller) -> Ready:
-    """The ``ready`` of a controller just reset for ``task``: its name and resolved parameters."""
-    return Ready(run_id=run_id, episode=task.episode, k=0, controller=name, params=controller.params())
+    """The ``ready`` of a controller just reset for ``task``: its name (``fmu:PATH`` by the file's name) and
+    resolved parameters."""
+    return Ready(run_id=run_id, episode=task.episode, k=0, controller=recorded_name(name), params=controller.params())
 
 
 def command(run_id: str, obs: Observation, action: Action) -> Command:

@@ -12,16 +12,24 @@ the reason. Results do not depend on which worker ran an episode or in which ord
 the plant's, from scenario and seed). With ``--inprocess`` the plugin keeps in-process pairs instead
 (:class:`orchestrator.batch.inprocess.InprocessPairs`): start such workers as processes of one
 thread each, since Dask's threads share one interpreter.
+
+An ``fmu:PATH`` controller's file goes to the workers as data (no shared disk): the client scatters
+its bytes once per batch, each task names it by its sha256, and a worker stores it once under
+``<local directory>/cosim/fmu/<sha256>/<file name>`` and runs ``fmu:`` that copy (the record names an
+FMU by its file name and sha256, so the summaries are those of a local batch).
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 import shutil
 import sys
 import tempfile
 import threading
 import uuid
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +39,7 @@ from distributed.scheduler import KilledWorker
 
 from orchestrator.batch.hosts import Hosts
 from orchestrator.batch.inprocess import InprocessPairs
-from orchestrator.batch.plan import Episode, Result
+from orchestrator.batch.plan import Episode, Result, fmu_file
 from orchestrator.config import RunConfig
 from orchestrator.errors import RunError
 
@@ -68,6 +76,19 @@ class EpisodeHosts(WorkerPlugin):
                 return self.inprocess_by_thread.setdefault(threading.get_ident(), InprocessPairs())
             return self.by_thread.setdefault(threading.get_ident(), Hosts(self.root / "hosts", self.cancel))
 
+    def stored_fmu(self, controller: str, sha: str, data: bytes) -> str:
+        """``fmu:`` this worker's copy of the FMU controller's file, stored (once) by its sha256."""
+        if hashlib.sha256(data).hexdigest() != sha:
+            raise RunError(f"the FMU {controller} reached this worker damaged (sha256 differs)")
+        path = self.root / "fmu" / sha / Path(controller[len("fmu:"):]).name
+        with self.lock:
+            if not path.is_file():
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+                tmp.write_bytes(data)
+                tmp.replace(path)
+        return f"fmu:{path}"
+
     def episode(self, base: RunConfig, index: int, ep: Episode) -> dict[str, Any]:
         """Run one episode here; its summary (or why it has none) and its files, as data."""
         out_dir = Path(tempfile.mkdtemp(prefix=f"{ep.label(index)}-", dir=self.root / "episodes"))
@@ -80,11 +101,26 @@ class EpisodeHosts(WorkerPlugin):
         return {"record": result.record, "reason": result.reason, "files": files}
 
 
-def run_episode_task(base: RunConfig, index: int, ep: Episode) -> dict[str, Any]:
-    """The task: the episode through this worker's plugin."""
+def run_episode_task(base: RunConfig, index: int, ep: Episode, fmu_sha: str | None = None,
+                     fmu_data: bytes | None = None) -> dict[str, Any]:
+    """The task: the episode through this worker's plugin (an FMU controller's file given as data)."""
     worker = get_worker()
     plugin = worker.plugins[PLUGIN]
+    if fmu_sha is not None:
+        ep = replace(ep, controller=plugin.stored_fmu(ep.controller, fmu_sha, fmu_data))
     return {**plugin.episode(base, index, ep), "worker": worker.address}
+
+
+def _ship_fmus(client: Client, todo: list[tuple[int, Episode]]) -> dict[str, dict[str, Any]]:
+    """Each FMU controller's file, scattered to the workers once: the task arguments naming it."""
+    out: dict[str, dict[str, Any]] = {}
+    for controller in sorted({ep.controller for _, ep in todo}):
+        path = fmu_file(controller)
+        if path is not None:
+            data = path.read_bytes()
+            out[controller] = {"fmu_sha": hashlib.sha256(data).hexdigest(),
+                               "fmu_data": client.scatter(data, broadcast=True)}
+    return out
 
 
 def _connect(address: str) -> Client:
@@ -129,8 +165,10 @@ def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]
                   f"{threads} threads" + ("" if workers else " (none yet: the episodes wait for `dask worker`)"),
                   file=sys.stderr, flush=True)
         batch = uuid.uuid4().hex[:8]
-        futures = {client.submit(run_episode_task, base, index, ep, key=f"cosim-{batch}-{ep.label(index)}",
-                                 pure=False): (index, ep) for index, ep in todo}
+        fmus = _ship_fmus(client, todo)
+        futures = {client.submit(run_episode_task, base, index, ep, **fmus.get(ep.controller, {}),
+                                 key=f"cosim-{batch}-{ep.label(index)}", pure=False): (index, ep)
+                   for index, ep in todo}
         try:
             for future in as_completed(futures, loop=client.loop):
                 index, ep = futures.pop(future)

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from orchestrator.batch.figures import plot_batch
-from orchestrator.batch.plan import Plan, resumable, write_plan
+from orchestrator.batch.plan import Plan, fmu_hashes, resumable, write_plan
 from orchestrator.batch.runner import run_batch
 from orchestrator.batch.table import format_table
 from orchestrator.checks import check_controller, load_scenario
@@ -24,7 +24,7 @@ def cosim_batch(args: argparse.Namespace) -> int:
         check_controller(name, args.controller_options)
     plan = Plan(sources=tuple(sources), scenarios=tuple(scenarios), controllers=tuple(controllers),
                 seeds=tuple(args.seeds), controller_options=args.controller_options, dynamics=args.dynamics,
-                step_timeout_s=args.step_timeout, view=args.view)
+                step_timeout_s=args.step_timeout, view=args.view, fmu_sha256=fmu_hashes(controllers))
     out = args.out or DEFAULTS.runs_dir / f"batch-{time.strftime('%Y%m%d-%H%M%S')}"
     if not args.force and out.is_dir() and resumable(out, plan):  # the same batch: run on what is missing
         out = out_dir(out)

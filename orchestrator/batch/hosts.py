@@ -7,6 +7,7 @@ import threading
 from dataclasses import replace
 from pathlib import Path
 
+from bus_schemas.messages import recorded_name
 from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
 from orchestrator.episode.host import Host
@@ -47,7 +48,7 @@ class Hosts:
         if host is not None:
             host.close()
         cfg = replace(base, controller=controller, run_id=None, attach=False, quiet=True)
-        host = Host(cfg, self.log_root / f"{controller.replace(':', '.')}-{index}", self.cancel)
+        host = Host(cfg, self.log_root / f"{recorded_name(controller).replace(':', '.')}-{index}", self.cancel)
         self.hosts[key] = host
         host.start()
         return host

@@ -7,13 +7,15 @@ results); run again with the same plan it runs only the episodes without a finis
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from bus_schemas.messages import recorded_name
 from bus_schemas.scenario import Scenario
 from orchestrator.config import SEED_MAX
 from orchestrator.errors import CliError
@@ -32,7 +34,7 @@ class Episode:
 
     def label(self, index: int) -> str:
         """The episode's directory name: unique in the batch (its index) and safe as a path."""
-        name = _SAFE.sub("_", f"{self.scenario.name}__{self.controller}__seed{self.seed}")
+        name = _SAFE.sub("_", f"{self.scenario.name}__{recorded_name(self.controller)}__seed{self.seed}")
         return f"{index:04d}_{name}"
 
 
@@ -59,7 +61,7 @@ class Result:
         """(scenario, controller) as the summary names them."""
         if self.record is not None and self.record.get("controller"):
             return self.record["scenario"], self.record["controller"]
-        return self.episode.scenario.name, self.episode.controller
+        return self.episode.scenario.name, recorded_name(self.episode.controller)
 
     @property
     def seed(self) -> int:
@@ -75,7 +77,7 @@ class Result:
             return {**self.record, "dir": str(self.dir)}
         ep = self.episode
         return {"outcome": "aborted", "reason": self.reason, "scenario": ep.scenario.name,
-                "controller": ep.controller, "seed": ep.seed, "dir": str(self.dir)}
+                "controller": recorded_name(ep.controller), "seed": ep.seed, "dir": str(self.dir)}
 
 
 
@@ -133,6 +135,7 @@ class Plan:
     dynamics: str | None
     step_timeout_s: float
     view: bool
+    fmu_sha256: dict[str, str] = field(default_factory=dict)  # each FMU controller's file, by its recorded name
 
     def episodes(self) -> list[Episode]:
         return [Episode(sc, c, n, src) for src, sc in zip(self.sources, self.scenarios, strict=True)
@@ -143,10 +146,37 @@ class Plan:
             "plan_version": PLAN_VERSION,
             "scenarios": [{"source": src, "resolved": sc.to_dict()} for src, sc in zip(self.sources, self.scenarios,
                                                                                      strict=True)],
-            "controllers": list(self.controllers), "seeds": format_seeds(self.seeds),
+            "controllers": [recorded_name(c) for c in self.controllers], "seeds": format_seeds(self.seeds),
             "controller_options": self.controller_options, "dynamics": self.dynamics,
             "step_timeout_s": self.step_timeout_s, "view": self.view,
+            **({"fmu_sha256": dict(self.fmu_sha256)} if self.fmu_sha256 else {}),
         }
+
+
+def fmu_file(controller: str) -> Path | None:
+    """The file of an ``fmu:PATH`` controller; None for any other."""
+    return Path(controller[len("fmu:"):]).expanduser() if controller.startswith("fmu:") else None
+
+
+def sha256_of(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def fmu_hashes(controllers: Iterable[str]) -> dict[str, str]:
+    """The sha256 of each FMU controller's file by its recorded name (``fmu:heading.fmu``): what a
+    batch plan keys on, so that a changed file is another batch and a moved, identical one the same.
+    CliError for two different files of one name (the record could not tell them apart)."""
+    out: dict[str, str] = {}
+    for controller in controllers:
+        path = fmu_file(controller)
+        if path is None:
+            continue
+        name, sha = recorded_name(controller), sha256_of(path)
+        if out.setdefault(name, sha) != sha:
+            raise CliError(f"two different FMU controllers are named {name[len('fmu:'):]}: the record names an FMU by "
+                           "its file name, so rename one of them")
+        out[name] = sha
+    return out
 
 
 def _canonical(value: Any) -> Any:

@@ -14,6 +14,7 @@ from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
 from bus_schemas import SCHEMA_VERSION, End, Ready, Reset, StepRecord, World
+from bus_schemas.messages import recorded_name
 from orchestrator.record.summary import ControllerConfig, Metrics, ResolvedConfig, Summary
 
 if TYPE_CHECKING:
@@ -152,7 +153,7 @@ def episode_summary(cfg: RunConfig, run_id: str, messages: Iterable[Any], overri
                         fallback_outcome=override)
     # the record names what really ran: the controller's own ready message; without one (it never
     # answered), what this run started, and nothing for a controller it only attached to
-    controller = metrics.controller or (None if cfg.attach else cfg.controller)
+    controller = metrics.controller or (None if cfg.attach else recorded_name(cfg.controller))
     return Summary(
         run_id=run_id, scenario=cfg.scenario.name, controller=controller, seed=cfg.seed, episode=cfg.episode,
         schema_version=SCHEMA_VERSION, metrics=metrics, step_timeout_s=cfg.step_timeout_s, versions=versions,
