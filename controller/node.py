@@ -65,7 +65,7 @@ class ControllerNode:
         self.pub_ready.undeclare()
 
     def describe_failure(self) -> str:
-        return f"controller {self.name} at step {self.next_k}: "
+        return f"controller {recorded_name(self.name)} at step {self.next_k}: "
 
     def _reject(self, why: str) -> None:
         self.rejected += 1

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -180,6 +181,15 @@ class Host:
     def plant_exited(self) -> int | None:
         """The exit code of a plant started here that has exited; None while it runs (or if attached)."""
         return next((c.exited() for c in self.children.items if c.role == "plant"), None)
+
+    def wait_for_exit(self, role: str, timeout_s: float) -> None:
+        """Give the participant of this role started here up to timeout_s to exit by itself."""
+        for child in self.children.items:
+            if child.role == role:
+                try:
+                    child.proc.wait(timeout=timeout_s)
+                except subprocess.TimeoutExpired:
+                    pass
 
     def failed(self) -> dict[str, ParticipantFailure]:
         """The participants started here that failed, by role."""

@@ -16,6 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from bus_schemas import Keys, Reset, decode, encode
+from bus_schemas.messages import recorded_name
 from bus_schemas.scenario import Scenario
 from orchestrator.episode.follow import INTERRUPTED_REASON
 from orchestrator.episode.inprocess import Pair, run_inprocess
@@ -47,7 +48,7 @@ def run_episode_inprocess(pair: Pair, scenario: Scenario, seed: int, out_dir: Pa
                   step_timeout_s=cfg.step_timeout_s)
     try:
         log(reset, encode(reset))
-        run_inprocess(scenario, seed, pair.controller, name=cfg.controller, run_id=pair.run_id,
+        run_inprocess(scenario, seed, pair.controller, name=recorded_name(cfg.controller), run_id=pair.run_id,
                       episode=cfg.episode, plant=pair.plant, on_message=log, on_step=step)
     except KeyboardInterrupt:
         override = ("aborted", INTERRUPTED_REASON)

@@ -26,7 +26,7 @@ from orchestrator.episode.host import Host
 from orchestrator.errors import LogError, NoEpisodeError, RunError
 from orchestrator.record.metrics import episode_summary
 from orchestrator.record.recorder import Recorder
-from orchestrator.record.summary import Summary
+from orchestrator.record.summary import ParticipantFailure, Summary
 
 
 def versions() -> dict[str, str]:
@@ -106,9 +106,11 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     if missing:
         print(f"cosim: the log of episode {cfg.episode} lacks {', '.join(missing[:5])}"
               f"{' ...' if len(missing) > 5 else ''}", file=sys.stderr)
+    summary = replace(summary_of(cfg, host.run_id, log.messages, override), log_complete=not missing)
+    if _controller_left(summary):
+        host.wait_for_exit("controller", CONTROLLER_EXIT_S)  # it is on its way out: its last line is its why
     failed = host.failed()
-    summary = replace(summary_of(cfg, host.run_id, log.messages, override), log_complete=not missing,
-                      failed_participants=failed)
+    summary = with_failures(summary, failed)
     if failed or summary.outcome == "aborted":
         host.broken = True
     recorder.add_metadata("summary", summary.to_dict())
@@ -117,6 +119,29 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     if cfg.view and view:
         write_view_beside(out_dir / "run.mcap")
     return summary
+
+
+CONTROLLER_LEFT = "controller left the bus"  # the plant's reason when the controller's token vanished
+CONTROLLER_SAID = "the controller's last line:"
+CONTROLLER_EXIT_S = 2.0  # [s] how long a controller that left the bus is given to exit, for its last line
+
+
+def _controller_left(summary: Summary) -> bool:
+    return summary.outcome == "aborted" and summary.reason.startswith(CONTROLLER_LEFT)
+
+
+def with_failures(summary: Summary, failed: dict[str, ParticipantFailure]) -> Summary:
+    """The summary with the participants that failed; an episode aborted because the controller left
+    the bus, whose controller (started by this run) failed, gets that controller's last log line
+    appended to its reason (an FMU's status and step, say). An episode of healthy participants is
+    left as it is."""
+    summary = replace(summary, failed_participants=failed)
+    controller = failed.get("controller")
+    if controller is None or not controller.log_tail or not _controller_left(summary) \
+            or CONTROLLER_SAID in summary.reason:
+        return summary
+    reason = f"{summary.reason}; {CONTROLLER_SAID} {controller.log_tail}"
+    return replace(summary, metrics=replace(summary.metrics, reason=reason))
 
 
 def write_view_beside(log: Path) -> None:
@@ -164,7 +189,7 @@ def run(cfg: RunConfig, cancel: threading.Event | None = None,
         summary, error = _unstarted(cfg, host.run_id, out, f"could not start: {err}"), err
     finally:
         failed = host.close()
-    summary = replace(summary, failed_participants=failed)  # known for sure only once the processes are stopped
+    summary = with_failures(summary, failed)  # known for sure only once the processes are stopped
     write_summary(out, summary)
     if error is not None:
         raise error

@@ -92,3 +92,16 @@ def test_c_fmu_reaches_the_goal_through_the_bus(heading, tmp_path):
     assert summary["outcome"] == "reached"
     params = summary["config"]["controller"]["params"]
     assert params["fmu"]["modelName"] == "heading" and params["fmu"]["guid"].startswith("{")
+
+
+@pytest.mark.slow
+def test_through_the_bus_a_failing_step_names_the_fmi_status_and_the_step_in_the_reason(heading_so, tmp_path):
+    fmu, out = heading_fmu(tmp_path / "fail.fmu", heading_so, fail=(12, 2)), tmp_path / "run"
+    done = cosim("run", "--scenario", "straight", "--controller", f"fmu:{fmu}", "--out", str(out), "--quiet")
+    assert done.returncode == 1 and "Traceback" not in done.stderr + (out / "controller.log").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "aborted" and summary["steps"] == 12, summary
+    assert summary["reason"].startswith("controller left the bus (liveliness token lost) while the plant waited "
+                                        "for step 12; the controller's last line: ")
+    assert "doStep at step 12 (t = 1.2 s) returned status Error" in summary["reason"], summary["reason"]
+    assert summary["failed_participants"]["controller"]["exit_code"] == 1
