@@ -30,15 +30,48 @@ VARIABLES = [
 ]
 
 
-def compile_heading(out_dir: Path) -> Path:
-    """heading.so, built with gcc against the FMI 2.0 headers FMPy ships."""
+def compile_heading(out_dir: Path, source: str = "heading") -> Path:
+    """heading.so (or source.so from c/source.c and its c/source_stubs.c), built with gcc against the FMI
+    headers FMPy ships."""
     import fmpy
 
     headers = Path(fmpy.__file__).parent / "c-code"
-    so = out_dir / "heading.so"
+    so = out_dir / f"{source}.so"
+    sources = [str(p) for p in (HERE / "c" / f"{source}.c", HERE / "c" / f"{source}_stubs.c") if p.is_file()]
     subprocess.run([shutil.which("gcc") or "gcc", "-shared", "-fPIC", "-O2", "-I", str(headers), "-o", str(so),
-                    str(HERE / "c" / "heading.c"), "-lm"], check=True, capture_output=True, text=True)
+                    *sources, "-lm"], check=True, capture_output=True, text=True)
     return so
+
+
+# FMI 3.0: (name, value reference, type, causality) of tests/fmi/c/heading3.c, one reference space
+VARIABLES3 = [("d", 0, "Float64", "input"), ("theta_e", 1, "Float64", "input"),
+              ("goal_distance", 2, "Float64", "input"), ("max_v", 3, "Float64", "parameter"),
+              ("max_w", 4, "Float64", "parameter"), ("v_cmd", 5, "Float64", "output"),
+              ("w_cmd", 6, "Float64", "output"), ("behaviour", 10, "Int32", "output")]
+
+
+def heading3_fmu(path: Path, so: Path) -> Path:
+    """The FMI 3.0 co-simulation heading FMU at path."""
+    rows = []
+    for name, vr, typ, causality in VARIABLES3:
+        attrs = {"input": ' start="0"', "parameter": ' variability="fixed" start="1"',
+                 "output": ' variability="discrete"'}[causality]
+        rows.append(f'    <{typ} name="{name}" valueReference="{vr}" causality="{causality}"{attrs}/>')
+    outputs = "".join(f'<Output valueReference="{vr}"/>' for _, vr, _, c in VARIABLES3 if c == "output")
+    xml = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="heading3" instantiationToken="{{{GUID}}}"
+  generationTool="gcc (cosim tests)" variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="heading3" canHandleVariableCommunicationStepSize="true"/>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure>{outputs}</ModelStructure>
+</fmiModelDescription>
+"""
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("modelDescription.xml", xml)
+        zf.write(so, "binaries/x86_64-linux/heading3.so")
+    return path
 
 
 def model_description(variables=VARIABLES, starts: dict | None = None, kind: str = "CoSimulation",

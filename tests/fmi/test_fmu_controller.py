@@ -12,7 +12,7 @@ import pytest
 from bus_schemas.scenario import load
 from controller.base import ControllerError, make
 from orchestrator.episode.inprocess import run_inprocess
-from tests.fmi.fmus import VARIABLES, heading_fmu, model_description
+from tests.fmi.fmus import VARIABLES, compile_heading, heading3_fmu, heading_fmu, model_description
 from tests.helpers import REPO, cosim
 
 
@@ -23,6 +23,21 @@ def test_c_fmu_reaches_the_goal_in_process_and_records_its_identity(heading):
     assert identity["generationTool"] == "gcc (cosim tests)" and len(identity["sha256"]) == 64
     ends = [run_inprocess(load("straight"), 0, controller, episode=e) for e in range(2)]  # reset between episodes
     assert [e.outcome for e in ends] == ["reached", "reached"] and ends[0].k == ends[1].k
+
+
+def test_an_fmi3_c_fmu_reaches_the_goal_with_the_fmi2_fmus_commands(heading, tmp_path):
+    so3 = compile_heading(tmp_path, "heading3")
+    controller = make(f"fmu:{heading3_fmu(tmp_path / 'heading3.fmu', so3)}")
+    assert controller.params()["fmu"]["fmiVersion"] == "3.0"
+
+    def commands(c, episode=0):
+        out = []
+        end = run_inprocess(load("straight"), 0, c, episode=episode, on_step=lambda s, cmd: out.append(cmd))
+        return end, [(cmd.v_mps, cmd.w_radps, cmd.behaviour) for cmd in out if cmd is not None]
+
+    (end3, cmds3), (end3b, _) = commands(controller), commands(controller, 1)  # fmi3Reset between episodes
+    end2, cmds2 = commands(make(f"fmu:{heading}"))
+    assert end3.outcome == end3b.outcome == "reached" and end3.k == end3b.k == end2.k and cmds3 == cmds2
 
 
 def test_map_renames_the_outputs(heading_so, tmp_path):
