@@ -7,10 +7,19 @@
  * forwards every FMI 2.0 call to it. A step the model refuses (pythonfmu's Discard) is reported as
  * Error: cosim's FMUs never ask for a smaller step.
  *
+ * pythonfmu logs a Python exception (the model's "needs a Python with cosim installed" line, say)
+ * only while debug logging is on, so a host that instantiates with loggingOn false learnt only that
+ * fmi2Instantiate returned NULL. This layer instantiates pythonfmu's model with logging on and a
+ * logger of its own, which forwards to the host's logger every message of status Warning or worse,
+ * and the others only while the host asked for logging (loggingOn, fmi2SetDebugLogging; the
+ * categories are not filtered).
+ *
  * COSIM_LIBPYTHON and COSIM_PYTHON (the paths of libpython and of the Python executable, set when
  * the FMU is exported) can be overridden by the environment variables of the same names. */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <pthread.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -81,6 +90,46 @@ static int load(void) {
     return 1;
 }
 
+/* One instance's logging: the host's callbacks, whether it asked for logging, and the callbacks
+ * pythonfmu's model is given (its logger forwards to the host's). */
+typedef struct Wrap {
+    fmi2CallbackFunctions host, ours;
+    int host_logging;
+    fmi2Component c;
+    struct Wrap *next;
+} Wrap;
+
+static Wrap *wraps;
+static pthread_mutex_t wraps_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static void forward(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                    fmi2String message, ...) {
+    Wrap *w = env;
+    if (!w->host.logger || (!w->host_logging && status < fmi2Warning)) return;
+    char text[2048], escaped[4096];
+    va_list args;
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message ? message : "", args);
+    va_end(args);
+    size_t j = 0; /* the host's logger reads a format: every % of the text doubled */
+    for (size_t i = 0; text[i] && j + 2 < sizeof escaped; i++) {
+        if (text[i] == '%') escaped[j++] = '%';
+        escaped[j++] = text[i];
+    }
+    escaped[j] = 0;
+    w->host.logger(w->host.componentEnvironment, name, status, category, escaped);
+}
+
+static Wrap *wrap_of(fmi2Component c, int unlink) {
+    pthread_mutex_lock(&wraps_lock);
+    Wrap **p = &wraps;
+    while (*p && (*p)->c != c) p = &(*p)->next;
+    Wrap *w = *p;
+    if (w && unlink) *p = w->next;
+    pthread_mutex_unlock(&wraps_lock);
+    return w;
+}
+
 #define CALL(name, fail, ...) \
     do { \
         static name##TYPE *f; \
@@ -103,8 +152,22 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     static int registered;
     if (!f) f = (fmi2InstantiateTYPE *)dlsym(impl, "fmi2Instantiate");
     if (!f) return NULL;
-    fmi2Component c = f(name, type, guid, resources, cb, visible, logging);
-    if (c && !registered) registered = !atexit(teardown_first); /* runs before the state's destructors */
+    Wrap *w = calloc(1, sizeof *w);
+    if (!w) return NULL;
+    if (cb) w->host = *cb;
+    w->host_logging = logging;
+    w->ours = w->host;
+    w->ours.logger = forward;
+    w->ours.componentEnvironment = w;
+    w->ours.stepFinished = NULL; /* pythonfmu steps synchronously */
+    fmi2Component c = f(name, type, guid, resources, cb ? &w->ours : NULL, visible, fmi2True);
+    if (!c) { free(w); return NULL; }
+    w->c = c;
+    pthread_mutex_lock(&wraps_lock);
+    w->next = wraps;
+    wraps = w;
+    pthread_mutex_unlock(&wraps_lock);
+    if (!registered) registered = !atexit(teardown_first); /* runs before the state's destructors */
     return c;
 }
 
@@ -120,10 +183,14 @@ void fmi2FreeInstance(fmi2Component c) {
     static fmi2FreeInstanceTYPE *f;
     if (!f && impl) f = (fmi2FreeInstanceTYPE *)dlsym(impl, "fmi2FreeInstance");
     if (f) f(c);
+    free(wrap_of(c, 1));
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
-    CALL(fmi2SetDebugLogging, fmi2Error, c, on, n, cats);
+    Wrap *w = wrap_of(c, 0);
+    if (!w) { CALL(fmi2SetDebugLogging, fmi2Error, c, on, n, cats); }
+    w->host_logging = on; /* pythonfmu's model keeps logging: its errors still reach the host */
+    CALL(fmi2SetDebugLogging, fmi2Error, c, fmi2True, 0, NULL);
 }
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real t0, fmi2Boolean stopDef,
                                fmi2Real stop) {

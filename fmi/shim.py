@@ -50,7 +50,7 @@ def compile_shim(model_id: str, out: Path) -> Path:
 
     cmd = [cc, "-shared", "-fPIC", "-O2", "-I", str(headers), f"-DCOSIM_FMU_ID={model_id}",
            f"-DCOSIM_LIBPYTHON={quoted(str(libpython()))}", f"-DCOSIM_PYTHON={quoted(sys.executable)}",
-           "-o", str(out), str(HERE / "shim.c"), "-ldl"]
+           "-o", str(out), str(HERE / "shim.c"), "-ldl", "-lpthread"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"the C layer did not compile: {done.stderr.strip().splitlines()[-1:]}")

@@ -81,6 +81,18 @@ def test_a_c_host_runs_the_exported_fmu_through_the_fmi_c_api(exported_pp, tmp_p
     assert commands == [(c.v_mps, c.w_radps) for c in native]
 
 
+def test_a_c_host_hears_through_its_logger_that_the_python_lacks_cosim(exported_pp, tmp_path):
+    shadow = tmp_path / "shadow"  # a Python where cosim cannot be imported: its bus_schemas shadowed
+    shadow.mkdir()
+    (shadow / "bus_schemas.py").write_text('raise ImportError("no cosim here")\n')
+    task, observations, _, _ = episode(make("pure_pursuit"))
+    done = _run_c_master(exported_pp, tmp_path, task, observations[:1], {"PYTHONPATH": str(shadow)})
+    assert done.returncode == 4 and "fmi2Instantiate failed" in done.stderr, done.stderr
+    # the master's logger (loggingOn false) got pythonfmu's Fatal, which names what is missing
+    assert "[controller 4] Fatal py exception" in done.stderr and "needs a Python with cosim installed" in done.stderr
+    assert "no cosim here" in done.stderr
+
+
 def test_the_export_refuses_what_it_cannot_export(tmp_path):
     for args, message in [(["nope"], "unknown controller"), (["fmu:x.fmu"], "already an FMU"),
                           (["pure_pursuit", "--controller-options", '{"bogus": 1}'], "bad options")]:
