@@ -26,13 +26,14 @@ class Mode:
     batch_blocks: int  # interleaved blocks of the four batches
     bus_scaling: bool  # also `cosim run` at each scaling point
     max_steps: int | None = None  # in-process steps per block (None: the whole episode, as `cosim run`)
+    env_steps: int = 300  # steps of each Gymnasium environment measurement
 
 
 MODES = {
     "full": Mode("full", 5000, 9, 500, 3, 12, 3, True),
     "quick": Mode("quick", 2000, 5, 400, 2, 8, 2, True),
     # for tests: seconds, numbers not meaningful; 4 episodes, so that both workers of the batch run at once
-    "tiny": Mode("tiny", 200, 2, 50, 1, 4, 1, False, max_steps=30),
+    "tiny": Mode("tiny", 200, 2, 50, 1, 4, 1, False, max_steps=30, env_steps=20),
 }
 
 

@@ -94,6 +94,10 @@ def run_bench(mode: Mode, say=lambda text: None, workdir: Path | None = None) ->
         out.update(spread(batch_series(REFERENCE, mode.batch_seeds, mode.batch_blocks, base)))
         say("scaling with obstacles and rays, interleaved as above")
         out["scaling"] = _scaling(mode, base, ping)
+    say("Gymnasium environment steps per second, both transports, 1 and 2 environments")
+    from orchestrator.learn.env_speed import report  # gymnasium: only here
+
+    out["env_steps_per_s"] = report(mode.env_steps)
     out["load_avg_1m_end"] = round(os.getloadavg()[0], 2)
     return out
 

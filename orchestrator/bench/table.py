@@ -60,6 +60,9 @@ def table(r: dict[str, Any]) -> str:
         row("CPU per episode, 1 co-simulated worker, all processes [ms]", "batch_cpu_ms_per_episode", ".0f")
         row("CPU per episode, 1 in-process worker [ms]", "inproc_batch_cpu_ms_per_episode", ".0f")
         row("- co-simulated CPU / in-process CPU", "inproc_over_cosim_batch_cpu", ".2f")
+    for name, rate in r.get("env_steps_per_s", {}).items():
+        transport, n = name.split(" x")
+        lines.append(f"| Gymnasium env steps per second, {transport}, {n} env(s) | {rate:.0f} | |")
     lines += ["", "| scaling | obstacles | rays | in-process step [us] | plant [us] | act [us] | co-sim step [us] "
               "| co-sim rate / in-process | bus overhead / rtt |", "|" + " --- |" * 9]
     for s in r["scaling"]:

@@ -84,6 +84,9 @@ def test_tiny_bench_writes_every_key(tmp_path):
     assert axes == {("obstacles", n) for n in reference.OBSTACLE_COUNTS} | {("rays", n) for n in reference.RAY_COUNTS}
     assert "| bus overhead / zenoh round trip |" in done.stdout
     assert "| 1 in-process worker / 1 co-simulated worker |" in done.stdout
+    rates = result["env_steps_per_s"]  # the Gymnasium environment, both transports, 1 and 2 environments
+    assert set(rates) == {"inprocess x1", "inprocess x2", "bus x1", "bus x2"} and min(rates.values()) > 0
+    assert "| Gymnasium env steps per second, bus, 2 env(s) |" in done.stdout
 
 
 @pytest.mark.parametrize("where", ["missing/x.json", "."])
