@@ -189,21 +189,25 @@ def resumable(out: Path, plan: Plan) -> bool:
     CliError, naming what differs, if out holds the plan of another configuration: its results are
     never mixed with this one's or overwritten (``--force`` replaces them).
     """
-    path = out / PLAN_FILE
+    return same_plan(out / PLAN_FILE, _canonical(plan.to_dict()), "batch")
+
+
+def same_plan(path: Path, ours: dict[str, Any], what: str) -> bool:
+    """True if the plan file at path holds ``ours``; False if there is none; CliError (naming the keys
+    that differ) if it holds another, or cannot be read."""
     if not path.is_file():
         return False
     try:
         theirs = json.loads(path.read_text())
     except (OSError, ValueError) as err:
-        raise CliError(f"{path} cannot be read ({err}): pass --force to replace that batch, or choose another --out") \
+        raise CliError(f"{path} cannot be read ({err}): pass --force to replace that {what}, or choose another --out") \
             from err
-    ours = _canonical(plan.to_dict())
     if not isinstance(theirs, dict):
         theirs = {}
     differ = [key for key in ours if ours[key] != theirs.get(key)]
     if differ:
-        raise CliError(f"{out} holds a batch of another configuration ({', '.join(differ)} differ): pass --force "
-                       "to replace it, or choose another --out")
+        raise CliError(f"{path.parent} holds a{'n' if what[0] in 'aeiou' else ''} {what} of another configuration "
+                       f"({', '.join(differ)} differ): pass --force to replace it, or choose another --out")
     return True
 
 

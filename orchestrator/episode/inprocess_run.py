@@ -20,7 +20,7 @@ from bus_schemas.messages import recorded_name
 from bus_schemas.scenario import Scenario
 from orchestrator.episode.follow import INTERRUPTED_REASON
 from orchestrator.episode.inprocess import Pair, run_inprocess
-from orchestrator.episode.run import Progress, summary_of, write_summary, write_view_beside
+from orchestrator.episode.run import Progress, finish_episode, summary_of
 from orchestrator.record.recorder import Recorder
 from orchestrator.record.summary import Summary
 
@@ -57,9 +57,4 @@ def run_episode_inprocess(pair: Pair, scenario: Scenario, seed: int, out_dir: Pa
         progress.close()
     summary = replace(summary_of(cfg, pair.run_id, messages, override), log_complete=override is None,
                       failed_participants={})
-    recorder.add_metadata("summary", summary.to_dict())
-    recorder.close()
-    write_summary(out_dir, summary)
-    if cfg.view and view:
-        write_view_beside(out_dir / "run.mcap")
-    return summary
+    return finish_episode(recorder, out_dir, summary, cfg.view and view)

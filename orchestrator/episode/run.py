@@ -113,10 +113,16 @@ def run_episode(host: Host, scenario: Scenario, seed: int, out_dir: Path, quiet:
     summary = with_failures(summary, failed)
     if failed or summary.outcome == "aborted":
         host.broken = True
+    return finish_episode(recorder, out_dir, summary, cfg.view and view)
+
+
+def finish_episode(recorder: Recorder, out_dir: Path, summary: Summary, view: bool) -> Summary:
+    """The episode's files: the summary into run.mcap's metadata, the log closed, summary.json, and
+    with ``view`` view.mcap beside it."""
     recorder.add_metadata("summary", summary.to_dict())
     recorder.close()
     write_summary(out_dir, summary)
-    if cfg.view and view:
+    if view:
         write_view_beside(out_dir / "run.mcap")
     return summary
 

@@ -13,8 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orchestrator.batch.plan import Episode
-from orchestrator.errors import CliError
+from orchestrator.batch.plan import Episode, same_plan
 from orchestrator.evaluate.variants import Variant
 
 PLAN_FILE = "evaluation-plan.json"
@@ -78,16 +77,4 @@ def plan_dict(families: list[str], levels: list[float], split: str, seeds: list[
 
 def check_resumable(out: Path, plan: dict[str, Any]) -> bool:
     """True if out holds this evaluation (run on what is missing), False if none; CliError if another."""
-    path = out / PLAN_FILE
-    if not path.is_file():
-        return False
-    try:
-        theirs = json.loads(path.read_text())
-    except (OSError, ValueError) as err:
-        raise CliError(f"{path} cannot be read ({err}): pass --force, or choose another --out") from err
-    ours = json.loads(json.dumps(plan))
-    differ = [k for k in ours if ours[k] != (theirs.get(k) if isinstance(theirs, dict) else None)]
-    if differ:
-        raise CliError(f"{out} holds an evaluation of another configuration ({', '.join(differ)} differ): pass "
-                       "--force to replace it, or choose another --out")
-    return True
+    return same_plan(out / PLAN_FILE, json.loads(json.dumps(plan)), "evaluation")
