@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,14 +36,35 @@ class Episode:
         return f"{index:04d}_{name}"
 
 
+# What the table, report.md and cosim evaluate read of a summary; a batch keeps only these of each
+# episode (a whole summary, its resolved scenario included, is ~30 kB in memory: 300 MB over 10,000
+# episodes) and reads the rest from summary.json, one episode at a time, for batch.json and results.csv.
+KEPT = ("outcome", "reason", "scenario", "controller", "seed", "steps", "collisions", "collision_kind",
+        "collision_kinds", "min_clearance_m", "cross_track_rms_m", "cross_track_max_m", "heading_rms_rad",
+        "time_to_goal_s", "rejoin_time_s", "behaviour_switches", "behaviour_steps")
+
+
 @dataclass(frozen=True)
 class Result:
     """What became of one episode of a batch: its summary (summary.json as a dict), or why it has none."""
 
     episode: Episode
     dir: Path
-    record: dict[str, Any] | None
+    record: dict[str, Any] | None  # with ``compacted`` only the KEPT fields: the rest is in dir/summary.json
     reason: str = ""  # why there is no summary (the episode could not run)
+    compacted: bool = False
+
+    def compact(self) -> Result:
+        """This result with only the KEPT fields of its summary, if the whole one is in dir/summary.json."""
+        if self.record is None or self.compacted or not (self.dir / "summary.json").is_file():
+            return self
+        return replace(self, record={k: self.record[k] for k in KEPT if k in self.record}, compacted=True)
+
+    def summary(self) -> dict[str, Any] | None:
+        """The whole summary (read again from summary.json if this result holds only part of it)."""
+        if not self.compacted:
+            return self.record
+        return json.loads((self.dir / "summary.json").read_text())
 
     @property
     def outcome(self) -> str:
@@ -72,7 +93,7 @@ class Result:
     def to_dict(self) -> dict[str, Any]:
         """The episode's entry in batch.json: its summary.json and its directory."""
         if self.record is not None:
-            return {**self.record, "dir": str(self.dir)}
+            return {**self.summary(), "dir": str(self.dir)}
         ep = self.episode
         return {"outcome": "aborted", "reason": self.reason, "scenario": ep.scenario.name,
                 "controller": ep.controller, "seed": ep.seed, "dir": str(self.dir)}

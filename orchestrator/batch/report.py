@@ -85,7 +85,7 @@ def _metric_columns(results: list[Result]) -> list[str]:
 
 def _row(r: Result, columns: list[str]) -> dict[str, Any]:
     ep = r.episode
-    rec = r.record or {}
+    rec = r.summary() or {}
     row: dict[str, Any] = {"dir": r.dir.name, "batch_controller": ep.controller,
                            "scenario_source": ep.source or ep.scenario.name}
     for name in columns:

@@ -17,7 +17,6 @@ episodes without a finished summary.
 
 from __future__ import annotations
 
-import json
 import sys
 import threading
 from pathlib import Path
@@ -49,7 +48,7 @@ def run_batch(base: RunConfig, episodes: list[Episode], out: Path, jobs: int, qu
 
     def done(index: int, result: Result) -> None:
         with lock:
-            results[index] = result
+            results[index] = result.compact()  # the rest of its summary stays in its summary.json
             if bar is not None:
                 bar.update(1)
 
@@ -84,7 +83,7 @@ def _resume(out: Path, episodes: list[Episode]) -> tuple[dict[int, Result], list
     for index, ep in enumerate(episodes):
         done = finished(out, index, ep)
         if done is not None:
-            results[index] = done
+            results[index] = done.compact()
         else:
             todo.append((index, ep))
             directory = out / ep.label(index)
@@ -95,7 +94,7 @@ def _resume(out: Path, episodes: list[Episode]) -> tuple[dict[int, Result], list
 def _write_files(out: Path, report: Report, base: RunConfig, dynamics: str | None) -> None:
     """batch.json, results.csv and report.md; a full disk is one line (the episodes are kept)."""
     try:
-        (out / "batch.json").write_text(json.dumps(report.to_dict(), indent=2, sort_keys=True, default=str) + "\n")
+        report.write_json(out / "batch.json")
         write_reports(out, report.episodes, base, dynamics)
     except OSError as err:
         if not is_disk_error(err):

@@ -3,9 +3,11 @@ means, with the failed seeds (batch.json and what ``cosim batch`` prints)."""
 
 from __future__ import annotations
 
+import json
 import statistics
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from bus_schemas.messages import COLLISION_KINDS
@@ -22,6 +24,19 @@ class Report:
 
     def to_dict(self) -> dict[str, Any]:
         return {"episodes": [r.to_dict() for r in self.episodes], "table": self.table}
+
+    def write_json(self, path: Path) -> None:
+        """batch.json: ``to_dict`` as ``json.dumps(indent=2, sort_keys=True)`` writes it, one episode at a
+        time (each one's summary read from its summary.json), so the batch never holds them all."""
+
+        def dumps(value: Any, indent: str) -> str:
+            return json.dumps(value, indent=2, sort_keys=True, default=str).replace("\n", "\n" + indent)
+
+        with path.open("w") as f:
+            f.write('{\n  "episodes": [')
+            for i, r in enumerate(self.episodes):
+                f.write(("," if i else "") + "\n    " + dumps(r.to_dict(), "    "))
+            f.write(("\n  ]" if self.episodes else "]") + ',\n  "table": ' + dumps(self.table, "  ") + "\n}\n")
 
 
 def groups(results: Iterable[Result], key: Callable[[Result], tuple[str, str]] = lambda r: r.group
