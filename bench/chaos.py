@@ -1,0 +1,279 @@
+"""A chaos run: a local batch disturbed while it runs, then one resume (issue 25).
+
+The faults come at seeded episode indices and steps, not wall-clock times: fault i fires when its
+episode's run.mcap shows step >= K (the log is flushed every 0.5 s; it is polled). Kinds:
+
+- ``kill_plant``, ``kill_controller``: SIGKILL of the plant or controller of the pair running the
+  episode (found by the run id in the log's topics: ``--run-id`` on the participant's command line);
+- ``stop_plant``, ``stop_controller``, ``stop_worker`` (in-process lane: the worker that holds the
+  episode's run.mcap open): SIGSTOP for 5 s, then SIGCONT;
+- ``kill_batch`` (in-process lane): SIGKILL of the ``cosim batch`` process itself (always the last).
+
+An undisturbed batch of the same plan is run first (the reference). Then: every episode of the
+disturbed run that was not aborted (or torn) equals the reference (``run_id``, ``episode``,
+``rejected_messages`` aside); each aborted or torn one was running when a fault landed, a killed
+one says why; after one resume every episode is finished and equals the reference; no process the
+batches started is left.
+
+    .venv/bin/python bench/chaos.py --episodes 300 --faults 12 --out runs/chaos
+    .venv/bin/python bench/chaos.py --episodes 300 --faults 8 --lane inprocess --out runs/chaos-ip
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import psutil
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from orchestrator.record.recorder import read_log  # noqa: E402
+
+SCENARIOS = ("straight", "fig4_static", "corners_100")
+CONTROLLERS = ("fnn_flc", "pure_pursuit")
+IGNORED = ("run_id", "episode", "rejected_messages")
+KINDS = {"cosim": ("kill_plant", "kill_controller", "stop_plant", "stop_controller"),
+         "inprocess": ("stop_worker", "kill_batch")}
+STOP_S = 5.0
+
+
+@dataclass
+class Fault:
+    episode: int
+    step: int
+    kind: str
+    fired_at: float | None = None
+    victim: int | None = None  # its pid
+    running: list[int] = field(default_factory=list)  # the episodes without a summary when it fired
+
+
+def seeds_for(episodes: int) -> int:
+    """Seeds per scenario and controller for at least ``episodes`` episodes."""
+    return math.ceil(episodes / (len(SCENARIOS) * len(CONTROLLERS)))
+
+
+def plan_argv(episodes: int, out: Path, jobs: int, lane: str) -> list[str]:
+    seeds = seeds_for(episodes)
+    argv = [sys.executable, "-m", "orchestrator", "batch", "--jobs", str(jobs), "--quiet", "--out", str(out),
+            "--seeds", f"0-{seeds - 1}"]
+    for s in SCENARIOS:
+        argv += ["--scenario", s]
+    for c in CONTROLLERS:
+        argv += ["--controller", c]
+    return argv + (["--inprocess"] if lane == "inprocess" else [])
+
+
+def schedule(seed: int, episodes: int, faults: int, lane: str) -> list[Fault]:
+    """Distinct episodes (after the first two, spread over the batch), steps 20..120 and kinds, from seed."""
+    rng = random.Random(seed)
+    kinds = [k for k in KINDS[lane] if k != "kill_batch"]
+    chosen = sorted(rng.sample(range(2, episodes), faults))
+    out = [Fault(e, rng.randint(20, 120), rng.choice(kinds)) for e in chosen]
+    if lane == "inprocess":  # the batch's death ends it: the last fault
+        out[-1].kind = "kill_batch"
+    return out
+
+
+def progress(mcap: Path) -> tuple[str | None, int]:
+    """(run id, steps logged so far) of an episode's run.mcap, as far as it is on disk."""
+    try:
+        log = read_log(mcap)
+    except Exception:  # noqa: BLE001 - not there yet, or its first chunk not yet whole
+        return None, 0
+    steps = [t for t, _, _ in log.messages if t.endswith("/step")]
+    return (steps[0].split("/")[1] if steps else None), len(steps)
+
+
+def episode_dirs(out: Path) -> dict[int, Path]:
+    return {int(p.name[:4]): p for p in out.glob("[0-9][0-9][0-9][0-9]_*") if p.is_dir()}
+
+
+def _victim(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path) -> psutil.Process | None:
+    if fault.kind == "kill_batch":
+        return batch
+    for child in batch.children(recursive=True):
+        try:
+            cmd = child.cmdline()
+            if fault.kind.endswith("_worker"):
+                if any(f.path == str(mcap) for f in child.open_files()):
+                    return child
+            elif run_id in cmd and f"{fault.kind.split('_')[1]}" in " ".join(cmd[:3]):
+                return child
+        except psutil.Error:
+            continue
+    return None
+
+
+def fire(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path, out: Path) -> bool:
+    victim = _victim(batch, fault, run_id, mcap)
+    if victim is None:
+        return False
+    fault.victim, fault.fired_at = victim.pid, time.monotonic()
+    fault.running = sorted(i for i, d in episode_dirs(out).items() if not (d / "summary.json").is_file())
+    if fault.kind.startswith("kill"):
+        victim.send_signal(signal.SIGKILL)
+    else:
+        victim.send_signal(signal.SIGSTOP)
+        time.sleep(STOP_S)  # the script's own pause (the test synchronises on the log, not on time)
+        try:
+            victim.send_signal(signal.SIGCONT)
+        except psutil.NoSuchProcess:
+            pass
+    return True
+
+
+def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int], log: Path) -> int:
+    """Run the batch and fire each fault when its episode reaches its step; the batch's exit code."""
+    with log.open("w") as f:
+        proc = subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT)
+    batch = psutil.Process(proc.pid)
+    pending = list(faults)
+    while proc.poll() is None:
+        _note_children(batch, seen)
+        dirs = episode_dirs(out)
+        for fault in list(pending):
+            d = dirs.get(fault.episode)
+            if d is None or (d / "summary.json").is_file():
+                continue
+            run_id, steps = progress(d / "run.mcap")
+            if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out):
+                pending.remove(fault)
+        time.sleep(0.2)
+    return proc.wait()
+
+
+def _note_children(batch: psutil.Process, seen: set[int]) -> None:
+    try:
+        seen.update(c.pid for c in batch.children(recursive=True))
+    except psutil.Error:
+        pass
+
+
+def summaries(out: Path) -> dict[int, dict | None]:
+    result: dict[int, dict | None] = {}
+    for i, d in sorted(episode_dirs(out).items()):
+        try:
+            result[i] = json.loads((d / "summary.json").read_text())
+        except (OSError, ValueError):
+            result[i] = None
+    return result
+
+
+def outcomes(out: Path) -> dict[int, tuple[str, str]]:
+    """(outcome, reason) per episode index from results.csv; {} if the batch wrote none (it was killed)."""
+    try:
+        with (out / "results.csv").open() as f:
+            return {int(r["dir"][:4]): (r["outcome"], r["reason"]) for r in csv.DictReader(f)}
+    except OSError:
+        return {}
+
+
+def same(a: dict | None, b: dict | None) -> bool:
+    return a is not None and b is not None and \
+        {k: v for k, v in a.items() if k not in IGNORED} == {k: v for k, v in b.items() if k not in IGNORED}
+
+
+def left_behind(pids: set[int], deadline_s: float = 10.0) -> list[int]:
+    """The pids among these that still run (not zombies) after waiting up to deadline_s for them to end."""
+    end = time.monotonic() + deadline_s
+    while True:
+        alive = []
+        for pid in pids:
+            try:
+                if psutil.Process(pid).status() != psutil.STATUS_ZOMBIE:
+                    alive.append(pid)
+            except psutil.NoSuchProcess:
+                continue
+        if not alive or time.monotonic() > end:
+            return sorted(alive)
+        time.sleep(0.1)
+
+
+def judge(episodes: int, reference: dict, first: dict, first_outcomes: dict, final: dict,
+          faults: list[Fault]) -> list[str]:
+    """What is wrong, one line each (nothing: the run holds every property)."""
+    problems = []
+    disturbed = {i for f in faults for i in f.running}
+    for i in range(episodes):
+        s, (outcome, reason) = first.get(i), first_outcomes.get(i, ("torn", ""))
+        if s is not None and s.get("outcome") != "aborted" and outcome != "aborted":
+            if not same(s, reference.get(i)):
+                problems.append(f"episode {i}: finished in the disturbed run but differs from the reference")
+        elif i not in disturbed:
+            problems.append(f"episode {i}: {outcome} in the disturbed run, yet no fault landed while it ran")
+        elif outcome == "aborted" and not reason:
+            problems.append(f"episode {i}: aborted without a cause")
+        if not same(final.get(i), reference.get(i)):
+            problems.append(f"episode {i}: after the resume {(final.get(i) or {}).get('outcome')}, not the "
+                            "reference's summary")
+    for f in faults:
+        if f.fired_at is None:
+            problems.append(f"fault {f.kind} at episode {f.episode} step {f.step} never fired")
+        elif f.kind.startswith("kill") and f.kind != "kill_batch" and first_outcomes.get(f.episode, ("",))[0] \
+                != "aborted":
+            problems.append(f"episode {f.episode}: its {f.kind.split('_')[1]} was killed, yet it is not aborted")
+    return problems
+
+
+def chaos(out: Path, episodes: int, n_faults: int, lane: str = "cosim", jobs: int = 2, seed: int = 0) -> dict:
+    """The reference, the disturbed run and its resume; the faults, the problems found, the times."""
+    out.mkdir(parents=True, exist_ok=True)
+    episodes = seeds_for(episodes) * len(SCENARIOS) * len(CONTROLLERS)
+    times = {}
+    t0 = time.monotonic()
+    seen: set[int] = set()
+    ref_dir, run_dir = out / "reference", out / "disturbed"
+    run_disturbed(plan_argv(episodes, ref_dir, jobs, lane), ref_dir, [], seen, out / "reference.log")
+    times["reference_s"] = round(time.monotonic() - t0, 1)
+    faults = schedule(seed, episodes, n_faults, lane)
+    t0 = time.monotonic()
+    code = run_disturbed(plan_argv(episodes, run_dir, jobs, lane), run_dir, faults, seen, out / "disturbed.log")
+    times["disturbed_s"] = round(time.monotonic() - t0, 1)
+    first, first_outcomes = summaries(run_dir), outcomes(run_dir)
+    orphans_before_resume = left_behind(seen)
+    t0 = time.monotonic()
+    resume_code = run_disturbed(plan_argv(episodes, run_dir, jobs, lane), run_dir, [], seen, out / "resume.log")
+    times["resume_s"] = round(time.monotonic() - t0, 1)
+    reference, final = summaries(ref_dir), summaries(run_dir)
+    problems = judge(episodes, reference, first, first_outcomes, final, faults)
+    if len(reference) != episodes or any(s is None or s["outcome"] == "aborted" for s in reference.values()):
+        problems.append("the reference batch did not finish every episode")
+    orphans = left_behind(seen)
+    problems += [f"process {pid} left behind" for pid in orphans]
+    return {"lane": lane, "episodes": episodes, "exit_codes": [code, resume_code], "times": times,
+            "faults": [vars(f) | {"fired_at": f.fired_at is not None} for f in faults],
+            "aborted_or_torn": {i: first_outcomes.get(i, ("torn", ""))[1] or "torn: no summary"
+                                for i in range(episodes) if first_outcomes.get(i, ("torn",))[0] in ("aborted", "torn")},
+            "orphans_before_resume": orphans_before_resume, "processes_seen": len(seen),
+            "reran": (out / "resume.log").read_text().count("run again"), "problems": problems}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--faults", type=int, default=12)
+    parser.add_argument("--lane", choices=("cosim", "inprocess"), default="cosim")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("runs/chaos"))
+    args = parser.parse_args(argv)
+    report = chaos(args.out, args.episodes, args.faults, args.lane, args.jobs, args.seed)
+    (args.out / "chaos.json").write_text(json.dumps(report, indent=2) + "\n")
+    print(json.dumps(report, indent=2))
+    return 0 if not report["problems"] else 1
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    sys.exit(main())
