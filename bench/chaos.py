@@ -58,16 +58,16 @@ class Fault:
     running: list[int] = field(default_factory=list)  # the episodes without a summary when it fired
 
 
-def seeds_for(episodes: int) -> int:
+def seeds_for(episodes: int, scenarios: tuple[str, ...] = SCENARIOS) -> int:
     """Seeds per scenario and controller for at least ``episodes`` episodes."""
-    return math.ceil(episodes / (len(SCENARIOS) * len(CONTROLLERS)))
+    return math.ceil(episodes / (len(scenarios) * len(CONTROLLERS)))
 
 
-def plan_argv(episodes: int, out: Path, jobs: int, lane: str) -> list[str]:
-    seeds = seeds_for(episodes)
+def plan_argv(episodes: int, out: Path, jobs: int, lane: str, scenarios: tuple[str, ...] = SCENARIOS) -> list[str]:
+    seeds = seeds_for(episodes, scenarios)
     argv = [sys.executable, "-m", "orchestrator", "batch", "--jobs", str(jobs), "--quiet", "--out", str(out),
             "--seeds", f"0-{seeds - 1}"]
-    for s in SCENARIOS:
+    for s in scenarios:
         argv += ["--scenario", s]
     for c in CONTROLLERS:
         argv += ["--controller", c]
@@ -115,7 +115,9 @@ def _victim(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path)
     return None
 
 
-def fire(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path, out: Path) -> bool:
+def fire(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path, out: Path,
+         paused: list[tuple[float, psutil.Process]]) -> bool:
+    """Fire the fault at the process it names; a paused one is added to ``paused`` (when to continue it)."""
     victim = _victim(batch, fault, run_id, mcap)
     if victim is None:
         return False
@@ -125,31 +127,47 @@ def fire(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path, ou
         victim.send_signal(signal.SIGKILL)
     else:
         victim.send_signal(signal.SIGSTOP)
-        time.sleep(STOP_S)  # the script's own pause (the test synchronises on the log, not on time)
-        try:
-            victim.send_signal(signal.SIGCONT)
-        except psutil.NoSuchProcess:
-            pass
+        paused.append((fault.fired_at + STOP_S, victim))
     return True
 
 
-def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int], log: Path) -> int:
-    """Run the batch and fire each fault when its episode reaches its step; the batch's exit code."""
+def _continue_due(paused: list[tuple[float, psutil.Process]], every: bool = False) -> None:
+    """SIGCONT to each paused process whose pause is over (``every``: to all of them)."""
+    for item in list(paused):
+        if every or time.monotonic() >= item[0]:
+            paused.remove(item)
+            try:
+                item[1].send_signal(signal.SIGCONT)
+            except psutil.NoSuchProcess:
+                pass
+
+
+def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int], log: Path,
+                  deadline_s: float = 3600.0) -> int:
+    """Run the batch and fire each fault when its episode reaches its step; the batch's exit code
+    (TimeoutError, the batch killed, if it runs past the deadline)."""
     with log.open("w") as f:
         proc = subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT)
     batch = psutil.Process(proc.pid)
-    pending = list(faults)
+    pending, paused = list(faults), []
+    end = time.monotonic() + deadline_s
     while proc.poll() is None:
+        if time.monotonic() > end:
+            proc.kill()
+            proc.wait()
+            raise TimeoutError(f"{argv[3]} in {out} still ran after {deadline_s:.0f} s")
         _note_children(batch, seen)
+        _continue_due(paused)
         dirs = episode_dirs(out)
         for fault in list(pending):
             d = dirs.get(fault.episode)
             if d is None or (d / "summary.json").is_file():
                 continue
             run_id, steps = progress(d / "run.mcap")
-            if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out):
+            if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out, paused):
                 pending.remove(fault)
-        time.sleep(0.2)
+        time.sleep(0.1)
+    _continue_due(paused, every=True)
     return proc.wait()
 
 
@@ -226,24 +244,29 @@ def judge(episodes: int, reference: dict, first: dict, first_outcomes: dict, fin
     return problems
 
 
-def chaos(out: Path, episodes: int, n_faults: int, lane: str = "cosim", jobs: int = 2, seed: int = 0) -> dict:
-    """The reference, the disturbed run and its resume; the faults, the problems found, the times."""
+def chaos(out: Path, episodes: int, n_faults: int, lane: str = "cosim", jobs: int = 2, seed: int = 0,
+          scenarios: tuple[str, ...] = SCENARIOS, reference_lane: str | None = None,
+          deadline_s: float = 3600.0) -> dict:
+    """The reference (in ``reference_lane``, by default the same), the disturbed run and its resume;
+    the faults, the problems found, the times."""
     out.mkdir(parents=True, exist_ok=True)
-    episodes = seeds_for(episodes) * len(SCENARIOS) * len(CONTROLLERS)
+    episodes = seeds_for(episodes, scenarios) * len(scenarios) * len(CONTROLLERS)
     times = {}
     t0 = time.monotonic()
     seen: set[int] = set()
     ref_dir, run_dir = out / "reference", out / "disturbed"
-    run_disturbed(plan_argv(episodes, ref_dir, jobs, lane), ref_dir, [], seen, out / "reference.log")
+    run_disturbed(plan_argv(episodes, ref_dir, jobs, reference_lane or lane, scenarios), ref_dir, [], seen,
+                  out / "reference.log", deadline_s)
     times["reference_s"] = round(time.monotonic() - t0, 1)
     faults = schedule(seed, episodes, n_faults, lane)
     t0 = time.monotonic()
-    code = run_disturbed(plan_argv(episodes, run_dir, jobs, lane), run_dir, faults, seen, out / "disturbed.log")
+    argv = plan_argv(episodes, run_dir, jobs, lane, scenarios)
+    code = run_disturbed(argv, run_dir, faults, seen, out / "disturbed.log", deadline_s)
     times["disturbed_s"] = round(time.monotonic() - t0, 1)
     first, first_outcomes = summaries(run_dir), outcomes(run_dir)
     orphans_before_resume = left_behind(seen)
     t0 = time.monotonic()
-    resume_code = run_disturbed(plan_argv(episodes, run_dir, jobs, lane), run_dir, [], seen, out / "resume.log")
+    resume_code = run_disturbed(argv, run_dir, [], seen, out / "resume.log", deadline_s)
     times["resume_s"] = round(time.monotonic() - t0, 1)
     reference, final = summaries(ref_dir), summaries(run_dir)
     problems = judge(episodes, reference, first, first_outcomes, final, faults)
@@ -266,9 +289,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--lane", choices=("cosim", "inprocess"), default="cosim")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--reference-lane", choices=("cosim", "inprocess"), default=None,
+                        help="the lane of the undisturbed batch (default --lane's)")
     parser.add_argument("--out", type=Path, default=Path("runs/chaos"))
     args = parser.parse_args(argv)
-    report = chaos(args.out, args.episodes, args.faults, args.lane, args.jobs, args.seed)
+    report = chaos(args.out, args.episodes, args.faults, args.lane, args.jobs, args.seed,
+                   reference_lane=args.reference_lane)
     (args.out / "chaos.json").write_text(json.dumps(report, indent=2) + "\n")
     print(json.dumps(report, indent=2))
     return 0 if not report["problems"] else 1
