@@ -91,7 +91,7 @@ def run_here_inprocess(base: RunConfig, todo: list[tuple[int, Episode]], out: Pa
                    for index, ep in todo}
         try:
             for future in as_completed(futures):
-                index, ep = futures[future]
+                index, ep = futures.pop(future)  # a finished future holds its result: the whole summary
                 try:
                     result = future.result()
                 except OSError as err:
