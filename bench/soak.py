@@ -52,12 +52,12 @@ def cycle(families: tuple[str, ...]) -> int:
 
 def scenarios(episodes: int, worlds_dir: Path, families: tuple[str, ...] = FAMILIES) -> list[str]:
     """The --scenario arguments: per cycle one generated world of each family (world seed = the
-    cycle) and two built-ins, enough cycles for ``episodes``."""
+    cycle) and two built-ins, a cycle more than ``episodes`` need (the batch is stopped at ``episodes``)."""
     from worlds.generator import generate, write
 
     worlds_dir.mkdir(parents=True, exist_ok=True)
     out: list[str] = []
-    for n in range(math.ceil(episodes / cycle(families))):
+    for n in range(math.ceil(episodes / cycle(families)) + 1):  # one more: the last sample is not of a batch ending
         for family in families:
             out.append(str(write(generate(family, 0.3, n), worlds_dir)))
         out += [BUILTINS[(2 * n) % len(BUILTINS)], BUILTINS[(2 * n + 1) % len(BUILTINS)]]
