@@ -194,7 +194,8 @@ def _add_worlds(sub) -> None:
 def _add_train(sub) -> None:
     """The parser of cosim train."""
     # every argument, options included, goes to the trainer's own parser (its flags, defaults and help)
-    train = sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train)",
+    train = sub.add_parser("train", help="train the path-tracking FNN (same as python -m controller.train; "
+                                         "--objective closed-loop: CMA-ES on the co-simulated closed loop)",
                            add_help=False, prefix_chars="+")
     train.set_defaults(func=_train)
     train.add_argument("args", nargs=argparse.REMAINDER, help="python -m controller.train's arguments")
@@ -305,6 +306,10 @@ def _scenarios(_args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    if any(a == "--objective" or a.startswith("--objective=") for a in args.args):
+        from orchestrator.learn.closed_loop import main as closed_loop_main  # needs the plant
+
+        return closed_loop_main(args.args)
     from controller.train import main as train_main
 
     return train_main(args.args)
