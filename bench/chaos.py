@@ -159,14 +159,16 @@ def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int
         _note_children(batch, seen)
         _continue_due(paused)
         dirs = episode_dirs(out)
+        watching = False  # a fault's episode runs: poll its log often (an episode may take only a second)
         for fault in list(pending):
             d = dirs.get(fault.episode)
             if d is None or (d / "summary.json").is_file():
                 continue
+            watching = True
             run_id, steps = progress(d / "run.mcap")
             if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out, paused):
                 pending.remove(fault)
-        time.sleep(0.1)
+        time.sleep(0.01 if watching else 0.1)
     _continue_due(paused, every=True)
     return proc.wait()
 
