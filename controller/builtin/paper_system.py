@@ -50,7 +50,10 @@ corner the tracking errors are measured against the next leg, and progress moves
 past the corner, :mod:`controller.parts.corners`), ``corner_speed`` (v capped by the coming heading
 change and the distance to the corner, and just past a corner by the heading error),
 ``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
-``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`).
+``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`); for
+gaps (opt-in, preset ``passages`` = ``traps`` + it): ``gap_steer`` (while avoiding, drive through the
+open gap nearest the path, follow-the-gap, :mod:`controller.parts.gaps`, instead of the FLC; the
+filter then checks it against movers only).
 """
 
 from __future__ import annotations
@@ -66,7 +69,7 @@ import numpy as np
 from bus_schemas import Observation, Task
 from controller.base import Action, ControllerError, LifecycleError
 from controller.parts import avoidance_flc as flc_mod
-from controller.parts import ray_groups
+from controller.parts import gaps, ray_groups
 from controller.parts import tracking_fnn as fnn
 from controller.parts import velocity_obstacle as vo
 from controller.parts.arbiter import Arbiter, ArbiterConfig
@@ -80,13 +83,14 @@ REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when c
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit",
-             "corner_lookahead", "corner_speed", "boundary_follow")
+             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer")
 CROWD = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
 ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
 PRESETS: dict[str, dict[str, bool]] = {
     "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
     "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
-    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False},  # crowd + corners + boundary following
+    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # crowd + corners + following
+    "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False},  # traps + gap_steer (opt-in, see docs)
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
@@ -151,6 +155,7 @@ class _Cooperative:
         self.vo_config = vo.VoConfig(turn_then_go_rad=ESCAPE_TURN_RAD if self.additions["escape_arcs"] else 0.0)
         self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
                                                     comfort_m=FOLLOW_VO_COMFORT_M)
+        self.gap_vo_config = dataclasses.replace(self.vo_config, horizon_s=1.5, margin_m=0.02, comfort_m=0.05)
         self._turn = flc_mod.TURN_RIGHT
         self._latched_k = 0
         self._k = 0
@@ -206,6 +211,10 @@ class _Cooperative:
         self._corners = None
         if self.additions["corner_lookahead"] or self.additions["corner_speed"]:
             self._corners = CornerPlanner(task.path)
+        self._gaps = None
+        if self.additions["gap_steer"]:
+            self._gaps = gaps.GapFinder(task.robot_radius_m, task.max_range_m, task.dt_s, task.path,
+                                        task.path_spacing_m)
         self._obstacles = None
         if self.additions["obstacle_tracking"]:
             self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
@@ -225,7 +234,8 @@ class _Cooperative:
             self._at_goal = True
             return Action(0.0, 0.0, "goal")
         scan = groups.scan(obs.ranges_m, pose)
-        moving = self._moving_points(obs, pose, scan)
+        moving = ray_groups.scan_tracks(self._obstacles, obs.ranges_m, task.ray_angles_rad, task.max_range_m, pose,
+                                        scan, self.additions["vo_filter"] or self.additions["turn_against_all"])
         predicted = predictor.update(scan, pose, task.max_range_m)
         # The arbiter's front distance also counts the robot's own travel over the horizon; its side
         # distance is the nearer side, or the rear when something closes in from behind.
@@ -241,10 +251,19 @@ class _Cooperative:
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and moving.points:
             self._turn_against_all(pose, moving, decision.started)
-        follow = self._follow_step(obs, state, decision.behaviour == "avoid")
+        through = self._gaps.through(pose, state.segment, moving.points, moving.velocities) if self._gaps else None
+        facing = through is not None and self._gaps.facing  # no boundary following in front of an open gap
+        through = through if decision.behaviour == "avoid" else None
+        follow = self._follow_step(obs, state, decision.behaviour == "avoid" and not facing, facing)
         if follow is not None:
             v, w = follow
             behaviour = "follow"
+        elif through is not None:  # gap_steer: through the gap, not round its edges
+            side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
+            v, w = gaps.command(through, side_speed_fraction(side), task.max_v_mps, task.max_w_radps,
+                                self._gaps.config)
+            behaviour = "avoid"
+            moving = Tracks(*gaps.slow_as_static(moving.points, moving.velocities, self._gaps.config.still_mps))
         else:
             v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
             behaviour = decision.behaviour
@@ -255,6 +274,7 @@ class _Cooperative:
             # the follower holds its own clearance from the boundary: its commands are checked over a
             # shorter horizon with a smaller comfort margin (still against every point)
             vo_config = self.follow_vo_config if behaviour == "follow" else self.vo_config
+            vo_config = self.gap_vo_config if through is not None and follow is None else vo_config
             choice = vo.choose(pose, (v, w), moving.points, moving.velocities, task.robot_radius_m, task.max_v_mps,
                                task.max_w_radps, self.additions["back_off"], vo_config)
             if choice.changed:
@@ -295,10 +315,11 @@ class _Cooperative:
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
         return v, w
 
-    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool) -> tuple[float, float] | None:
+    def _follow_step(self, obs: Observation, state: TrackState, avoiding: bool, gap: bool = False
+                     ) -> tuple[float, float] | None:
         """boundary_follow: (v, w) of the boundary follower while it is active, else None. Starts it
-        when progress stalls near the path, stops it by Bug2's leave rule, or gives up when it has
-        gone round a closed boundary or followed for give_up_s (:mod:`controller.parts.boundary_following`)."""
+        when progress stalls near the path, stops it by Bug2's leave rule, in front of an open ``gap``,
+        or gives up when it has gone round a closed boundary or followed for give_up_s."""
         follower, stall, task = self._follower, self._stall, self._task
         if follower is None or stall is None or task is None:
             return None
@@ -307,7 +328,7 @@ class _Cooperative:
         if follower.active:
             ranges = np.asarray(obs.ranges_m, dtype=float)  # the reading as it came (unclipped)
             gave_up = follower.gave_up() or follower.circled(obs.x_m, obs.y_m)
-            if gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave rule
+            if gap or gave_up or follower.met_path(obs.x_m, obs.y_m, obs.theta_rad, ranges, angles):  # Bug2's leave
                 if gave_up:  # no new following before progress passes the hit point by leave_margin_m
                     self._follow_after_m = follower.hit_m + self.follow_config.leave_margin_m
                 follower.stop()
@@ -323,26 +344,6 @@ class _Cooperative:
         ranges = np.asarray(obs.ranges_m, dtype=float)
         follower.start(choose_side(ranges, angles, task.max_range_m), stall.best_m, obs.x_m, obs.y_m)
         return follower.command(obs.x_m, obs.y_m, ranges, angles, task.max_v_mps, task.max_w_radps)
-
-    def _moving_points(self, obs: Observation, pose: tuple[float, float, float], scan: ray_groups.GroupScan) -> Tracks:
-        """This scan's hit points (world frame) and each one's velocity (zero without tracking)."""
-        task = self._task
-        assert task is not None
-        if self._obstacles is not None:
-            if scan.clipped:  # the tracker reads the reading unclipped: let it place the points itself
-                tracks = self._obstacles.update(obs.ranges_m, pose)
-            else:
-                tracks = self._obstacles.update(scan.ranges_m, pose, (scan.hits, scan.hit_rays))
-            return tracks
-        if not (self.additions["vo_filter"] or self.additions["turn_against_all"]):
-            return Tracks([], [])
-        r = np.asarray(obs.ranges_m, dtype=float)
-        a = np.asarray(task.ray_angles_rad, dtype=float)
-        hit = np.isfinite(r) & (r < task.max_range_m - 1e-6)
-        x, y, theta = pose
-        points = [complex(px, py) for px, py in zip((x + r[hit] * np.cos(theta + a[hit])).tolist(),
-                                                    (y + r[hit] * np.sin(theta + a[hit])).tolist(), strict=True)]
-        return Tracks(points, [0j] * len(points))
 
     def _turn_against_all(self, pose: tuple[float, float, float], moving: Tracks, started: bool) -> None:
         """Latch (at the start) or re-latch (at most once per RELATCH_S) the turn whose arc is safer

@@ -12,7 +12,8 @@ from typing import Any
 from orchestrator.bench.reference import CONTROLLER, RUN_ID
 
 WARM_UP_STEPS = 3  # the first steps of each episode are not measured
-NAMES = ("judge", "apply", "act", "ray_batch", "rays", "physics", "movers", "clearance_rec", "clearance_apply")
+NAMES = ("judge", "apply", "act", "act_cpu", "ray_batch", "rays", "physics", "movers", "clearance_rec",
+         "clearance_apply")
 SLOT = {name: i for i, name in enumerate(NAMES)}
 
 
@@ -31,11 +32,20 @@ def _timed(fn, total: list[float], name: str):
 
 
 class _TimedController:
-    """Forwards to a controller, timing act()."""
+    """Forwards to a controller, timing act() in wall and in this thread's CPU time."""
 
     def __init__(self, inner, total: list[float]) -> None:
         self.inner = inner
-        self.act = _timed(inner.act, total, "act")
+        timed, cpu = _timed(inner.act, total, "act"), SLOT["act_cpu"]
+
+        def act(obs):
+            t0 = time.thread_time()
+            try:
+                return timed(obs)
+            finally:
+                total[cpu] += time.thread_time() - t0
+
+        self.act = act
 
     def params(self) -> dict[str, Any]:
         return self.inner.params()
@@ -86,7 +96,8 @@ class _Samples:
     def __init__(self, total: list[float]) -> None:
         self.total = total
         self.s: dict[str, list[float]] = {k: [] for k in (
-            "plant", "act", "codec", "ray_batch", "rays", "physics", "movers", "clearance", "referee", "inproc_step")}
+            "plant", "act", "act_cpu", "codec", "ray_batch", "rays", "physics", "movers", "clearance", "referee",
+            "inproc_step")}
         self.before: tuple[list[float], float] | None = None
 
     def on_step(self, step, cmd) -> None:
@@ -98,6 +109,7 @@ class _Samples:
         plant, s = d["judge"] + d["apply"], self.s
         s["plant"].append(plant)
         s["act"].append(d["act"])
+        s["act_cpu"].append(d["act_cpu"])
         s["inproc_step"].append(plant + d["act"])
         s["codec"].append(t - before[1] - plant - d["act"])  # the codec and the rest of the master's step
         if d["rays"]:
@@ -107,11 +119,14 @@ class _Samples:
                 s[name].append(d[name])
 
 
-def inproc(sc, steps: int, seed: int = 0, split: bool = True) -> dict[str, float]:
-    """Medians [us] of one control step of the plant and the controller through the in-process
-    master: the plant's part (step record, referee, observation; then ``apply``: movers, physics
-    substeps), ``act`` on the decoded observation, and the codec. Episodes of seeds seed, seed + 1,
-    ... until ``steps`` steps were measured."""
+def inproc(sc, steps: int | None = None, seed: int = 0, split: bool = True) -> dict[str, float]:
+    """Means [us] of one control step of the plant and the controller through the in-process master:
+    the plant's part (step record, referee, observation; then ``apply``: movers, physics substeps),
+    ``act`` on the decoded observation, and the codec (with the rest of the master's step).
+
+    ``steps`` None: the whole episode of ``seed``, the steps a ``cosim run`` of that seed takes (one
+    block of the bench's interleaved series); else episodes of seeds seed, seed + 1, ... until
+    ``steps`` steps were measured. Means, not medians: the co-simulation's step is a mean too."""
     from orchestrator.episode.inprocess import make, run_inprocess
 
     total = [0.0] * len(NAMES)
@@ -119,12 +134,12 @@ def inproc(sc, steps: int, seed: int = 0, split: bool = True) -> dict[str, float
     controller = _TimedController(make(CONTROLLER, {}), total)
     with _instrumented_plant(total, split) as plant:
         episode = 0
-        while len(samples.s["plant"]) < steps:
+        while episode == 0 or (steps is not None and len(samples.s["plant"]) < steps):
             samples.before = None
+            left = None if steps is None else steps - len(samples.s["plant"]) + WARM_UP_STEPS + 2
             run_inprocess(sc, seed + episode, controller, name=CONTROLLER, run_id=RUN_ID, episode=episode,
-                          plant=plant, on_step=samples.on_step,
-                          max_steps=steps - len(samples.s["plant"]) + WARM_UP_STEPS + 2)
+                          plant=plant, on_step=samples.on_step, max_steps=left)
             episode += 1
-    out = {f"{name}_us": statistics.median(v) * 1e6 for name, v in samples.s.items() if v}
+    out = {f"{name}_us": statistics.fmean(v) * 1e6 for name, v in samples.s.items() if v}
     out["plant_step_us"] = out.pop("plant_us")
     return out
