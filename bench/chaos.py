@@ -12,8 +12,10 @@ episode's run.mcap shows step >= K (the log is flushed every 0.5 s; it is polled
 An undisturbed batch of the same plan is run first (the reference). Then: every episode of the
 disturbed run that was not aborted (or torn) equals the reference (``run_id``, ``episode``,
 ``rejected_messages`` aside); each aborted or torn one was running when a fault landed, a killed
-one says why; after one resume every episode is finished and equals the reference; no process the
-batches started is left.
+one says why (a participant killed after its episode's end, as the fault is fired from the log,
+which lags by up to 0.5 s, leaves the reference's summary naming it among failed_participants,
+kept by the resume); after one resume every episode is finished and equals the reference; no
+process the batches started is left.
 
     .venv/bin/python bench/chaos.py --episodes 300 --faults 12 --out runs/chaos
     .venv/bin/python bench/chaos.py --episodes 300 --faults 8 --lane inprocess --out runs/chaos-ip
@@ -199,9 +201,15 @@ def outcomes(out: Path) -> dict[int, tuple[str, str]]:
         return {}
 
 
-def same(a: dict | None, b: dict | None) -> bool:
+def same(a: dict | None, b: dict | None, also: tuple[str, ...] = ()) -> bool:
+    ignored = (*IGNORED, *also)
     return a is not None and b is not None and \
-        {k: v for k, v in a.items() if k not in IGNORED} == {k: v for k, v in b.items() if k not in IGNORED}
+        {k: v for k, v in a.items() if k not in ignored} == {k: v for k, v in b.items() if k not in ignored}
+
+
+def _after_its_end(s: dict | None, reference: dict | None) -> bool:
+    """A participant killed after the episode's end: the summary names it, the rest is the reference's."""
+    return bool(s and s.get("failed_participants")) and same(s, reference, ("failed_participants",))
 
 
 def left_behind(pids: set[int], deadline_s: float = 10.0) -> list[int]:
@@ -227,21 +235,22 @@ def judge(episodes: int, reference: dict, first: dict, first_outcomes: dict, fin
     disturbed = {i for f in faults for i in f.running}
     for i in range(episodes):
         s, (outcome, reason) = first.get(i), first_outcomes.get(i, ("torn", ""))
+        late = i in disturbed and _after_its_end(s, reference.get(i))
         if s is not None and s.get("outcome") != "aborted" and outcome != "aborted":
-            if not same(s, reference.get(i)):
+            if not (same(s, reference.get(i)) or late):
                 problems.append(f"episode {i}: finished in the disturbed run but differs from the reference")
         elif i not in disturbed:
             problems.append(f"episode {i}: {outcome} in the disturbed run, yet no fault landed while it ran")
         elif outcome == "aborted" and not reason:
             problems.append(f"episode {i}: aborted without a cause")
-        if not same(final.get(i), reference.get(i)):
+        if not (same(final.get(i), reference.get(i)) or (late and same(final.get(i), s))):
             problems.append(f"episode {i}: after the resume {(final.get(i) or {}).get('outcome')}, not the "
                             "reference's summary")
     for f in faults:
         if f.fired_at is None:
             problems.append(f"fault {f.kind} at episode {f.episode} step {f.step} never fired")
         elif f.kind.startswith("kill") and f.kind != "kill_batch" and first_outcomes.get(f.episode, ("",))[0] \
-                != "aborted":
+                != "aborted" and not _after_its_end(first.get(f.episode), reference.get(f.episode)):
             problems.append(f"episode {f.episode}: its {f.kind.split('_')[1]} was killed, yet it is not aborted")
     return problems
 
