@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from bus_schemas.scenario import Scenario
-from controller.base import ControllerError, make
+from orchestrator.checks import check_controller as orchestrator_check
 from orchestrator.errors import CliError
 
 HERE = Path(__file__).resolve().parent
@@ -29,64 +29,50 @@ def model_name(controller: str) -> str:
 
 
 def check_controller(name: str, options: dict[str, Any]) -> None:
+    """A controller that can be exported: not an FMU already, and one ``cosim run`` would accept."""
     if name.startswith("fmu:"):
         raise CliError("an FMU controller is already an FMU: export a registered or module:Class controller")
-    try:
-        make(name, options)
-    except ControllerError as err:
-        raise CliError(str(err)) from err
+    orchestrator_check(name, options)
 
 
 def export_controller(name: str, out: Path, options: dict[str, Any] | None = None, rays: int = DEFAULT_RAYS,
                       shim: bool = True) -> Path:
     """Write the FMU of controller ``name`` (with ``options``) to ``out``; CliError if it cannot be made."""
-    from pythonfmu import FmuBuilder
-
     options = dict(options or {})
     check_controller(name, options)
     if not 1 <= rays <= 4096:
         raise CliError(f"--rays must be in 1..4096, got {rays}")
-    with tempfile.TemporaryDirectory(prefix="cosim-fmu-export-") as tmp:
-        src = Path(tmp) / "src"
-        src.mkdir()
-        script = src / "cosim_controller_fmu.py"
-        shutil.copy(HERE / "controller_slave.py", script)
-        config = src / "cosim_fmu.json"
-        config.write_text(json.dumps({"controller": name, "options": options, "rays": rays,
-                                      "model_name": model_name(name)}, indent=1))
-        built = Path(tmp) / f"{model_name(name)}.fmu"
-        try:
-            FmuBuilder.build_FMU(script, dest=built, project_files=[config],
-                                 needsExecutionTool="true", canHandleVariableCommunicationStepSize="true")
-        except Exception as err:  # noqa: BLE001 - the builder imports and instantiates the model
-            raise CliError(f"cannot build the FMU of controller {name!r}: {type(err).__name__}: {err}") from err
-        if shim:
-            from fmi.shim import add_shim
-
-            add_shim(built, model_name(name))
-        out.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy(built, out)
-    return out
+    config = {"controller": name, "options": options, "rays": rays, "model_name": model_name(name)}
+    return _build("controller_slave.py", "cosim_controller_fmu.py", "cosim_fmu.json", config, out, shim,
+                  f"the FMU of controller {name!r}", canHandleVariableCommunicationStepSize="true")
 
 
 def export_plant(scenario: Scenario, seed: int, out: Path, shim: bool = True) -> Path:
     """Write the plant FMU of ``scenario`` (resolved, --dynamics applied) and ``seed`` to ``out``."""
+    config = {"scenario": scenario.to_dict(), "seed": seed, "model_name": "cosim_plant"}
+    return _build("plant_slave.py", "cosim_plant_fmu.py", "cosim_plant.json", config, out, shim,
+                  f"the plant FMU of {scenario.name}", canHandleVariableCommunicationStepSize="false")
+
+
+def _build(slave: str, script_name: str, config_name: str, config: dict[str, Any], out: Path, shim: bool,
+           what: str, **flags: str) -> Path:
+    """Build an FMU of this package's ``slave`` model with ``config`` as its resource file, its C layer
+    added with ``shim``, into ``out``; CliError if pythonfmu cannot build it."""
     from pythonfmu import FmuBuilder
 
-    name = "cosim_plant"
+    name = config["model_name"]
     with tempfile.TemporaryDirectory(prefix="cosim-fmu-export-") as tmp:
         src = Path(tmp) / "src"
         src.mkdir()
-        script = src / "cosim_plant_fmu.py"
-        shutil.copy(HERE / "plant_slave.py", script)
-        config = src / "cosim_plant.json"
-        config.write_text(json.dumps({"scenario": scenario.to_dict(), "seed": seed, "model_name": name}, indent=1))
+        script = src / script_name
+        shutil.copy(HERE / slave, script)
+        resource = src / config_name
+        resource.write_text(json.dumps(config, indent=1))
         built = Path(tmp) / f"{name}.fmu"
         try:
-            FmuBuilder.build_FMU(script, dest=built, project_files=[config], needsExecutionTool="true",
-                                 canHandleVariableCommunicationStepSize="false")
-        except Exception as err:  # noqa: BLE001
-            raise CliError(f"cannot build the plant FMU of {scenario.name}: {type(err).__name__}: {err}") from err
+            FmuBuilder.build_FMU(script, dest=built, project_files=[resource], needsExecutionTool="true", **flags)
+        except Exception as err:  # noqa: BLE001 - the builder imports and instantiates the model
+            raise CliError(f"cannot build {what}: {type(err).__name__}: {err}") from err
         if shim:
             from fmi.shim import add_shim
 

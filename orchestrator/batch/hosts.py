@@ -15,6 +15,12 @@ from orchestrator.episode.run import run_episode
 from orchestrator.errors import RunError, is_disk_error
 
 
+def pair_key(base: RunConfig, ep: Episode) -> str:
+    """Which of a worker's pairs runs ``ep``: one per controller, its options and how episodes run."""
+    return json.dumps([ep.controller, base.controller_options, base.step_timeout_s, base.view], sort_keys=True,
+                      default=str)
+
+
 class Hosts:
     """One thread's plant and controller pairs, one per controller (and its options), reused across
     episodes; a pair whose participant failed is replaced before the next episode."""
@@ -26,8 +32,7 @@ class Hosts:
 
     def episode(self, base: RunConfig, index: int, ep: Episode, out_dir: Path) -> Result:
         """Run one episode into out_dir; one that cannot run is recorded as aborted, never lost."""
-        key = json.dumps([ep.controller, base.controller_options, base.step_timeout_s, base.view], sort_keys=True,
-                         default=str)
+        key = pair_key(base, ep)
         try:
             summary = run_episode(self._host(key, base, ep.controller, index), ep.scenario, ep.seed, out_dir)
             return Result(ep, out_dir, summary.to_dict())

@@ -13,7 +13,6 @@ same summary.json but for the run id.
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import shutil
 import signal
@@ -22,6 +21,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from pathlib import Path
 
+from orchestrator.batch.hosts import pair_key
 from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
 from orchestrator.errors import STOPPED, disk_error, is_disk_error
@@ -40,8 +40,7 @@ class InprocessPairs:
         from orchestrator.episode.inprocess import Pair
         from orchestrator.episode.inprocess_run import run_episode_inprocess
 
-        key = json.dumps([ep.controller, base.controller_options, base.step_timeout_s, base.view], sort_keys=True,
-                         default=str)
+        key = pair_key(base, ep)
         try:
             pair = self.pairs.get(key)
             if pair is None:

@@ -53,7 +53,6 @@ class Pair:
         self.controller = make(cfg.controller, cfg.controller_options)
         self.plant = LockstepPlant(run_id)
         self.episodes = 0
-        self.broken = False  # never: a failure ends its episode, not the pair
 
     def next_episode(self) -> int:
         episode, self.episodes = self.episodes, self.episodes + 1
