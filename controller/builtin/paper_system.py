@@ -27,33 +27,14 @@ this, default half the path spacing), ``on_front_m``/``off_front_m``/``on_side_m
 ``horizon_s`` (range prediction), ``near_m``/``medium_m``/``far_m`` (FLC sets),
 ``front_half_angle_rad``/``side_max_angle_rad`` (ray groups).
 
-Additions for crowds (not in the paper; each switchable, ``preset`` sets them all at once):
-``preset`` = ``"traps"`` (default: all on but ``escape_arcs``, which is opt-in), ``"crowd"`` (the
-crowd additions below without the three for traps and corners: the default before them) or
-``"paper"`` (all off: the system as it was before any addition);
-``obstacle_tracking`` (ray hits clustered into tracked objects with velocities,
-:mod:`controller.parts.obstacle_tracker`; without it the filter below sees every hit as static),
-``vo_filter`` (every command, tracking or avoiding, passes the velocity-obstacle filter of
-:mod:`controller.parts.velocity_obstacle`: kept when its arc stays clear of the moving hit points over 2 s,
-else replaced by the safest nearby arc; a replaced tracking command is labelled ``avoid``),
-``back_off`` (the filter may also reverse, at up to half of max_v, away from something closing in
-from the side or behind), ``escape_arcs`` (the filter judges each turning candidate also as
-a turn of 90 deg and then straight on, so it can see a way out sideways, not only backwards),
-``turn_against_all`` (the latched turn is chosen, and while avoiding
-re-chosen at most once a second, by the time to collision of a left and a right arc against every
-tracked point, not by the ray groups of the first obstacle alone), ``side_speed_limit`` (v at most
-max_v x clip((side clearance - 0.03 m) / 0.27 m, 0.3, 1): never full speed beside an obstacle).
-With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
-
-Additions for traps and corners (not in the paper; each switchable): ``corner_lookahead`` (near a
-corner the tracking errors are measured against the next leg, and progress moves on to it once
-past the corner, :mod:`controller.parts.corners`), ``corner_speed`` (v capped by the coming heading
-change and the distance to the corner, and just past a corner by the heading error),
-``boundary_follow`` (stalled progress near the path starts Bug2 boundary following, behaviour
-``follow``, until the path is met closer to the goal, :mod:`controller.parts.boundary_following`); for
-gaps (opt-in, preset ``passages`` = ``traps`` + it): ``gap_steer`` (while avoiding, drive through the
-open gap nearest the path, follow-the-gap, :mod:`controller.parts.gaps`, instead of the FLC; the
-filter then checks it against movers only).
+Additions (not in the paper; each switchable, ``preset`` sets them all at once; each is described,
+with its source, in docs/controllers.md): for crowds ``obstacle_tracking``, ``vo_filter``,
+``back_off``, ``escape_arcs`` (opt-in), ``turn_against_all``, ``side_speed_limit``; for traps and
+corners ``corner_lookahead``, ``corner_speed``, ``boundary_follow``; for gaps, doorways and
+clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_map`). Presets:
+``"paper"`` (all off), ``"crowd"`` (the crowd additions), ``"traps"`` (crowd + traps and corners),
+``"passages"`` (traps + gap_steer), ``"route"`` (traps + route_plan). With ``back_off`` v lies in
+[-max_v / 2, max_v], else in [0, max_v].
 """
 
 from __future__ import annotations
@@ -69,7 +50,7 @@ import numpy as np
 from bus_schemas import Observation, Task
 from controller.base import Action, ControllerError, LifecycleError
 from controller.parts import avoidance_flc as flc_mod
-from controller.parts import gaps, ray_groups
+from controller.parts import gaps, ray_groups, route_map
 from controller.parts import tracking_fnn as fnn
 from controller.parts import velocity_obstacle as vo
 from controller.parts.arbiter import Arbiter, ArbiterConfig
@@ -83,18 +64,20 @@ REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when c
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit",
-             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer")
+             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan")
 CROWD = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
 ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
 PRESETS: dict[str, dict[str, bool]] = {
     "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
     "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
-    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # crowd + corners + following
-    "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False},  # traps + gap_steer (opt-in, see docs)
+    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False, "route_plan": False},
+    "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "route_plan": False},  # traps + gap_steer
+    "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # traps + route_plan
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
 RELATCH_S, RELATCH_MARGIN = 1.0, 1.0  # re-choose the turn at most this often, when the other side is this much better
+ROUTE_TURN_RAD, ROUTE_TURN_GAIN = 0.8, 2.5  # route_plan: no speed at this heading error [rad]; turn gain [1/s]
 FOLLOW_VO_HORIZON_S, FOLLOW_VO_COMFORT_M = 1.0, 0.12  # the filter's horizon [s] and comfort [m] while following
 _FLC_KEYS = ("near_m", "medium_m", "far_m", "horizon_s", "front_half_angle_rad", "side_max_angle_rad")
 
@@ -156,6 +139,7 @@ class _Cooperative:
         self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
                                                     comfort_m=FOLLOW_VO_COMFORT_M)
         self.gap_vo_config = dataclasses.replace(self.vo_config, horizon_s=1.5, margin_m=0.02, comfort_m=0.05)
+        self.route_vo_config = dataclasses.replace(self.vo_config, horizon_s=1.0, margin_m=0.0, comfort_m=0.02)
         self._turn = flc_mod.TURN_RIGHT
         self._latched_k = 0
         self._k = 0
@@ -215,6 +199,9 @@ class _Cooperative:
         if self.additions["gap_steer"]:
             self._gaps = gaps.GapFinder(task.robot_radius_m, task.max_range_m, task.dt_s, task.path,
                                         task.path_spacing_m)
+        self._route, self._route_err = None, 0.0
+        if self.additions["route_plan"]:
+            self._route = route_map.RouteMap(task.path, task.arena, task.robot_radius_m, task.dt_s)
         self._obstacles = None
         if self.additions["obstacle_tracking"]:
             self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
@@ -251,36 +238,99 @@ class _Cooperative:
             self._latched_k = self._k
         if decision.behaviour == "avoid" and self.additions["turn_against_all"] and moving.points:
             self._turn_against_all(pose, moving, decision.started)
+        if self._route is not None:  # the map takes the reading; a track on a mapped wall is the wall, not a mover
+            self._route.observe(pose, obs.ranges_m, self._angles, task.max_range_m, moving.points, moving.velocities)
+            if moving.points:
+                on_wall = self._route.mapped(moving.points)
+                moving = Tracks(moving.points, [0j if s else u for s, u in zip(on_wall, moving.velocities,
+                                                                                   strict=True)])
+        v, w, behaviour, mode = self._drive(obs, pose, state, scan, predicted, decision.behaviour, moving)
+        if self.additions["vo_filter"]:
+            v, w, behaviour = self._filter(pose, (v, w), behaviour, mode, moving)
+        return Action(float(v), float(w), behaviour)
+
+    def _drive(self, obs: Observation, pose: tuple[float, float, float], state: TrackState, scan: Any,
+               predicted: tuple[float, ...], decided: str, moving: Tracks) -> tuple[float, float, str, str]:
+        """The command before the filter, its behaviour, and which drove it (mode): the planned
+        ``route``, the boundary ``follow``-er, the ``gap`` steer, or the paper's ``arbiter``."""
+        task = self._task
+        assert task is not None
+        side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
         through = self._gaps.through(pose, state.segment, moving.points, moving.velocities) if self._gaps else None
         facing = through is not None and self._gaps.facing  # no boundary following in front of an open gap
-        through = through if decision.behaviour == "avoid" else None
-        follow = self._follow_step(obs, state, decision.behaviour == "avoid" and not facing, facing)
+        route = self._route_step(pose, moving, decided)
+        facing = facing or route is not None
+        follow = self._follow_step(obs, state, decided == "avoid" and not facing, facing)
         if follow is not None:
-            v, w = follow
-            behaviour = "follow"
-        elif through is not None:  # gap_steer: through the gap, not round its edges
-            side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
+            return *follow, "follow", "follow"
+        if route is not None:
+            return *route, "route"
+        if through is not None and decided == "avoid":  # gap_steer: through the gap, not round its edges
             v, w = gaps.command(through, side_speed_fraction(side), task.max_v_mps, task.max_w_radps,
                                 self._gaps.config)
-            behaviour = "avoid"
-            moving = Tracks(*gaps.slow_as_static(moving.points, moving.velocities, self._gaps.config.still_mps))
+            return v, w, "avoid", "gap"
+        v, w = self._cooperative_command(obs, state, decided, predicted)
+        if self.additions["side_speed_limit"]:
+            v = min(v, task.max_v_mps * side_speed_fraction(side))
+        return v, w, decided, "arbiter"
+
+    def _filter(self, pose: tuple[float, float, float], proposal: tuple[float, float], behaviour: str, mode: str,
+                moving: Tracks) -> tuple[float, float, str]:
+        """vo_filter: the command checked against the tracked points (a changed one is labelled avoid).
+        The follower holds its own clearance from the boundary (a shorter horizon, a smaller comfort);
+        the gap steer counts slow tracks static, with its gap margins; on a planned route the movers
+        are checked as ever, then the statics (which the route keeps clear of) at contact only, and a
+        stop there becomes a turn in place towards the route (a disc turning in place touches nothing)."""
+        task = self._task
+        assert task is not None
+        still = gaps.GapConfig.still_mps
+        if mode == "route":
+            fast = [(p, u) for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) >= still]
+            slow = [p for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) < still]
+            stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config),
+                      (slow, [0j] * len(slow), self.route_vo_config)]
+        elif mode == "gap":
+            stages = [(*gaps.slow_as_static(moving.points, moving.velocities, still), self.gap_vo_config)]
         else:
-            v, w = self._cooperative_command(obs, state, decision.behaviour, predicted)
-            behaviour = decision.behaviour
-            if self.additions["side_speed_limit"]:
-                side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
-                v = min(v, task.max_v_mps * side_speed_fraction(side))
-        if self.additions["vo_filter"]:
-            # the follower holds its own clearance from the boundary: its commands are checked over a
-            # shorter horizon with a smaller comfort margin (still against every point)
-            vo_config = self.follow_vo_config if behaviour == "follow" else self.vo_config
-            vo_config = self.gap_vo_config if through is not None and follow is None else vo_config
-            choice = vo.choose(pose, (v, w), moving.points, moving.velocities, task.robot_radius_m, task.max_v_mps,
-                               task.max_w_radps, self.additions["back_off"], vo_config)
+            stages = [(moving.points, moving.velocities,
+                       self.follow_vo_config if mode == "follow" else self.vo_config)]
+        v, w = proposal
+        for points, velocities, config in stages:
+            choice = vo.choose(pose, (v, w), points, velocities, task.robot_radius_m, task.max_v_mps,
+                               task.max_w_radps, self.additions["back_off"], config)
             if choice.changed:
-                v, w = choice.v_mps, choice.w_radps
-                behaviour = "avoid"
-        return Action(float(v), float(w), behaviour)
+                v, w, behaviour = choice.v_mps, choice.w_radps, "avoid"
+                if config is self.route_vo_config and abs(v) < 1e-9:
+                    v, w = 0.0, min(max(-ROUTE_TURN_GAIN * self._route_err, -task.max_w_radps), task.max_w_radps)
+        return v, w, behaviour
+
+    def _route_step(self, pose: tuple[float, float, float], moving: Tracks, behaviour: str
+                    ) -> tuple[float, float, str] | None:
+        """route_plan: when the path ahead is blocked, or the arbiter would avoid something static, the
+        tracking network steers along the planned route (:mod:`controller.parts.route_map`) instead."""
+        task, route_map_ = self._task, self._route
+        if route_map_ is None or task is None:
+            return None
+        route = route_map_.route(pose)
+        if route is None or not (route.deviates or (behaviour == "avoid" and not self._mover_near(pose, moving))):
+            return None
+        w_n, v_n, guarded = self._net.tracking_command(0.0, route.heading_err_rad, self.guard_angle_rad)
+        w_unit = self.network.w_scale_radps if self.network.w_scale_radps is not None and not guarded \
+            else task.max_w_radps
+        state_goal = math.hypot(task.path[-1][0] - pose[0], task.path[-1][1] - pose[1])
+        v = min(max(v_n, 0.0) * task.max_v_mps, math.sqrt(2.0 * task.max_acc_v_mps2 * state_goal))
+        v = min(v, task.max_v_mps * side_speed_fraction(route.clearance_m),
+                task.max_v_mps * max(0.0, 1.0 - abs(route.heading_err_rad) / ROUTE_TURN_RAD))
+        w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
+        self._route_err = route.heading_err_rad
+        return v, w, "avoid" if route.deviates else "track"
+
+    @staticmethod
+    def _mover_near(pose: tuple[float, float, float], moving: Tracks) -> bool:
+        """A track at least still_mps fast within mover_near_m (the FLC and the crowd additions avoid it)."""
+        robot, config = complex(pose[0], pose[1]), gaps.GapConfig
+        return any(abs(u) >= config.still_mps and abs(p - robot) < config.mover_near_m
+                   for p, u in zip(moving.points, moving.velocities, strict=True))
 
     def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
                              predicted: tuple[float, ...]) -> tuple[float, float]:

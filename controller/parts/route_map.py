@@ -1,0 +1,323 @@
+"""A map of what the scan has seen, and a route through it to the goal: grid mapping and Dijkstra.
+
+Not in Du & Wang: their system reacts to the current reading only, so a wall across the path with
+one gap, a doorway off the path or a pocket is met by turning away from whatever is nearest, and
+the robot can circle in front of the only way through. Here the readings are kept:
+
+- **The map** (:class:`RouteMap`): an occupancy grid over the arena (Moravec and Elfes, "High
+  resolution maps from wide angle sonar", ICRA 1985), one evidence count per cell: a static hit
+  adds ``hit``, a ray passing through (up to ``clear_before_m`` short of its hit) takes ``miss``
+  away, and a cell with at least ``occupied`` is an obstacle. Two neighbouring rays' hits nearer
+  each other than the robot's diameter plus ``join_m`` are joined by a line of hits: the robot
+  cannot pass between them, and the sparse rays of a far wall would otherwise leave it porous. Hits
+  on tracks at least ``still_mps`` fast are not mapped (movers are the velocity-obstacle filter's);
+  a mover that slips in is cleared again by the rays that later pass through where it was. The
+  unknown is free: the route is planned optimistically and replanned as the world is seen (the
+  free-space assumption of planning in unknown terrain, as in Koenig and Likhachev's D* Lite, 2002).
+- **The route** (:meth:`RouteMap.route`): Dijkstra from the goal over the 8-connected cells whose
+  clearance (the exact Euclidean distance transform of the obstacles) leaves the robot's disc
+  ``margin_m``, with a cell cost that rises by up to ``clear_cost`` as the clearance falls below
+  radius + ``comfort_m`` (the inflation of a navigation costmap, as in ROS navfn) and by
+  ``path_cost`` per metre away from the path (capped at ``path_cap_m``), so the route keeps to the
+  path wherever the path is free and leaves it only where it must. It is replanned every
+  ``replan_s`` and at once when a newly seen obstacle lies on it; between plans the route from the
+  robot's cell follows the last plan's tree.
+- :attr:`Route.deviates`: the route's next ``check_m`` leaves the path by more than ``deviate_m``
+  (the path ahead is blocked). :attr:`Route.heading_err_rad`: the robot's heading against the
+  direction to the point ``lookahead_m`` along the route, the error the tracking network steers out.
+
+Pure: no I/O, no clock (time is counted in steps of the task's dt).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from bus_schemas.geometry import wrap_angle
+from controller.base import ControllerError
+
+_NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1), (0, -1), (-1, 0), (-1, -1), (-1, 1))
+
+
+@dataclass(frozen=True)
+class RouteConfig:
+    """How the map is kept and the route planned and followed."""
+
+    cell_m: float = 0.05  # grid cell edge [m] (coarser when the arena would need more than max_cells)
+    max_cells: int = 60_000
+    unknown_arena_m: float = 5.0  # without arena bounds: the path's bounding box widened by this [m]
+    hit: int = 3  # evidence a static hit adds
+    miss: int = 1  # evidence a ray passing through takes away
+    occupied: int = 3  # evidence at or above this is an obstacle
+    top: int = 12  # evidence is clipped to [bottom, top]
+    bottom: int = -3
+    clear_before_m: float = 0.12  # a ray clears its cells up to this short of its hit [m]
+    join_m: float = 0.05  # neighbouring hits nearer than the diameter plus this are one surface [m]
+    margin_m: float = 0.04  # a cell is free with a clearance of the radius plus this (> half a diagonal) [m]
+    comfort_m: float = 0.3  # the cost rises as the clearance falls below the radius plus this [m]
+    clear_cost: float = 6.0  # the cost added at the free limit
+    path_cost: float = 1.0  # cost added per metre away from the path ...
+    path_cap_m: float = 1.5  # ... up to this distance [m]
+    replan_s: float = 1.0  # a new plan at least this often [s]
+    lookahead_m: float = 1.0  # the farthest route point the heading error is measured to [m]
+    check_m: float = 2.0  # the route ahead this long is checked against the path [m]
+    deviate_m: float = 0.15  # the route leaves the path by more than this: the path ahead is blocked [m]
+    still_mps: float = 0.15  # tracks at least this fast are movers, not mapped [m/s]
+
+    def __post_init__(self) -> None:
+        if self.cell_m <= 0.0 or self.max_cells < 100 or self.occupied <= 0 or self.hit <= 0 or self.miss < 0:
+            raise ControllerError("route_map: need cell_m > 0, max_cells >= 100, occupied, hit > 0, miss >= 0")
+        if not self.bottom < self.occupied <= self.top:
+            raise ControllerError("route_map: need bottom < occupied <= top")
+
+
+@dataclass(frozen=True)
+class Route:
+    """The route from the robot's cell as far as ``check_m`` ahead, and what it says."""
+
+    points: np.ndarray  # (n, 2) cell centres from the robot on [m]
+    deviates: bool  # it leaves the path by more than deviate_m within check_m
+    heading_err_rad: float  # wrap(heading - direction to the lookahead point)
+    clearance_m: float  # the least clearance of the robot's disc along it [m]
+
+
+class RouteMap:
+    """The occupancy grid of one episode and the routes planned on it."""
+
+    def __init__(self, path: Sequence[tuple[float, float]], arena: Sequence[float], radius_m: float, dt_s: float,
+                 config: RouteConfig | None = None) -> None:
+        self.config = c = config or RouteConfig()
+        pts = np.asarray(path, dtype=float)
+        if len(arena) == 4:
+            x0, y0, x1, y1 = (float(v) for v in arena)
+        else:
+            (x0, y0), (x1, y1) = pts.min(axis=0) - c.unknown_arena_m, pts.max(axis=0) + c.unknown_arena_m
+        cell = max(c.cell_m, math.sqrt((x1 - x0) * (y1 - y0) / c.max_cells))
+        self.cell_m, self.origin = cell, (x0, y0)
+        self.nx, self.ny = max(2, math.ceil((x1 - x0) / cell)), max(2, math.ceil((y1 - y0) / cell))
+        self.radius_m = float(radius_m)
+        self.evidence = np.zeros((self.ny, self.nx), dtype=np.int16)
+        self.walls = np.zeros((self.ny, self.nx), dtype=bool)
+        if len(arena) == 4:  # the arena's walls are known: its border cells are obstacles
+            self.walls[[0, -1], :] = True
+            self.walls[:, [0, -1]] = True
+        self.goal = (float(pts[-1, 0]), float(pts[-1, 1]))
+        self._path_dist = self._distance_to(pts)
+        self._edges()
+        self._replan_steps = max(1, round(c.replan_s / dt_s))
+        self._since_plan = self._replan_steps  # plan at the first call
+        self._pred: np.ndarray | None = None
+        self._dist: np.ndarray | None = None
+        self._clear: np.ndarray | None = None
+        self._blocked_new = False
+        self.plans = 0
+
+    # --- the grid --------------------------------------------------------------------------------
+
+    def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column of points (n, 2), clipped into the grid."""
+        j = np.clip(((xy[:, 0] - self.origin[0]) / self.cell_m).astype(int), 0, self.nx - 1)
+        i = np.clip(((xy[:, 1] - self.origin[1]) / self.cell_m).astype(int), 0, self.ny - 1)
+        return i, j
+
+    def _centre(self, i: int, j: int) -> tuple[float, float]:
+        return self.origin[0] + (j + 0.5) * self.cell_m, self.origin[1] + (i + 0.5) * self.cell_m
+
+    def _distance_to(self, pts: np.ndarray) -> np.ndarray:
+        """Each cell's distance to the polyline ``pts`` [m] (the distance transform of its cells)."""
+        seg = np.diff(pts, axis=0)
+        n = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / (0.5 * self.cell_m)).astype(int), 1)
+        dense = np.concatenate([a + np.linspace(0.0, 1.0, k, endpoint=False)[:, None] * s
+                                for a, s, k in zip(pts[:-1], seg, n, strict=True)] + [pts[-1:]])
+        mask = np.ones((self.ny, self.nx), dtype=bool)
+        mask[self._cells(dense)] = False
+        return distance_transform_edt(mask) * self.cell_m
+
+    def _edges(self) -> None:
+        """The 8-connected grid graph's structure (CSR order) and each edge's length in cells."""
+        idx = np.arange(self.nx * self.ny).reshape(self.ny, self.nx)
+        ii, jj = np.meshgrid(np.arange(self.ny), np.arange(self.nx), indexing="ij")
+        src, dst, length = [], [], []
+        for di, dj in _NEIGHBOURS:
+            ok = (ii + di >= 0) & (ii + di < self.ny) & (jj + dj >= 0) & (jj + dj < self.nx)
+            src.append(idx[ok])
+            dst.append(idx[ii[ok] + di, jj[ok] + dj])
+            length.append(np.full(int(ok.sum()), math.hypot(di, dj)))
+        s, d, ln = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
+        order = np.lexsort((d, s))
+        self._src, self._dst, self._len = s[order], d[order], ln[order]
+        self._indptr = np.searchsorted(self._src, np.arange(self.nx * self.ny + 1))
+
+    def mapped(self, points: Sequence[complex]) -> np.ndarray:
+        """Whether each point lies on or next to (one cell) an obstacle cell of the map: a wall, whatever
+        its track's velocity says (a wall seen at a grazing angle splits into clusters that slide)."""
+        if not len(points):
+            return np.zeros(0, dtype=bool)
+        z = np.asarray(points, dtype=complex)
+        i, j = self._cells(np.stack([z.real, z.imag], axis=-1))
+        occ = self.occupied()
+        near = np.zeros(len(z), dtype=bool)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                near |= occ[np.clip(i + di, 0, self.ny - 1), np.clip(j + dj, 0, self.nx - 1)]
+        return near
+
+    def occupied(self) -> np.ndarray:
+        return (self.evidence >= self.config.occupied) | self.walls
+
+    # --- seeing ----------------------------------------------------------------------------------
+
+    def observe(self, pose: tuple[float, float, float], ranges_m: Sequence[float], angles_rad: np.ndarray,
+                max_range_m: float, points: Sequence[complex] = (), velocities: Sequence[complex] = ()) -> None:
+        """One reading into the map: misses along every ray, hits of what is not a mover."""
+        c = self.config
+        x, y, theta = pose
+        r = np.asarray(ranges_m, dtype=float)
+        r = np.where(np.isfinite(r), r, max_range_m)
+        hit = r < max_range_m - 1e-6
+        a = theta + angles_rad
+        ca, sa = np.cos(a), np.sin(a)
+        steps = np.arange(0.0, max_range_m, 0.7 * self.cell_m)
+        reach = np.where(hit, r - c.clear_before_m, r)
+        along = steps[None, :] < reach[:, None]
+        free_xy = np.stack([x + steps[None, :] * ca[:, None], y + steps[None, :] * sa[:, None]], axis=-1)[along]
+        before = self.occupied()
+        if free_xy.size:
+            self.evidence[self._cells(free_xy)] -= c.miss
+        hx, hy = x + r * ca, y + r * sa
+        static = hit.copy()
+        fast = [p for p, v in zip(points, velocities, strict=True) if abs(v) >= c.still_mps]
+        movers = np.asarray(fast, dtype=complex)[~self.mapped(fast)] if fast else np.zeros(0, dtype=complex)
+        if movers.size:
+            near = np.abs((hx + 1j * hy)[:, None] - movers[None, :]).min(axis=1) < 2.0 * self.cell_m
+            static &= ~near
+        hits = [np.stack([hx[static], hy[static]], axis=-1)]
+        nxt = np.roll(np.arange(len(r)), -1)
+        gap = np.hypot(hx[nxt] - hx, hy[nxt] - hy)
+        join = static & static[nxt] & (gap < 2.0 * self.radius_m + c.join_m)
+        for k in np.flatnonzero(join):
+            n = max(2, math.ceil(gap[k] / (0.5 * self.cell_m)))
+            t = np.linspace(0.0, 1.0, n)[:, None]
+            hits.append(np.array([hx[k], hy[k]]) + t * np.array([hx[nxt[k]] - hx[k], hy[nxt[k]] - hy[k]]))
+        hit_xy = np.concatenate(hits)
+        if hit_xy.size:
+            i, j = self._cells(hit_xy)
+            self.evidence[i, j] += c.hit
+        np.clip(self.evidence, c.bottom, c.top, out=self.evidence)
+        new = self.occupied() & ~before
+        if self._pred is not None and new.any():
+            self._blocked_new = self._on_route(np.argwhere(new), pose)
+
+    def _on_route(self, cells: np.ndarray, pose: tuple[float, float, float]) -> bool:
+        """Whether any of the newly occupied ``cells`` comes within the robot's disc of the route ahead."""
+        route = self._walk(pose)
+        if route is None or not len(route):
+            return True
+        ci = (cells[:, 1] + 0.5) * self.cell_m + self.origin[0] + 1j * ((cells[:, 0] + 0.5) * self.cell_m
+                                                                          + self.origin[1])
+        ri = route[:, 0] + 1j * route[:, 1]
+        return bool(np.abs(ci[:, None] - ri[None, :]).min() < self.radius_m + self.config.margin_m)
+
+    # --- planning --------------------------------------------------------------------------------
+
+    def _plan(self) -> None:
+        """Dijkstra from the goal over the free cells, with the cost of clearance and path distance."""
+        c = self.config
+        clear = distance_transform_edt(~self.occupied()) * self.cell_m
+        free = (clear >= self.radius_m + c.margin_m).ravel()
+        short = np.clip((self.radius_m + c.comfort_m - clear) / max(c.comfort_m - c.margin_m, 1e-9), 0.0, 1.0)
+        cost = (1.0 + c.clear_cost * short * short + c.path_cost * np.minimum(self._path_dist, c.path_cap_m)).ravel()
+        weight = self._len * 0.5 * (cost[self._src] + cost[self._dst])
+        weight[~(free[self._src] & free[self._dst])] = np.inf
+        graph = csr_matrix((weight * self.cell_m, self._dst, self._indptr), shape=(free.size, free.size))
+        gi, gj = self._goal_cell(clear)
+        self._dist, pred = dijkstra(graph, directed=True, indices=gi * self.nx + gj, return_predecessors=True)
+        self._pred, self._clear = pred, clear
+        self._since_plan, self._blocked_new = 0, False
+        self.plans += 1
+
+    def _goal_cell(self, clear: np.ndarray) -> tuple[int, int]:
+        """The goal's cell, or the freest cell within a radius of it when the goal's is not free."""
+        i, j = (int(v[0]) for v in self._cells(np.array([self.goal])))
+        if clear[i, j] >= self.radius_m + self.config.margin_m:
+            return i, j
+        k = max(1, round(2.0 * self.radius_m / self.cell_m))
+        win = clear[max(0, i - k):i + k + 1, max(0, j - k):j + k + 1]
+        di, dj = np.unravel_index(int(np.argmax(win)), win.shape)
+        return max(0, i - k) + int(di), max(0, j - k) + int(dj)
+
+    def _start(self, pose: tuple[float, float, float]) -> int | None:
+        """The robot's cell, or the best reachable one within its radius (in a tight gap its own cell may
+        not leave the margin); None when nothing near the robot reaches the goal."""
+        assert self._dist is not None
+        i, j = (int(v[0]) for v in self._cells(np.array([pose[:2]])))
+        if math.isfinite(self._dist[i * self.nx + j]):
+            return i * self.nx + j
+        k = max(1, round(self.radius_m / self.cell_m))
+        i0, j0 = max(0, i - k), max(0, j - k)
+        win = self._dist.reshape(self.ny, self.nx)[i0:i + k + 1, j0:j + k + 1]
+        if not np.isfinite(win).any():
+            return None
+        ii, jj = np.meshgrid(np.arange(win.shape[0]) + i0, np.arange(win.shape[1]) + j0, indexing="ij")
+        score = win + np.hypot(ii - i, jj - j) * self.cell_m * 3.0
+        di, dj = np.unravel_index(int(np.argmin(score)), win.shape)
+        return (i0 + int(di)) * self.nx + j0 + int(dj)
+
+    def _walk(self, pose: tuple[float, float, float]) -> np.ndarray | None:
+        """The last plan's route from the robot, check_m long (cell centres), or None."""
+        if self._pred is None:
+            return None
+        node = self._start(pose)
+        if node is None:
+            return None
+        cells, travelled = [node], 0.0
+        while travelled < self.config.check_m:
+            nxt = int(self._pred[node])
+            if nxt < 0:
+                break
+            travelled += self.cell_m * (1.0 if abs(nxt - node) in (1, self.nx) else math.sqrt(2.0))
+            cells.append(nxt)
+            node = nxt
+        ids = np.asarray(cells)
+        return np.stack([self.origin[0] + (ids % self.nx + 0.5) * self.cell_m,
+                         self.origin[1] + (ids // self.nx + 0.5) * self.cell_m], axis=-1)
+
+    def _carrot(self, points: np.ndarray, pose: tuple[float, float, float]) -> tuple[float, float]:
+        """The farthest route point within lookahead_m that the robot sees in a straight line on the map
+        (every point of the line at least as clear as the robot's disc may be, or as the robot is now),
+        so the robot does not cut a corner of the route into a wall's end; else the route's second point."""
+        assert self._clear is not None
+        c = self.config
+        dist = np.hypot(points[:, 0] - pose[0], points[:, 1] - pose[1])
+        ahead = np.flatnonzero((dist <= c.lookahead_m) & (np.arange(len(points)) > 0))
+        here = self._clear[self._cells(np.array([pose[:2]]))][0]
+        need = min(self.radius_m + c.margin_m, float(here)) - 1e-9
+        t = np.linspace(0.0, 1.0, 12)[:, None]
+        for k in ahead[::-1]:
+            line = np.array(pose[:2]) + t * (points[k] - np.array(pose[:2]))
+            if self._clear[self._cells(line)].min() >= need:
+                return float(points[k, 0]), float(points[k, 1])
+        return float(points[1, 0]), float(points[1, 1])
+
+    def route(self, pose: tuple[float, float, float]) -> Route | None:
+        """The route from the robot (replanned when due), or None when the map leaves no way to the goal."""
+        self._since_plan += 1
+        if self._pred is None or self._blocked_new or self._since_plan >= self._replan_steps:
+            self._plan()
+        points = self._walk(pose)
+        if points is None or len(points) < 2:
+            return None
+        c = self.config
+        i, j = self._cells(points)
+        deviates = bool(self._path_dist[i, j].max() > c.deviate_m)
+        tx, ty = self._carrot(points, pose)
+        err = wrap_angle(pose[2] - math.atan2(ty - pose[1], tx - pose[0]))
+        assert self._clear is not None
+        return Route(points, deviates, err, float(self._clear[i, j].min() - self.radius_m))
