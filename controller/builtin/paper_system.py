@@ -32,9 +32,9 @@ with its source, in docs/controllers.md): for crowds ``obstacle_tracking``, ``vo
 ``back_off``, ``escape_arcs`` (opt-in), ``turn_against_all``, ``side_speed_limit``; for traps and
 corners ``corner_lookahead``, ``corner_speed``, ``boundary_follow``; for gaps, doorways and
 clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_map`). Presets:
-``"paper"`` (all off), ``"crowd"`` (the crowd additions), ``"traps"`` (crowd + traps and corners),
-``"passages"`` (traps + gap_steer), ``"route"`` (traps + route_plan). With ``back_off`` v lies in
-[-max_v / 2, max_v], else in [0, max_v].
+``"route"`` (the default: traps + route_plan), ``"paper"`` (all off), ``"crowd"`` (the crowd additions),
+``"traps"`` (crowd + traps and corners: the default before route_plan), ``"passages"`` (traps +
+gap_steer). With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
 """
 
 from __future__ import annotations
@@ -72,11 +72,13 @@ PRESETS: dict[str, dict[str, bool]] = {
     "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
     "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False, "route_plan": False},
     "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "route_plan": False},  # traps + gap_steer
-    "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # traps + route_plan
+    "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # DEFAULT: traps + route_plan
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
 RELATCH_S, RELATCH_MARGIN = 1.0, 1.0  # re-choose the turn at most this often, when the other side is this much better
+ROUTE_MOVER_NEAR_M = 1.0  # route_plan: a blocked path's route is left to the FLC with a mover this near [m]
+ROUTE_MOVER_EXTRA_M = 0.1  # route_plan: movers are kept this much farther off than the filter's margins [m]
 ROUTE_TURN_RAD, ROUTE_TURN_GAIN = 0.8, 2.5  # route_plan: no speed at this heading error [rad]; turn gain [1/s]
 FOLLOW_VO_HORIZON_S, FOLLOW_VO_COMFORT_M = 1.0, 0.12  # the filter's horizon [s] and comfort [m] while following
 _FLC_KEYS = ("near_m", "medium_m", "far_m", "horizon_s", "front_half_angle_rad", "side_max_angle_rad")
@@ -102,7 +104,7 @@ class _Cooperative:
         reach_radius_m: float | None = None,
         min_dwell_steps: int | None = None,
         min_dwell_s: float = 0.5,
-        preset: str = "traps",
+        preset: str = "route",
         **gains: Any,
     ) -> None:
         self._configure(preset, gains)
@@ -287,16 +289,16 @@ class _Cooperative:
         if mode == "route":
             fast = [(p, u) for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) >= still]
             slow = [p for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) < still]
-            stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config),
-                      (slow, [0j] * len(slow), self.route_vo_config)]
+            stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config, ROUTE_MOVER_EXTRA_M),
+                      (slow, [0j] * len(slow), self.route_vo_config, 0.0)]
         elif mode == "gap":
-            stages = [(*gaps.slow_as_static(moving.points, moving.velocities, still), self.gap_vo_config)]
+            stages = [(*gaps.slow_as_static(moving.points, moving.velocities, still), self.gap_vo_config, 0.0)]
         else:
             stages = [(moving.points, moving.velocities,
-                       self.follow_vo_config if mode == "follow" else self.vo_config)]
+                       self.follow_vo_config if mode == "follow" else self.vo_config, 0.0)]
         v, w = proposal
-        for points, velocities, config in stages:
-            choice = vo.choose(pose, (v, w), points, velocities, task.robot_radius_m, task.max_v_mps,
+        for points, velocities, config, extra in stages:
+            choice = vo.choose(pose, (v, w), points, velocities, task.robot_radius_m + extra, task.max_v_mps,
                                task.max_w_radps, self.additions["back_off"], config)
             if choice.changed:
                 v, w, behaviour = choice.v_mps, choice.w_radps, "avoid"
@@ -312,8 +314,10 @@ class _Cooperative:
         if route_map_ is None or task is None:
             return None
         route = route_map_.route(pose)
-        if route is None or not (route.deviates or (behaviour == "avoid" and not self._mover_near(pose, moving))):
+        if route is None or not (route.deviates or behaviour == "avoid"):
             return None
+        if self._mover_near(pose, moving, ROUTE_MOVER_NEAR_M if route.deviates else gaps.GapConfig.mover_near_m):
+            return None  # a mover near: the FLC and the crowd additions, tuned on movers, avoid it
         w_n, v_n, guarded = self._net.tracking_command(0.0, route.heading_err_rad, self.guard_angle_rad)
         w_unit = self.network.w_scale_radps if self.network.w_scale_radps is not None and not guarded \
             else task.max_w_radps
@@ -326,10 +330,10 @@ class _Cooperative:
         return v, w, "avoid" if route.deviates else "track"
 
     @staticmethod
-    def _mover_near(pose: tuple[float, float, float], moving: Tracks) -> bool:
-        """A track at least still_mps fast within mover_near_m (the FLC and the crowd additions avoid it)."""
-        robot, config = complex(pose[0], pose[1]), gaps.GapConfig
-        return any(abs(u) >= config.still_mps and abs(p - robot) < config.mover_near_m
+    def _mover_near(pose: tuple[float, float, float], moving: Tracks, near_m: float) -> bool:
+        """A track at least still_mps fast within near_m."""
+        robot, still = complex(pose[0], pose[1]), gaps.GapConfig.still_mps
+        return any(abs(u) >= still and abs(p - robot) < near_m
                    for p, u in zip(moving.points, moving.velocities, strict=True))
 
     def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,

@@ -56,6 +56,7 @@ class RouteConfig:
     hit: int = 3  # evidence a static hit adds
     miss: int = 1  # evidence a ray passing through takes away
     occupied: int = 3  # evidence at or above this is an obstacle
+    established: int = 9  # a track on a cell with this much evidence is the map's, not a mover
     top: int = 12  # evidence is clipped to [bottom, top]
     bottom: int = -3
     clear_before_m: float = 0.12  # a ray clears its cells up to this short of its hit [m]
@@ -68,14 +69,15 @@ class RouteConfig:
     replan_s: float = 1.0  # a new plan at least this often [s]
     lookahead_m: float = 1.0  # the farthest route point the heading error is measured to [m]
     check_m: float = 2.0  # the route ahead this long is checked against the path [m]
+    near_m: float = 0.5  # the route's clearance (which sets the speed) is the least over this much of it [m]
     deviate_m: float = 0.15  # the route leaves the path by more than this: the path ahead is blocked [m]
     still_mps: float = 0.15  # tracks at least this fast are movers, not mapped [m/s]
 
     def __post_init__(self) -> None:
         if self.cell_m <= 0.0 or self.max_cells < 100 or self.occupied <= 0 or self.hit <= 0 or self.miss < 0:
             raise ControllerError("route_map: need cell_m > 0, max_cells >= 100, occupied, hit > 0, miss >= 0")
-        if not self.bottom < self.occupied <= self.top:
-            raise ControllerError("route_map: need bottom < occupied <= top")
+        if not self.bottom < self.occupied <= self.established <= self.top:
+            raise ControllerError("route_map: need bottom < occupied <= established <= top")
 
 
 @dataclass(frozen=True)
@@ -85,7 +87,7 @@ class Route:
     points: np.ndarray  # (n, 2) cell centres from the robot on [m]
     deviates: bool  # it leaves the path by more than deviate_m within check_m
     heading_err_rad: float  # wrap(heading - direction to the lookahead point)
-    clearance_m: float  # the least clearance of the robot's disc along it [m]
+    clearance_m: float  # the least clearance of the robot's disc along its first near_m [m]
 
 
 class RouteMap:
@@ -127,8 +129,9 @@ class RouteMap:
         i = np.clip(((xy[:, 1] - self.origin[1]) / self.cell_m).astype(int), 0, self.ny - 1)
         return i, j
 
-    def _centre(self, i: int, j: int) -> tuple[float, float]:
-        return self.origin[0] + (j + 0.5) * self.cell_m, self.origin[1] + (i + 0.5) * self.cell_m
+    def covers(self, x: float, y: float) -> bool:
+        """Whether (x, y) lies on the grid."""
+        return 0.0 <= x - self.origin[0] < self.nx * self.cell_m and 0.0 <= y - self.origin[1] < self.ny * self.cell_m
 
     def _distance_to(self, pts: np.ndarray) -> np.ndarray:
         """Each cell's distance to the polyline ``pts`` [m] (the distance transform of its cells)."""
@@ -156,13 +159,15 @@ class RouteMap:
         self._indptr = np.searchsorted(self._src, np.arange(self.nx * self.ny + 1))
 
     def mapped(self, points: Sequence[complex]) -> np.ndarray:
-        """Whether each point lies on or next to (one cell) an obstacle cell of the map: a wall, whatever
-        its track's velocity says (a wall seen at a grazing angle splits into clusters that slide)."""
+        """Whether each point lies on or next to (one cell) a cell of the map seen as an obstacle again and
+        again (evidence at least ``established``): a wall, whatever its track's velocity says (a wall
+        seen at a grazing angle splits into clusters that slide). A mover is not mapped while it moves,
+        so a track that moves away from where it stood is a mover again within a cell."""
         if not len(points):
             return np.zeros(0, dtype=bool)
         z = np.asarray(points, dtype=complex)
         i, j = self._cells(np.stack([z.real, z.imag], axis=-1))
-        occ = self.occupied()
+        occ = (self.evidence >= self.config.established) | self.walls
         near = np.zeros(len(z), dtype=bool)
         for di in (-1, 0, 1):
             for dj in (-1, 0, 1):
@@ -193,8 +198,8 @@ class RouteMap:
             self.evidence[self._cells(free_xy)] -= c.miss
         hx, hy = x + r * ca, y + r * sa
         static = hit.copy()
-        fast = [p for p, v in zip(points, velocities, strict=True) if abs(v) >= c.still_mps]
-        movers = np.asarray(fast, dtype=complex)[~self.mapped(fast)] if fast else np.zeros(0, dtype=complex)
+        movers = np.asarray([p for p, v in zip(points, velocities, strict=True) if abs(v) >= c.still_mps],
+                            dtype=complex)
         if movers.size:
             near = np.abs((hx + 1j * hy)[:, None] - movers[None, :]).min(axis=1) < 2.0 * self.cell_m
             static &= ~near
@@ -309,6 +314,8 @@ class RouteMap:
     def route(self, pose: tuple[float, float, float]) -> Route | None:
         """The route from the robot (replanned when due), or None when the map leaves no way to the goal."""
         self._since_plan += 1
+        if not self.covers(pose[0], pose[1]):  # off the map (beyond the arena): nothing to plan on
+            return None
         if self._pred is None or self._blocked_new or self._since_plan >= self._replan_steps:
             self._plan()
         points = self._walk(pose)
@@ -320,4 +327,6 @@ class RouteMap:
         tx, ty = self._carrot(points, pose)
         err = wrap_angle(pose[2] - math.atan2(ty - pose[1], tx - pose[0]))
         assert self._clear is not None
-        return Route(points, deviates, err, float(self._clear[i, j].min() - self.radius_m))
+        near = np.hypot(points[:, 0] - pose[0], points[:, 1] - pose[1]) <= c.near_m
+        near[0] = True
+        return Route(points, deviates, err, float(self._clear[i[near], j[near]].min() - self.radius_m))

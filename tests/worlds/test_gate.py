@@ -21,11 +21,7 @@ from worlds.split import seeds
 
 LEVELS = (0.25, 0.5, 0.75)
 GATE = [(family, level, seed) for family in worlds.FAMILY_NAMES for level in LEVELS for seed in seeds("gate", 1)]
-NOT_YET = {  # the default's timeouts today: gaps it hunts in front of, doorways, dense clutter, a crowd
-    "passage_d0.25_s1000", "passage_d0.50_s1000", "passage_d0.75_s1000", "corridor_d0.75_s1000",
-    "doorway_d0.25_s1000", "doorway_d0.50_s1000", "doorway_d0.75_s1000", "clutter_d0.25_s1000",
-    "clutter_d0.50_s1000", "crowd_d0.50_s1000",
-}
+NOT_YET: set[str] = set()  # every gate world is reached since route_plan; a world that fails is named here
 
 
 @pytest.fixture(scope="module")
@@ -48,4 +44,4 @@ def test_the_default_controller_holds_the_gate(family, level, seed, plant):
 
 def test_the_gate_names_only_its_own_worlds():
     names = {worlds.world_name(f, d, s) for f, d, s in GATE}
-    assert NOT_YET <= names and len(names - NOT_YET) >= 10
+    assert NOT_YET <= names and len(names - NOT_YET) >= 21

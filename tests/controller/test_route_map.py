@@ -1,0 +1,119 @@
+"""The route map (controller/parts/route_map.py): what the readings put into the grid, and the route
+it plans, on readings ray-cast here against known walls (the closed loop runs in the gate)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controller.base import ControllerError
+from controller.parts.route_map import RouteConfig, RouteMap
+
+ANGLES = np.linspace(-math.pi, math.pi, 32, endpoint=False)
+MAX_RANGE = 3.0
+RADIUS = 0.2
+GAP = (1.0, 1.6)  # the one gap in the wall x = 3 [m]
+WALL = [((3.0, -3.0), (3.0, GAP[0])), ((3.0, GAP[1]), (3.0, 3.0))]
+
+
+def cast(pose, segments):
+    """Each ray's range to the nearest segment (MAX_RANGE where it meets none)."""
+    x, y, th = pose
+    out = np.full(len(ANGLES), MAX_RANGE)
+    for k, a in enumerate(ANGLES):
+        dx, dy = math.cos(th + a), math.sin(th + a)
+        for (ax, ay), (bx, by) in segments:
+            ex, ey = bx - ax, by - ay
+            den = dx * ey - dy * ex
+            if abs(den) < 1e-12:
+                continue
+            t = ((ax - x) * ey - (ay - y) * ex) / den
+            u = ((ax - x) * dy - (ay - y) * dx) / den
+            if 0.0 <= u <= 1.0 and 0.0 < t < out[k]:
+                out[k] = t
+    return out
+
+
+def seen(poses, segments=WALL, **kw):
+    m = RouteMap([(0.0, 0.0), (6.0, 0.0)], (-1.0, -3.0, 7.0, 3.0), RADIUS, 0.1, RouteConfig(**kw))
+    for pose in poses:
+        m.observe(pose, cast(pose, segments), ANGLES, MAX_RANGE)
+    return m
+
+
+APPROACH = [(x, 0.0, 0.0) for x in np.arange(0.0, 2.01, 0.1)]
+
+
+def occupied(m, *points):
+    i, j = m._cells(np.array(points, dtype=float))
+    return m.occupied()[i, j]
+
+
+def test_the_wall_is_mapped_and_the_open_side_is_not():
+    m = seen(APPROACH)
+    assert occupied(m, (3.0, 0.0), (3.0, -0.8)).all()
+    assert not occupied(m, (2.0, 0.0), (3.0, 1.3)).any()  # free space, the gap's middle
+    assert m.mapped([complex(3.0, 0.0), complex(3.0, -0.8)]).all()  # seen again and again: the map's
+    assert not m.mapped([complex(2.0, 0.0), complex(3.0, 1.3)]).any()
+    once = seen(APPROACH[10:11])  # from x = 1 m
+    assert occupied(once, (3.0, 0.0)).all() and not once.mapped([complex(3.0, 0.0)]).any()  # seen once
+
+
+def test_the_route_leaves_the_blocked_path_through_the_gap():
+    m = seen(APPROACH)
+    route = m.route((2.0, 0.0, 0.0))
+    assert route is not None and route.deviates
+    through = [y for x, y in m._walk((2.0, 0.0, 0.0)).tolist() if abs(x - 3.0) < 0.05]
+    assert through, "the first 2 m of the route reach the wall's line"
+    assert all(GAP[0] + RADIUS <= y <= GAP[1] - RADIUS for y in through), through
+    assert route.heading_err_rad < 0.0  # the gap is to the left: the heading is right of the route
+
+
+def test_a_free_path_is_the_route():
+    m = seen(APPROACH, segments=[])
+    route = m.route((1.0, 0.0, 0.0))
+    assert route is not None and not route.deviates
+    assert np.abs(route.points[:, 1]).max() < 0.05
+    assert abs(route.heading_err_rad) < 0.1
+
+
+def test_hits_on_a_mover_are_not_mapped():
+    box = [((2.5, -0.3), (2.5, 0.3))]
+    pose = (1.0, 0.0, 0.0)
+    ranges = cast(pose, box)
+    hits = [complex(1.0 + r * math.cos(a), r * math.sin(a))
+            for r, a in zip(ranges, ANGLES, strict=True) if r < MAX_RANGE]
+    still = seen([pose], segments=box)
+    moving = RouteMap([(0.0, 0.0), (6.0, 0.0)], (-1.0, -3.0, 7.0, 3.0), RADIUS, 0.1)
+    moving.observe(pose, ranges, ANGLES, MAX_RANGE, hits, [complex(0.0, 0.5)] * len(hits))
+    assert occupied(still, (2.5, 0.0)).all()
+    assert not occupied(moving, (2.5, 0.0)).any()
+
+
+def test_rays_through_a_cell_clear_what_a_mover_left():
+    box = [((2.5, -0.3), (2.5, 0.3))]
+    m = seen([(1.0, 0.0, 0.0)] * 2, segments=box)
+    assert occupied(m, (2.5, 0.0)).all()
+    for y in np.tile(np.linspace(-0.5, 0.5, 21), 8):  # the box has gone: the rays sweep where it stood
+        m.observe((1.0, y, 0.0), cast((1.0, y, 0.0), []), ANGLES, MAX_RANGE)
+    assert not occupied(m, (2.5, 0.0)).any()
+
+
+def test_no_route_when_the_wall_has_no_gap():
+    closed = [((3.0, -3.0), (3.0, 3.0))]
+    m = seen([(x, y, th) for x in (1.5, 2.0, 2.5) for y in (-1.5, 0.0, 1.5) for th in (0.0, 1.5, -1.5)],
+             segments=closed)
+    assert m.route((2.0, 0.0, 0.0)) is None
+
+
+def test_off_the_map_there_is_no_route():
+    m = seen(APPROACH)
+    assert m.route((1000.0, -1000.0, 0.0)) is None
+
+
+@pytest.mark.parametrize("bad", [{"cell_m": 0.0}, {"occupied": 20}, {"hit": 0}, {"established": 2}])
+def test_a_bad_configuration_is_refused(bad):
+    with pytest.raises(ControllerError):
+        RouteConfig(**bad)
