@@ -313,10 +313,14 @@ class _Cooperative:
         task, route_map_ = self._task, self._route
         if route_map_ is None or task is None:
             return None
+        # a route is planned only when it may be driven: avoiding, or the map blocks the path ahead
+        if not (behaviour == "avoid" or route_map_.blocked_ahead(pose)) or self._mover_near(pose, moving,
+                                                                                           ROUTE_MOVER_NEAR_M):
+            return None
         route = route_map_.route(pose)
         if route is None or not (route.deviates or behaviour == "avoid"):
             return None
-        if self._mover_near(pose, moving, ROUTE_MOVER_NEAR_M if route.deviates else gaps.GapConfig.mover_near_m):
+        if not route.deviates and self._mover_near(pose, moving, gaps.GapConfig.mover_near_m):
             return None  # a mover near: the FLC and the crowd additions, tuned on movers, avoid it
         w_n, v_n, guarded = self._net.tracking_command(0.0, route.heading_err_rad, self.guard_angle_rad)
         w_unit = self.network.w_scale_radps if self.network.w_scale_radps is not None and not guarded \

@@ -66,9 +66,10 @@ class RouteConfig:
     clear_cost: float = 6.0  # the cost added at the free limit
     path_cost: float = 1.0  # cost added per metre away from the path ...
     path_cap_m: float = 1.5  # ... up to this distance [m]
-    replan_s: float = 1.0  # a new plan at least this often [s]
+    replan_s: float = 2.0  # a new plan at least this often [s]
     lookahead_m: float = 1.0  # the farthest route point the heading error is measured to [m]
     check_m: float = 2.0  # the route ahead this long is checked against the path [m]
+    detour_m: float = 0.3  # the robot this far off the path is on a detour: the route is followed on [m]
     near_m: float = 0.5  # the route's clearance (which sets the speed) is the least over this much of it [m]
     deviate_m: float = 0.15  # the route leaves the path by more than this: the path ahead is blocked [m]
     still_mps: float = 0.15  # tracks at least this fast are movers, not mapped [m/s]
@@ -111,7 +112,12 @@ class RouteMap:
             self.walls[[0, -1], :] = True
             self.walls[:, [0, -1]] = True
         self.goal = (float(pts[-1, 0]), float(pts[-1, 1]))
-        self._path_dist = self._distance_to(pts)
+        self._path_dist, self._path_s = self._distance_to(pts)
+        self._join_m = 2.0 * self.radius_m + c.join_m
+        self._join_t = np.linspace(0.0, 1.0, max(2, math.ceil(self._join_m / (0.5 * self.cell_m)) + 1))
+        self._around = np.array([di * self.nx + dj for di in (-1, 0, 1) for dj in (-1, 0, 1)])
+        self._band = np.zeros(0, dtype=int)  # occupied cells seen on the path (flat indices)
+        self._step_cache: tuple[float, np.ndarray] | None = None
         self._edges()
         self._replan_steps = max(1, round(c.replan_s / dt_s))
         self._since_plan = self._replan_steps  # plan at the first call
@@ -119,6 +125,7 @@ class RouteMap:
         self._dist: np.ndarray | None = None
         self._clear: np.ndarray | None = None
         self._blocked_new = False
+        self._walked: tuple[tuple[int, int], np.ndarray] | None = None  # the last walk, by (robot cell, plan)
         self.plans = 0
 
     # --- the grid --------------------------------------------------------------------------------
@@ -133,15 +140,23 @@ class RouteMap:
         """Whether (x, y) lies on the grid."""
         return 0.0 <= x - self.origin[0] < self.nx * self.cell_m and 0.0 <= y - self.origin[1] < self.ny * self.cell_m
 
-    def _distance_to(self, pts: np.ndarray) -> np.ndarray:
-        """Each cell's distance to the polyline ``pts`` [m] (the distance transform of its cells)."""
+    def _distance_to(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each cell's distance to the polyline ``pts`` [m] (the distance transform of its cells) and the
+        arclength along it of its nearest point there [m]."""
         seg = np.diff(pts, axis=0)
-        n = np.maximum(np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / (0.5 * self.cell_m)).astype(int), 1)
-        dense = np.concatenate([a + np.linspace(0.0, 1.0, k, endpoint=False)[:, None] * s
-                                for a, s, k in zip(pts[:-1], seg, n, strict=True)] + [pts[-1:]])
+        length = np.hypot(seg[:, 0], seg[:, 1])
+        n = np.maximum(np.ceil(length / (0.5 * self.cell_m)).astype(int), 1)
+        frac = [np.linspace(0.0, 1.0, k, endpoint=False) for k in n]
+        dense = np.concatenate([a + f[:, None] * s for a, s, f in zip(pts[:-1], seg, frac, strict=True)] + [pts[-1:]])
+        start = np.concatenate([[0.0], np.cumsum(length)])
+        arc = np.concatenate([s0 + f * ln for s0, f, ln in zip(start[:-1], frac, length, strict=True)] + [start[-1:]])
         mask = np.ones((self.ny, self.nx), dtype=bool)
-        mask[self._cells(dense)] = False
-        return distance_transform_edt(mask) * self.cell_m
+        s_of = np.zeros((self.ny, self.nx))
+        i, j = self._cells(dense)
+        mask[i, j] = False
+        s_of[i, j] = arc
+        dist, (ni, nj) = distance_transform_edt(mask, return_indices=True)
+        return dist * self.cell_m, s_of[ni, nj]
 
     def _edges(self) -> None:
         """The 8-connected grid graph's structure (CSR order) and each edge's length in cells."""
@@ -167,11 +182,11 @@ class RouteMap:
             return np.zeros(0, dtype=bool)
         z = np.asarray(points, dtype=complex)
         i, j = self._cells(np.stack([z.real, z.imag], axis=-1))
-        occ = (self.evidence >= self.config.established) | self.walls
-        near = np.zeros(len(z), dtype=bool)
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                near |= occ[np.clip(i + di, 0, self.ny - 1), np.clip(j + dj, 0, self.nx - 1)]
+        np.clip(i, 1, self.ny - 2, out=i)  # a cell's eight neighbours lie on the grid (the border is known)
+        np.clip(j, 1, self.nx - 2, out=j)
+        around = (i * self.nx + j)[:, None] + self._around[None, :]  # (n, 9): each cell and its neighbours
+        near = ((self.evidence.reshape(-1)[around] >= self.config.established) | self.walls.reshape(-1)[around]
+                ).any(axis=1)
         return near
 
     def occupied(self) -> np.ndarray:
@@ -189,13 +204,12 @@ class RouteMap:
         hit = r < max_range_m - 1e-6
         a = theta + angles_rad
         ca, sa = np.cos(a), np.sin(a)
-        steps = np.arange(0.0, max_range_m, 0.7 * self.cell_m)
-        reach = np.where(hit, r - c.clear_before_m, r)
-        along = steps[None, :] < reach[:, None]
-        free_xy = np.stack([x + steps[None, :] * ca[:, None], y + steps[None, :] * sa[:, None]], axis=-1)[along]
-        before = self.occupied()
-        if free_xy.size:
-            self.evidence[self._cells(free_xy)] -= c.miss
+        steps = self._steps(max_range_m)
+        along = steps[None, :] < np.where(hit, r - c.clear_before_m, r)[:, None]
+        ev = self.evidence.reshape(-1)  # a view: the grid's cells in flat order
+        free = self._flat((x + steps[None, :] * ca[:, None])[along], (y + steps[None, :] * sa[:, None])[along])
+        if free.size:
+            ev[free] = np.maximum(ev[free] - c.miss, c.bottom)
         hx, hy = x + r * ca, y + r * sa
         static = hit.copy()
         movers = np.asarray([p for p, v in zip(points, velocities, strict=True) if abs(v) >= c.still_mps],
@@ -203,22 +217,55 @@ class RouteMap:
         if movers.size:
             near = np.abs((hx + 1j * hy)[:, None] - movers[None, :]).min(axis=1) < 2.0 * self.cell_m
             static &= ~near
-        hits = [np.stack([hx[static], hy[static]], axis=-1)]
         nxt = np.roll(np.arange(len(r)), -1)
-        gap = np.hypot(hx[nxt] - hx, hy[nxt] - hy)
-        join = static & static[nxt] & (gap < 2.0 * self.radius_m + c.join_m)
-        for k in np.flatnonzero(join):
-            n = max(2, math.ceil(gap[k] / (0.5 * self.cell_m)))
-            t = np.linspace(0.0, 1.0, n)[:, None]
-            hits.append(np.array([hx[k], hy[k]]) + t * np.array([hx[nxt[k]] - hx[k], hy[nxt[k]] - hy[k]]))
-        hit_xy = np.concatenate(hits)
-        if hit_xy.size:
-            i, j = self._cells(hit_xy)
-            self.evidence[i, j] += c.hit
-        np.clip(self.evidence, c.bottom, c.top, out=self.evidence)
-        new = self.occupied() & ~before
-        if self._pred is not None and new.any():
-            self._blocked_new = self._on_route(np.argwhere(new), pose)
+        join = static & static[nxt] & (np.hypot(hx[nxt] - hx, hy[nxt] - hy) < self._join_m)
+        k = np.flatnonzero(join)  # each joined pair as a line of points half a cell apart (or closer)
+        t = self._join_t[None, :]
+        cells = self._flat(np.concatenate([hx[static], (hx[k, None] + t * (hx[nxt[k], None] - hx[k, None])).ravel()]),
+                           np.concatenate([hy[static], (hy[k, None] + t * (hy[nxt[k], None] - hy[k, None])).ravel()]))
+        if not cells.size:
+            return
+        was = ev[cells] >= c.occupied
+        ev[cells] = np.minimum(ev[cells] + c.hit, c.top)
+        new = cells[~was & (ev[cells] >= c.occupied)]
+        if new.size:
+            self._seen_near_path(new)
+            if self._pred is not None and not self._blocked_new:
+                self._blocked_new = self._on_route(np.stack([new // self.nx, new % self.nx], axis=-1), pose)
+
+    def _steps(self, max_range_m: float) -> np.ndarray:
+        if self._step_cache is None or self._step_cache[0] != max_range_m:
+            self._step_cache = (max_range_m, np.arange(0.0, max_range_m, self.cell_m))
+        return self._step_cache[1]
+
+    def _flat(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The flat cell index of each point (x, y), clipped into the grid."""
+        j = np.minimum(np.maximum(((x - self.origin[0]) / self.cell_m).astype(int), 0), self.nx - 1)
+        i = np.minimum(np.maximum(((y - self.origin[1]) / self.cell_m).astype(int), 0), self.ny - 1)
+        return i * self.nx + j
+
+    def _seen_near_path(self, cells: np.ndarray) -> None:
+        """Remember the newly occupied cells near enough the path to turn the route off it."""
+        band = cells[self._path_dist.reshape(-1)[cells] < self.radius_m + self.config.comfort_m]
+        if band.size:
+            self._band = np.union1d(self._band, band)
+
+    def blocked_ahead(self, pose: tuple[float, float, float]) -> bool:
+        """Whether an obstacle of the map blocks the path within check_m ahead of the robot's place on
+        it (measured along the path), or the robot is off the path by more than detour_m (on a detour,
+        which the route finishes): only then, or when avoiding, is a route needed."""
+        if not self._band.size or not self.covers(pose[0], pose[1]):
+            return False
+        robot = self._flat(np.array([pose[0]]), np.array([pose[1]]))[0]
+        if self._path_dist.reshape(-1)[robot] > self.config.detour_m:
+            return True
+        ev = self.evidence.reshape(-1)
+        band = self._band[ev[self._band] >= self.config.occupied]
+        if not band.size:
+            return False
+        here = self._path_s.reshape(-1)[robot]
+        ahead = self._path_s.reshape(-1)[band] - here
+        return bool(((ahead > -self.radius_m) & (ahead < self.config.check_m)).any())
 
     def _on_route(self, cells: np.ndarray, pose: tuple[float, float, float]) -> bool:
         """Whether any of the newly occupied ``cells`` comes within the robot's disc of the route ahead."""
@@ -279,6 +326,9 @@ class RouteMap:
         """The last plan's route from the robot, check_m long (cell centres), or None."""
         if self._pred is None:
             return None
+        cell = int(self._flat(np.array([pose[0]]), np.array([pose[1]]))[0])
+        if self._walked is not None and self._walked[0] == (cell, self.plans):
+            return self._walked[1]
         node = self._start(pose)
         if node is None:
             return None
@@ -291,8 +341,10 @@ class RouteMap:
             cells.append(nxt)
             node = nxt
         ids = np.asarray(cells)
-        return np.stack([self.origin[0] + (ids % self.nx + 0.5) * self.cell_m,
-                         self.origin[1] + (ids // self.nx + 0.5) * self.cell_m], axis=-1)
+        points = np.stack([self.origin[0] + (ids % self.nx + 0.5) * self.cell_m,
+                           self.origin[1] + (ids // self.nx + 0.5) * self.cell_m], axis=-1)
+        self._walked = ((cell, self.plans), points)
+        return points
 
     def _carrot(self, points: np.ndarray, pose: tuple[float, float, float]) -> tuple[float, float]:
         """The farthest route point within lookahead_m that the robot sees in a straight line on the map
@@ -302,14 +354,16 @@ class RouteMap:
         c = self.config
         dist = np.hypot(points[:, 0] - pose[0], points[:, 1] - pose[1])
         ahead = np.flatnonzero((dist <= c.lookahead_m) & (np.arange(len(points)) > 0))
-        here = self._clear[self._cells(np.array([pose[:2]]))][0]
+        clear = self._clear.reshape(-1)
+        here = clear[self._flat(np.array([pose[0]]), np.array([pose[1]]))[0]]
         need = min(self.radius_m + c.margin_m, float(here)) - 1e-9
-        t = np.linspace(0.0, 1.0, 12)[:, None]
-        for k in ahead[::-1]:
-            line = np.array(pose[:2]) + t * (points[k] - np.array(pose[:2]))
-            if self._clear[self._cells(line)].min() >= need:
-                return float(points[k, 0]), float(points[k, 1])
-        return float(points[1, 0]), float(points[1, 1])
+        if not ahead.size:
+            return float(points[1, 0]), float(points[1, 1])
+        t = np.linspace(0.0, 1.0, 12)[None, :]  # every candidate's line at once: (K, 12)
+        seen = clear[self._flat(pose[0] + t * (points[ahead, :1] - pose[0]),
+                                pose[1] + t * (points[ahead, 1:] - pose[1]))].min(axis=1) >= need
+        k = int(ahead[np.flatnonzero(seen)[-1]]) if seen.any() else 1
+        return float(points[k, 0]), float(points[k, 1])
 
     def route(self, pose: tuple[float, float, float]) -> Route | None:
         """The route from the robot (replanned when due), or None when the map leaves no way to the goal."""
