@@ -66,6 +66,12 @@ def is_disk_error(err: BaseException) -> bool:
         err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO, errno.EFBIG) or err.filename is not None)
 
 
+def naming(err: OSError, where: object) -> OSError:
+    """``err`` itself when it names its file, else the same error naming ``where`` (a write through an
+    open file object fails without a file name: the episode's directory is what could not be written)."""
+    return err if err.filename else type(err)(err.errno, err.strerror or str(err), str(where))
+
+
 def disk_error(err: OSError, lost: str) -> DiskError:
     """A DiskError for ``err``: the path, the system's reason, and what was lost."""
     where = f" {err.filename}" if err.filename else ""

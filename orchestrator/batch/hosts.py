@@ -12,7 +12,7 @@ from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
 from orchestrator.episode.host import Host
 from orchestrator.episode.run import run_episode
-from orchestrator.errors import RunError, is_disk_error
+from orchestrator.errors import RunError, is_disk_error, naming
 
 
 def pair_key(base: RunConfig, ep: Episode) -> str:
@@ -37,8 +37,8 @@ class Hosts:
             summary = run_episode(self._host(key, base, ep.controller, index), ep.scenario, ep.seed, out_dir)
             return Result(ep, out_dir, summary.to_dict())
         except Exception as err:
-            if is_disk_error(err):
-                raise  # the disk, not the episode: the batch stops (orchestrator.batch.local)
+            if is_disk_error(err):  # the disk, not the episode: the batch stops (orchestrator.batch.local)
+                raise naming(err, out_dir) from err
             reason = str(err) if isinstance(err, RunError) else f"orchestrator error: {type(err).__name__}: {err}"
         except KeyboardInterrupt:
             reason = "interrupted"

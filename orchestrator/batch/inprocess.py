@@ -24,7 +24,7 @@ from pathlib import Path
 from orchestrator.batch.hosts import pair_key
 from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
-from orchestrator.errors import STOPPED, disk_error, is_disk_error
+from orchestrator.errors import STOPPED, disk_error, is_disk_error, naming
 
 
 class InprocessPairs:
@@ -49,8 +49,8 @@ class InprocessPairs:
             summary = run_episode_inprocess(pair, ep.scenario, ep.seed, out_dir)
             return Result(ep, out_dir, summary.to_dict())
         except Exception as err:  # noqa: BLE001 - recorded as the episode's reason
-            if is_disk_error(err):
-                raise  # the disk, not the episode: the batch stops
+            if is_disk_error(err):  # the disk, not the episode: the batch stops
+                raise naming(err, out_dir) from err
             reason = f"orchestrator error: {type(err).__name__}: {err}"
         broken = self.pairs.pop(key, None)
         if broken is not None:

@@ -96,3 +96,16 @@ def test_a_full_disk_stops_the_batch_with_one_line_and_no_half_written_summary(t
         _obj, end = decoder.raw_decode(text, at)
         at, count = end + 1, count + 1
     assert count < 20
+
+
+def test_a_disk_error_without_a_file_name_names_the_episode_it_stopped():
+    import errno
+
+    from orchestrator.errors import disk_error, naming
+
+    bare = OSError(errno.ENOSPC, "No space left on device")  # as a write through an open file object fails
+    named = naming(bare, "/runs/b/0003_crowd__fnn_flc__seed3")
+    assert named.errno == errno.ENOSPC and named.filename == "/runs/b/0003_crowd__fnn_flc__seed3"
+    assert str(disk_error(named, "stopped")).startswith("cannot write /runs/b/0003_crowd__fnn_flc__seed3: No space")
+    own = OSError(errno.ENOSPC, "No space left on device", "/runs/b/batch.json")
+    assert naming(own, "/elsewhere") is own
