@@ -32,9 +32,9 @@ with its source, in docs/controllers.md): for crowds ``obstacle_tracking``, ``vo
 ``back_off``, ``escape_arcs`` (opt-in), ``turn_against_all``, ``side_speed_limit``; for traps and
 corners ``corner_lookahead``, ``corner_speed``, ``boundary_follow``; for gaps, doorways and
 clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_map`). Presets:
-``"route"`` (the default: traps + route_plan), ``"paper"`` (all off), ``"crowd"`` (the crowd additions),
-``"traps"`` (crowd + traps and corners: the default before route_plan), ``"passages"`` (traps +
-gap_steer). With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
+``"traps"`` (the default: crowd + traps and corners), ``"route"`` (traps + route_plan, opt-in),
+``"paper"`` (all off), ``"crowd"`` (the crowd additions), ``"passages"`` (traps + gap_steer).
+With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ PRESETS: dict[str, dict[str, bool]] = {
     "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
     "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False, "route_plan": False},
     "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "route_plan": False},  # traps + gap_steer
-    "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # DEFAULT: traps + route_plan
+    "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # traps + route_plan (opt-in)
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
@@ -104,7 +104,7 @@ class _Cooperative:
         reach_radius_m: float | None = None,
         min_dwell_steps: int | None = None,
         min_dwell_s: float = 0.5,
-        preset: str = "route",
+        preset: str = "traps",
         **gains: Any,
     ) -> None:
         self._configure(preset, gains)

@@ -84,8 +84,7 @@ def test_avoids_a_static_obstacle_on_the_path_and_rejoins(cls):
     traj = kinematic.simulate(cls(), TASK, (0.0, 0.0, 0.0), (obstacle,))
     assert traj.outcome == "reached" and traj.collisions == 0
     assert "avoid" in traj.behaviour
-    # the route map keeps the robot's disc 4 cm clear of what it has mapped (its cells' free limit)
-    assert min(traj.clearance_m) > 0.04
+    assert min(traj.clearance_m) > 0.05
     end = max(i for i, b in enumerate(traj.behaviour) if b == "avoid")
     assert any(abs(_errors_at(traj, k)[0]) < 0.05 for k in range(end, len(traj.x_m)))
 

@@ -149,7 +149,7 @@ def test_symmetric_obstacle_turn_is_decided_and_held(y_m, expected):
 
 
 def test_reset_clears_the_latch_and_the_avoidance():
-    ctrl = FnnFlc(route_plan=False)  # the FLC's latch (with the route map, the route would drive here)
+    ctrl = FnnFlc()
     ctrl.reset(TASK)
     assert ctrl.act(_obs(0, _ranges((30, 80), 0.4))).w_radps < 0  # latched right
     ctrl.reset(TASK)
@@ -226,6 +226,5 @@ def test_prediction_saves_the_robot_from_a_head_on_obstacle(horizon_s, collides)
     path = kinematic.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25)
     task = kinematic.make_task(path, time_limit_s=60.0)
     mover = kinematic.Circle(8.0, 0.0, 0.3, -0.8 * task.max_v_mps, 0.0)
-    # the FLC's range prediction (the route map would keep the robot clear even without it)
-    traj = kinematic.simulate(FnnFlc(horizon_s=horizon_s, route_plan=False), task, (0.0, 0.0, 0.0), (mover,))
+    traj = kinematic.simulate(FnnFlc(horizon_s=horizon_s), task, (0.0, 0.0, 0.0), (mover,))
     assert (traj.collisions > 0) == collides
