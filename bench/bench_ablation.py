@@ -12,8 +12,8 @@ Variants (``--group crowd``, the default): the presets ``paper`` (the system bef
 and ``crowd``, each crowd addition alone on top of ``paper``, and ``crowd`` without each addition.
 ``--group traps``: the preset ``crowd``, each traps-and-corners addition (and ``gap_steer`` and
 ``route_plan``, for gaps) alone on top of it, the preset ``traps`` (``crowd`` with the first three)
-and ``traps`` without each, the default ``route`` (``traps`` with ``route_plan``) and ``route``
-without each:
+and ``traps`` without each (``traps`` is the default), ``route`` (``traps`` with ``route_plan``) and
+``route`` without each of the others:
 
     python bench/bench_ablation.py --group traps --scenario trap_u --scenario corners_100 --seeds 100-149
 """
@@ -39,8 +39,9 @@ def variants(group: str = "crowd") -> list[tuple[str, dict]]:
         out = [("crowd", {"preset": "crowd"})]
         out += [(f"crowd + {a}", {"preset": "crowd", a: True}) for a in TRAPS_ADDITIONS]
         for preset in ("traps", "route"):  # each preset, and it without each of its additions
-            out.append((preset + (" (default)" if preset == "route" else ""), {"preset": preset}))
-            out += [(f"{preset} - {a}", {"preset": preset, a: False}) for a in TRAPS_ADDITIONS if PRESETS[preset][a]]
+            out.append((preset + (" (default)" if preset == "traps" else ""), {"preset": preset}))
+            out += [(f"{preset} - {a}", {"preset": preset, a: False}) for a in TRAPS_ADDITIONS
+                    if PRESETS[preset][a] and (preset, a) != ("route", "route_plan")]  # that one is traps
         return out
     out: list[tuple[str, dict]] = [("paper", {"preset": "paper"})]
     for a in ADDITIONS:

@@ -67,9 +67,11 @@ def is_disk_error(err: BaseException) -> bool:
 
 
 def naming(err: OSError, where: object) -> OSError:
-    """``err`` itself when it names its file, else the same error naming ``where`` (a write through an
-    open file object fails without a file name: the episode's directory is what could not be written)."""
-    return err if err.filename else type(err)(err.errno, err.strerror or str(err), str(where))
+    """``err``, made to name ``where`` when it names no file (a write through an open file object fails
+    without a file name: the episode's directory is what could not be written)."""
+    if err.filename is None:
+        err.filename = str(where)
+    return err
 
 
 def disk_error(err: OSError, lost: str) -> DiskError:

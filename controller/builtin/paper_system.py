@@ -262,7 +262,10 @@ class _Cooperative:
         facing = through is not None and self._gaps.facing  # no boundary following in front of an open gap
         route = self._route_step(pose, moving, decided)
         facing = facing or route is not None
-        follow = self._follow_step(obs, state, decided == "avoid" and not facing, facing)
+        following = self._follower is not None and self._follower.active
+        # no boundary following starts while a route is followed (an active one stops: ``facing``)
+        follow = None if route is not None and not following else self._follow_step(
+            obs, state, decided == "avoid" and not facing, facing)
         if follow is not None:
             return *follow, "follow", "follow"
         if route is not None:

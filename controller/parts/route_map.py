@@ -104,8 +104,9 @@ class RouteMap:
             (x0, y0), (x1, y1) = pts.min(axis=0) - c.unknown_arena_m, pts.max(axis=0) + c.unknown_arena_m
         cell = max(c.cell_m, math.sqrt((x1 - x0) * (y1 - y0) / c.max_cells))
         self.cell_m, self.origin = cell, (x0, y0)
-        self.nx, self.ny = max(2, math.ceil((x1 - x0) / cell)), max(2, math.ceil((y1 - y0) / cell))
+        self.nx, self.ny = max(3, math.ceil((x1 - x0) / cell)), max(3, math.ceil((y1 - y0) / cell))
         self.radius_m = float(radius_m)
+        self.margin_m = max(c.margin_m, 0.71 * cell)  # more than half a cell's diagonal, however coarse the cells
         self.evidence = np.zeros((self.ny, self.nx), dtype=np.int16)
         self.walls = np.zeros((self.ny, self.nx), dtype=bool)
         if len(arena) == 4:  # the arena's walls are known: its border cells are obstacles
@@ -198,6 +199,7 @@ class RouteMap:
                 max_range_m: float, points: Sequence[complex] = (), velocities: Sequence[complex] = ()) -> None:
         """One reading into the map: misses along every ray, hits of what is not a mover."""
         c = self.config
+        self._since_plan += 1  # steps, counted whether or not a route is asked for: a plan is never older
         x, y, theta = pose
         r = np.asarray(ranges_m, dtype=float)
         r = np.where(np.isfinite(r), r, max_range_m)
@@ -275,16 +277,17 @@ class RouteMap:
         ci = (cells[:, 1] + 0.5) * self.cell_m + self.origin[0] + 1j * ((cells[:, 0] + 0.5) * self.cell_m
                                                                           + self.origin[1])
         ri = route[:, 0] + 1j * route[:, 1]
-        return bool(np.abs(ci[:, None] - ri[None, :]).min() < self.radius_m + self.config.margin_m)
+        return bool(np.abs(ci[:, None] - ri[None, :]).min() < self.radius_m + self.margin_m)
 
     # --- planning --------------------------------------------------------------------------------
 
     def _plan(self) -> None:
         """Dijkstra from the goal over the free cells, with the cost of clearance and path distance."""
         c = self.config
-        clear = distance_transform_edt(~self.occupied()) * self.cell_m
-        free = (clear >= self.radius_m + c.margin_m).ravel()
-        short = np.clip((self.radius_m + c.comfort_m - clear) / max(c.comfort_m - c.margin_m, 1e-9), 0.0, 1.0)
+        occupied = self.occupied()
+        clear = distance_transform_edt(~occupied) * self.cell_m if occupied.any() else np.full(occupied.shape, np.inf)
+        free = (clear >= self.radius_m + self.margin_m).ravel()
+        short = np.clip((self.radius_m + c.comfort_m - clear) / max(c.comfort_m - self.margin_m, 1e-9), 0.0, 1.0)
         cost = (1.0 + c.clear_cost * short * short + c.path_cost * np.minimum(self._path_dist, c.path_cap_m)).ravel()
         weight = self._len * 0.5 * (cost[self._src] + cost[self._dst])
         weight[~(free[self._src] & free[self._dst])] = np.inf
@@ -298,7 +301,7 @@ class RouteMap:
     def _goal_cell(self, clear: np.ndarray) -> tuple[int, int]:
         """The goal's cell, or the freest cell within a radius of it when the goal's is not free."""
         i, j = (int(v[0]) for v in self._cells(np.array([self.goal])))
-        if clear[i, j] >= self.radius_m + self.config.margin_m:
+        if clear[i, j] >= self.radius_m + self.margin_m:
             return i, j
         k = max(1, round(2.0 * self.radius_m / self.cell_m))
         win = clear[max(0, i - k):i + k + 1, max(0, j - k):j + k + 1]
@@ -356,7 +359,7 @@ class RouteMap:
         ahead = np.flatnonzero((dist <= c.lookahead_m) & (np.arange(len(points)) > 0))
         clear = self._clear.reshape(-1)
         here = clear[self._flat(np.array([pose[0]]), np.array([pose[1]]))[0]]
-        need = min(self.radius_m + c.margin_m, float(here)) - 1e-9
+        need = min(self.radius_m + self.margin_m, float(here)) - 1e-9
         if not ahead.size:
             return float(points[1, 0]), float(points[1, 1])
         t = np.linspace(0.0, 1.0, 12)[None, :]  # every candidate's line at once: (K, 12)
@@ -367,12 +370,15 @@ class RouteMap:
 
     def route(self, pose: tuple[float, float, float]) -> Route | None:
         """The route from the robot (replanned when due), or None when the map leaves no way to the goal."""
-        self._since_plan += 1
         if not self.covers(pose[0], pose[1]):  # off the map (beyond the arena): nothing to plan on
             return None
         if self._pred is None or self._blocked_new or self._since_plan >= self._replan_steps:
             self._plan()
         points = self._walk(pose)
+        if points is not None and self._since_plan > 0 and self.occupied().reshape(-1)[
+                self._flat(points[:, 0], points[:, 1])].any():  # the route runs into what was seen since
+            self._plan()
+            points = self._walk(pose)
         if points is None or len(points) < 2:
             return None
         c = self.config

@@ -38,7 +38,8 @@ class Hosts:
             return Result(ep, out_dir, summary.to_dict())
         except Exception as err:
             if is_disk_error(err):  # the disk, not the episode: the batch stops (orchestrator.batch.local)
-                raise naming(err, out_dir) from err
+                naming(err, out_dir)
+                raise
             reason = str(err) if isinstance(err, RunError) else f"orchestrator error: {type(err).__name__}: {err}"
         except KeyboardInterrupt:
             reason = "interrupted"

@@ -50,7 +50,8 @@ class InprocessPairs:
             return Result(ep, out_dir, summary.to_dict())
         except Exception as err:  # noqa: BLE001 - recorded as the episode's reason
             if is_disk_error(err):  # the disk, not the episode: the batch stops
-                raise naming(err, out_dir) from err
+                naming(err, out_dir)
+                raise
             reason = f"orchestrator error: {type(err).__name__}: {err}"
         broken = self.pairs.pop(key, None)
         if broken is not None:

@@ -117,3 +117,24 @@ def test_off_the_map_there_is_no_route():
 def test_a_bad_configuration_is_refused(bad):
     with pytest.raises(ControllerError):
         RouteConfig(**bad)
+
+
+def test_a_plan_is_never_older_than_replan_s_and_never_runs_into_what_was_seen_since():
+    m = seen(APPROACH[:1], segments=[])  # nothing seen yet
+    assert m.route((0.5, 0.0, 0.0)) is not None and m.plans == 1
+    for pose in APPROACH[5:15]:  # the wall seen, the route not asked for (10 steps, under replan_s)
+        m.observe(pose, cast(pose, WALL), ANGLES, MAX_RANGE)
+    route = m.route((1.4, 0.0, 0.0))
+    assert m.plans == 2 and route is not None and route.deviates  # the old plan ran through the wall
+    for pose in [(1.4, 0.0, 0.0)] * 25:  # 2.5 s of readings without asking
+        m.observe(pose, cast(pose, WALL), ANGLES, MAX_RANGE)
+    m.route((1.4, 0.0, 0.0))
+    assert m.plans == 3
+
+
+def test_an_unknown_arena_and_readings_without_hits():
+    m = RouteMap([(0.0, 0.0), (2.0, 0.0)], (), RADIUS, 0.1)
+    m.observe((0.0, 0.0, 0.0), np.full(len(ANGLES), np.inf), ANGLES, MAX_RANGE)
+    route = m.route((0.0, 0.0, 0.0))
+    assert route is not None and not route.deviates and not m.blocked_ahead((0.0, 0.0, 0.0))
+    assert route.clearance_m == math.inf  # nothing seen: nothing near

@@ -105,7 +105,7 @@ def test_a_disk_error_without_a_file_name_names_the_episode_it_stopped():
 
     bare = OSError(errno.ENOSPC, "No space left on device")  # as a write through an open file object fails
     named = naming(bare, "/runs/b/0003_crowd__fnn_flc__seed3")
-    assert named.errno == errno.ENOSPC and named.filename == "/runs/b/0003_crowd__fnn_flc__seed3"
+    assert named is bare and named.errno == errno.ENOSPC and named.filename == "/runs/b/0003_crowd__fnn_flc__seed3"
     assert str(disk_error(named, "stopped")).startswith("cannot write /runs/b/0003_crowd__fnn_flc__seed3: No space")
     own = OSError(errno.ENOSPC, "No space left on device", "/runs/b/batch.json")
     assert naming(own, "/elsewhere") is own
