@@ -288,7 +288,7 @@ class _Cooperative:
         stop there becomes a turn in place towards the route (a disc turning in place touches nothing)."""
         task = self._task
         assert task is not None
-        still = gaps.GapConfig.still_mps
+        still = self._route.config.still_mps if mode == "route" and self._route else gaps.GapConfig.still_mps
         if mode == "route":
             fast = [(p, u) for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) >= still]
             slow = [p for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) < still]
@@ -316,14 +316,16 @@ class _Cooperative:
         task, route_map_ = self._task, self._route
         if route_map_ is None or task is None:
             return None
+        robot, still = complex(pose[0], pose[1]), route_map_.config.still_mps
         # a route is planned only when it may be driven: avoiding, or the map blocks the path ahead
-        if not (behaviour == "avoid" or route_map_.blocked_ahead(pose)) or self._mover_near(pose, moving,
-                                                                                           ROUTE_MOVER_NEAR_M):
+        if not (behaviour == "avoid" or route_map_.blocked_ahead(pose)) or gaps.mover_near(
+                robot, moving.points, moving.velocities, still, ROUTE_MOVER_NEAR_M):
             return None
         route = route_map_.route(pose)
         if route is None or not (route.deviates or behaviour == "avoid"):
             return None
-        if not route.deviates and self._mover_near(pose, moving, gaps.GapConfig.mover_near_m):
+        if not route.deviates and gaps.mover_near(robot, moving.points, moving.velocities, still,
+                                                  gaps.GapConfig.mover_near_m):
             return None  # a mover near: the FLC and the crowd additions, tuned on movers, avoid it
         w_n, v_n, guarded = self._net.tracking_command(0.0, route.heading_err_rad, self.guard_angle_rad)
         w_unit = self.network.w_scale_radps if self.network.w_scale_radps is not None and not guarded \
@@ -335,13 +337,6 @@ class _Cooperative:
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
         self._route_err = route.heading_err_rad
         return v, w, "avoid" if route.deviates else "track"
-
-    @staticmethod
-    def _mover_near(pose: tuple[float, float, float], moving: Tracks, near_m: float) -> bool:
-        """A track at least still_mps fast within near_m."""
-        robot, still = complex(pose[0], pose[1]), gaps.GapConfig.still_mps
-        return any(abs(u) >= still and abs(p - robot) < near_m
-                   for p, u in zip(moving.points, moving.velocities, strict=True))
 
     def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
                              predicted: tuple[float, ...]) -> tuple[float, float]:

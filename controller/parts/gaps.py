@@ -162,8 +162,7 @@ class GapFinder:
         the static ones are remembered for the next ``memory_s``."""
         x, y, theta = pose
         robot, cfg = complex(x, y), self.config
-        near = any(abs(v) >= cfg.still_mps and abs(p - robot) < cfg.mover_near_m
-                   for p, v in zip(points, velocities, strict=False))  # velocities may be empty: all static
+        near = mover_near(robot, points, velocities, cfg.still_mps, cfg.mover_near_m)
         now = np.array(points, dtype=complex)
         pts = np.concatenate([*self._memory, now])
         slow = self.config.still_mps
@@ -191,6 +190,14 @@ def carrot(path: tuple[tuple[float, float], ...] | list, segment: int, spacing_m
     """The path point ``ahead_m`` beyond the start of the current segment (the last point at most)."""
     i = min(segment + 1 + round(ahead_m / spacing_m), len(path) - 1)
     return float(path[i][0]), float(path[i][1])
+
+
+def mover_near(robot: complex, points: Sequence[complex], velocities: Sequence[complex], still_mps: float,
+               near_m: float) -> bool:
+    """Whether a track at least ``still_mps`` fast lies within ``near_m`` of ``robot`` (no velocities:
+    every point static)."""
+    return any(abs(v) >= still_mps and abs(p - robot) < near_m
+               for p, v in zip(points, velocities, strict=False))
 
 
 def slow_as_static(points: list[complex], velocities: list[complex], still_mps: float = GapConfig.still_mps

@@ -133,9 +133,26 @@ class RouteMap:
 
     def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Row and column of points (n, 2), clipped into the grid."""
-        j = np.clip(((xy[:, 0] - self.origin[0]) / self.cell_m).astype(int), 0, self.nx - 1)
-        i = np.clip(((xy[:, 1] - self.origin[1]) / self.cell_m).astype(int), 0, self.ny - 1)
+        return self._rows_cols(xy[:, 0], xy[:, 1])
+
+    def _rows_cols(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        j = np.minimum(np.maximum(((x - self.origin[0]) / self.cell_m).astype(int), 0), self.nx - 1)
+        i = np.minimum(np.maximum(((y - self.origin[1]) / self.cell_m).astype(int), 0), self.ny - 1)
         return i, j
+
+    def _flat(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The flat cell index of each point (x, y), clipped into the grid."""
+        i, j = self._rows_cols(x, y)
+        return i * self.nx + j
+
+    def _cell_of(self, x: float, y: float) -> int:
+        """The flat cell index of one point."""
+        return int(self._flat(np.array([x]), np.array([y]))[0])
+
+    def _centres(self, ids: np.ndarray) -> np.ndarray:
+        """(n, 2) centres of the cells of flat indices ``ids`` [m]."""
+        return np.stack([self.origin[0] + (ids % self.nx + 0.5) * self.cell_m,
+                         self.origin[1] + (ids // self.nx + 0.5) * self.cell_m], axis=-1)
 
     def covers(self, x: float, y: float) -> bool:
         """Whether (x, y) lies on the grid."""
@@ -193,6 +210,10 @@ class RouteMap:
     def occupied(self) -> np.ndarray:
         return (self.evidence >= self.config.occupied) | self.walls
 
+    def _any_occupied(self, cells: np.ndarray) -> bool:
+        """Whether any of the flat-indexed ``cells`` is an obstacle (without a pass over the grid)."""
+        return bool(((self.evidence.reshape(-1)[cells] >= self.config.occupied) | self.walls.reshape(-1)[cells]).any())
+
     # --- seeing ----------------------------------------------------------------------------------
 
     def observe(self, pose: tuple[float, float, float], ranges_m: Sequence[float], angles_rad: np.ndarray,
@@ -233,18 +254,12 @@ class RouteMap:
         if new.size:
             self._seen_near_path(new)
             if self._pred is not None and not self._blocked_new:
-                self._blocked_new = self._on_route(np.stack([new // self.nx, new % self.nx], axis=-1), pose)
+                self._blocked_new = self._on_route(new, pose)
 
     def _steps(self, max_range_m: float) -> np.ndarray:
         if self._step_cache is None or self._step_cache[0] != max_range_m:
             self._step_cache = (max_range_m, np.arange(0.0, max_range_m, self.cell_m))
         return self._step_cache[1]
-
-    def _flat(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """The flat cell index of each point (x, y), clipped into the grid."""
-        j = np.minimum(np.maximum(((x - self.origin[0]) / self.cell_m).astype(int), 0), self.nx - 1)
-        i = np.minimum(np.maximum(((y - self.origin[1]) / self.cell_m).astype(int), 0), self.ny - 1)
-        return i * self.nx + j
 
     def _seen_near_path(self, cells: np.ndarray) -> None:
         """Remember the newly occupied cells near enough the path to turn the route off it."""
@@ -258,7 +273,7 @@ class RouteMap:
         which the route finishes): only then, or when avoiding, is a route needed."""
         if not self._band.size or not self.covers(pose[0], pose[1]):
             return False
-        robot = self._flat(np.array([pose[0]]), np.array([pose[1]]))[0]
+        robot = self._cell_of(pose[0], pose[1])
         if self._path_dist.reshape(-1)[robot] > self.config.detour_m:
             return True
         ev = self.evidence.reshape(-1)
@@ -270,12 +285,13 @@ class RouteMap:
         return bool(((ahead > -self.radius_m) & (ahead < self.config.check_m)).any())
 
     def _on_route(self, cells: np.ndarray, pose: tuple[float, float, float]) -> bool:
-        """Whether any of the newly occupied ``cells`` comes within the robot's disc of the route ahead."""
+        """Whether any of the newly occupied ``cells`` (flat indices) comes within the robot's disc of the
+        route ahead."""
         route = self._walk(pose)
         if route is None or not len(route):
             return True
-        ci = (cells[:, 1] + 0.5) * self.cell_m + self.origin[0] + 1j * ((cells[:, 0] + 0.5) * self.cell_m
-                                                                          + self.origin[1])
+        centres = self._centres(cells)
+        ci = centres[:, 0] + 1j * centres[:, 1]
         ri = route[:, 0] + 1j * route[:, 1]
         return bool(np.abs(ci[:, None] - ri[None, :]).min() < self.radius_m + self.margin_m)
 
@@ -300,7 +316,7 @@ class RouteMap:
 
     def _goal_cell(self, clear: np.ndarray) -> tuple[int, int]:
         """The goal's cell, or the freest cell within a radius of it when the goal's is not free."""
-        i, j = (int(v[0]) for v in self._cells(np.array([self.goal])))
+        i, j = divmod(self._cell_of(*self.goal), self.nx)
         if clear[i, j] >= self.radius_m + self.margin_m:
             return i, j
         k = max(1, round(2.0 * self.radius_m / self.cell_m))
@@ -312,7 +328,7 @@ class RouteMap:
         """The robot's cell, or the best reachable one within its radius (in a tight gap its own cell may
         not leave the margin); None when nothing near the robot reaches the goal."""
         assert self._dist is not None
-        i, j = (int(v[0]) for v in self._cells(np.array([pose[:2]])))
+        i, j = divmod(self._cell_of(pose[0], pose[1]), self.nx)
         if math.isfinite(self._dist[i * self.nx + j]):
             return i * self.nx + j
         k = max(1, round(self.radius_m / self.cell_m))
@@ -329,7 +345,7 @@ class RouteMap:
         """The last plan's route from the robot, check_m long (cell centres), or None."""
         if self._pred is None:
             return None
-        cell = int(self._flat(np.array([pose[0]]), np.array([pose[1]]))[0])
+        cell = self._cell_of(pose[0], pose[1])
         if self._walked is not None and self._walked[0] == (cell, self.plans):
             return self._walked[1]
         node = self._start(pose)
@@ -343,9 +359,7 @@ class RouteMap:
             travelled += self.cell_m * (1.0 if abs(nxt - node) in (1, self.nx) else math.sqrt(2.0))
             cells.append(nxt)
             node = nxt
-        ids = np.asarray(cells)
-        points = np.stack([self.origin[0] + (ids % self.nx + 0.5) * self.cell_m,
-                           self.origin[1] + (ids // self.nx + 0.5) * self.cell_m], axis=-1)
+        points = self._centres(np.asarray(cells))
         self._walked = ((cell, self.plans), points)
         return points
 
@@ -358,7 +372,7 @@ class RouteMap:
         dist = np.hypot(points[:, 0] - pose[0], points[:, 1] - pose[1])
         ahead = np.flatnonzero((dist <= c.lookahead_m) & (np.arange(len(points)) > 0))
         clear = self._clear.reshape(-1)
-        here = clear[self._flat(np.array([pose[0]]), np.array([pose[1]]))[0]]
+        here = clear[self._cell_of(pose[0], pose[1])]
         need = min(self.radius_m + self.margin_m, float(here)) - 1e-9
         if not ahead.size:
             return float(points[1, 0]), float(points[1, 1])
@@ -375,8 +389,8 @@ class RouteMap:
         if self._pred is None or self._blocked_new or self._since_plan >= self._replan_steps:
             self._plan()
         points = self._walk(pose)
-        if points is not None and self._since_plan > 0 and self.occupied().reshape(-1)[
-                self._flat(points[:, 0], points[:, 1])].any():  # the route runs into what was seen since
+        if points is not None and self._since_plan > 0 and self._any_occupied(
+                self._flat(points[:, 0], points[:, 1])):  # the route runs into what was seen since
             self._plan()
             points = self._walk(pose)
         if points is None or len(points) < 2:
