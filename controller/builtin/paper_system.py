@@ -260,7 +260,7 @@ class _Cooperative:
         side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
         through = self._gaps.through(pose, state.segment, moving.points, moving.velocities) if self._gaps else None
         facing = through is not None and self._gaps.facing  # no boundary following in front of an open gap
-        route = self._route_step(pose, moving, decided)
+        route = self._route_step(pose, state, moving, decided)
         facing = facing or route is not None
         following = self._follower is not None and self._follower.active
         # no boundary following starts while a route is followed (an active one stops: ``facing``)
@@ -309,7 +309,7 @@ class _Cooperative:
                     v, w = 0.0, min(max(-ROUTE_TURN_GAIN * self._route_err, -task.max_w_radps), task.max_w_radps)
         return v, w, behaviour
 
-    def _route_step(self, pose: tuple[float, float, float], moving: Tracks, behaviour: str
+    def _route_step(self, pose: tuple[float, float, float], state: TrackState, moving: Tracks, behaviour: str
                     ) -> tuple[float, float, str] | None:
         """route_plan: when the path ahead is blocked, or the arbiter would avoid something static, the
         tracking network steers along the planned route (:mod:`controller.parts.route_map`) instead."""
@@ -317,11 +317,15 @@ class _Cooperative:
         if route_map_ is None or task is None:
             return None
         robot, still = complex(pose[0], pose[1]), route_map_.config.still_mps
+        progress = route_map_.progress_m(state.segment, state.fraction)
         # a route is planned only when it may be driven: avoiding, or the map blocks the path ahead
-        if not (behaviour == "avoid" or route_map_.blocked_ahead(pose)) or gaps.mover_near(
+        if not (behaviour == "avoid" or route_map_.blocked_ahead(pose, progress)) or gaps.mover_near(
                 robot, moving.points, moving.velocities, still, ROUTE_MOVER_NEAR_M):
             return None
-        route = route_map_.route(pose)
+        closing = self._predictor.closing if self._predictor is not None else (0.0,)
+        if max(closing[flc_mod.FRONT], closing[flc_mod.LEFT], closing[flc_mod.RIGHT]) >= still:
+            return None  # something ahead closes in, whatever its track says (a track lost and new reads still)
+        route = route_map_.route(pose, progress)
         if route is None or not (route.deviates or behaviour == "avoid"):
             return None
         if not route.deviates and gaps.mover_near(robot, moving.points, moving.velocities, still,

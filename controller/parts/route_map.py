@@ -73,6 +73,7 @@ class RouteConfig:
     near_m: float = 0.5  # the route's clearance (which sets the speed) is the least over this much of it [m]
     deviate_m: float = 0.15  # the route leaves the path by more than this: the path ahead is blocked [m]
     still_mps: float = 0.15  # tracks at least this fast are movers, not mapped [m/s]
+    goal_past_m: float = 0.5  # the local goal lies this far past the blocking obstacle's far side [m]
 
     def __post_init__(self) -> None:
         if self.cell_m <= 0.0 or self.max_cells < 100 or self.occupied <= 0 or self.hit <= 0 or self.miss < 0:
@@ -113,6 +114,10 @@ class RouteMap:
             self.walls[[0, -1], :] = True
             self.walls[:, [0, -1]] = True
         self.goal = (float(pts[-1, 0]), float(pts[-1, 1]))
+        self._path = pts
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        self._seg_m, self._cum_m = seg, np.concatenate([[0.0], np.cumsum(seg)])
+        self._goal_s = 0.0  # the local goal's arclength: it only moves forward
         self._path_dist, self._path_s = self._distance_to(pts)
         self._join_m = 2.0 * self.radius_m + c.join_m
         self._join_t = np.linspace(0.0, 1.0, max(2, math.ceil(self._join_m / (0.5 * self.cell_m)) + 1))
@@ -263,26 +268,62 @@ class RouteMap:
 
     def _seen_near_path(self, cells: np.ndarray) -> None:
         """Remember the newly occupied cells near enough the path to turn the route off it."""
-        band = cells[self._path_dist.reshape(-1)[cells] < self.radius_m + self.config.comfort_m]
+        c = self.config
+        band = cells[self._path_dist.reshape(-1)[cells] < self.radius_m + c.comfort_m]
         if band.size:
             self._band = np.union1d(self._band, band)
+            # one near or past the local goal moves the goal on: plan again
+            reach = self._goal_s - self.radius_m - c.comfort_m - c.goal_past_m
+            if self._pred is not None and float(self._path_s.reshape(-1)[band].max()) > reach:
+                self._blocked_new = True
 
-    def blocked_ahead(self, pose: tuple[float, float, float]) -> bool:
+    def progress_m(self, segment: int, fraction: float) -> float:
+        """The arclength along the path of a place on it: ``fraction`` of the way along ``segment`` [m]."""
+        k = min(max(int(segment), 0), len(self._seg_m) - 1)
+        return float(self._cum_m[k] + min(max(fraction, 0.0), 1.0) * self._seg_m[k])
+
+    def _here_s(self, pose: tuple[float, float, float], progress_s: float | None) -> float:
+        """The robot's place along the path: the tracker's progress, else its nearest path point's."""
+        if progress_s is not None:
+            return float(progress_s)
+        return float(self._path_s.reshape(-1)[self._cell_of(pose[0], pose[1])])
+
+    def _band_ahead(self) -> np.ndarray:
+        """The arclengths along the path of the occupied cells seen on it (sorted) [m]."""
+        ev = self.evidence.reshape(-1)
+        band = self._band[ev[self._band] >= self.config.occupied] if self._band.size else self._band
+        return np.sort(self._path_s.reshape(-1)[band])
+
+    def blocked_ahead(self, pose: tuple[float, float, float], progress_s: float | None = None) -> bool:
         """Whether an obstacle of the map blocks the path within check_m ahead of the robot's place on
-        it (measured along the path), or the robot is off the path by more than detour_m (on a detour,
-        which the route finishes): only then, or when avoiding, is a route needed."""
+        it (``progress_s``, the tracker's arclength, else the nearest path point's), or the robot is off
+        the path by more than detour_m (on a detour, which the route finishes): only then, or when
+        avoiding, is a route needed."""
         if not self._band.size or not self.covers(pose[0], pose[1]):
             return False
         robot = self._cell_of(pose[0], pose[1])
         if self._path_dist.reshape(-1)[robot] > self.config.detour_m:
             return True
-        ev = self.evidence.reshape(-1)
-        band = self._band[ev[self._band] >= self.config.occupied]
-        if not band.size:
-            return False
-        here = self._path_s.reshape(-1)[robot]
-        ahead = self._path_s.reshape(-1)[band] - here
+        ahead = self._band_ahead() - self._here_s(pose, progress_s)
         return bool(((ahead > -self.radius_m) & (ahead < self.config.check_m)).any())
+
+    def _local_goal(self, here_s: float) -> tuple[float, float]:
+        """The point of the path the route runs to: goal_past_m past the far side of the obstacles that
+        block the path ahead (those within check_m, and every one joined to them by less than the
+        robot's diameter), or check_m ahead with none; never behind an earlier one, never past the
+        path's end. A route to the final goal would cut every bend of the path beyond the obstacle."""
+        c = self.config
+        s = self._band_ahead()
+        s = s[s > here_s - self.radius_m]
+        end = here_s + c.check_m
+        if s.size and s[0] < here_s + c.check_m:
+            gaps_ = np.flatnonzero(np.diff(s) > 2.0 * self.radius_m + c.join_m)
+            end = float(s[gaps_[0]] if gaps_.size else s[-1]) + self.radius_m + c.comfort_m + c.goal_past_m
+        self._goal_s = min(max(self._goal_s, end), float(self._cum_m[-1]))
+        k = min(int(np.searchsorted(self._cum_m, self._goal_s, side="right")) - 1, len(self._seg_m) - 1)
+        t = (self._goal_s - self._cum_m[k]) / max(self._seg_m[k], 1e-12)
+        x, y = self._path[k] + min(max(t, 0.0), 1.0) * (self._path[k + 1] - self._path[k])
+        return float(x), float(y)
 
     def _on_route(self, cells: np.ndarray, pose: tuple[float, float, float]) -> bool:
         """Whether any of the newly occupied ``cells`` (flat indices) comes within the robot's disc of the
@@ -297,8 +338,8 @@ class RouteMap:
 
     # --- planning --------------------------------------------------------------------------------
 
-    def _plan(self) -> None:
-        """Dijkstra from the goal over the free cells, with the cost of clearance and path distance."""
+    def _plan(self, goal: tuple[float, float]) -> None:
+        """Dijkstra from ``goal`` over the free cells, with the cost of clearance and path distance."""
         c = self.config
         occupied = self.occupied()
         clear = distance_transform_edt(~occupied) * self.cell_m if occupied.any() else np.full(occupied.shape, np.inf)
@@ -308,15 +349,15 @@ class RouteMap:
         weight = self._len * 0.5 * (cost[self._src] + cost[self._dst])
         weight[~(free[self._src] & free[self._dst])] = np.inf
         graph = csr_matrix((weight * self.cell_m, self._dst, self._indptr), shape=(free.size, free.size))
-        gi, gj = self._goal_cell(clear)
+        gi, gj = self._goal_cell(clear, goal)
         self._dist, pred = dijkstra(graph, directed=True, indices=gi * self.nx + gj, return_predecessors=True)
         self._pred, self._clear = pred, clear
         self._since_plan, self._blocked_new = 0, False
         self.plans += 1
 
-    def _goal_cell(self, clear: np.ndarray) -> tuple[int, int]:
+    def _goal_cell(self, clear: np.ndarray, goal: tuple[float, float]) -> tuple[int, int]:
         """The goal's cell, or the freest cell within a radius of it when the goal's is not free."""
-        i, j = divmod(self._cell_of(*self.goal), self.nx)
+        i, j = divmod(self._cell_of(*goal), self.nx)
         if clear[i, j] >= self.radius_m + self.margin_m:
             return i, j
         k = max(1, round(2.0 * self.radius_m / self.cell_m))
@@ -382,16 +423,19 @@ class RouteMap:
         k = int(ahead[np.flatnonzero(seen)[-1]]) if seen.any() else 1
         return float(points[k, 0]), float(points[k, 1])
 
-    def route(self, pose: tuple[float, float, float]) -> Route | None:
-        """The route from the robot (replanned when due), or None when the map leaves no way to the goal."""
+    def route(self, pose: tuple[float, float, float], progress_s: float | None = None) -> Route | None:
+        """The route from the robot to the local goal (replanned when due, or when the robot nears the
+        goal), or None when the map leaves no way there. ``progress_s``: as for :meth:`blocked_ahead`."""
         if not self.covers(pose[0], pose[1]):  # off the map (beyond the arena): nothing to plan on
             return None
-        if self._pred is None or self._blocked_new or self._since_plan >= self._replan_steps:
-            self._plan()
+        here = self._here_s(pose, progress_s)
+        near_goal = self._goal_s < self._cum_m[-1] and here > self._goal_s - self.config.near_m
+        if self._pred is None or self._blocked_new or self._since_plan >= self._replan_steps or near_goal:
+            self._plan(self._local_goal(here))
         points = self._walk(pose)
         if points is not None and self._since_plan > 0 and self._any_occupied(
                 self._flat(points[:, 0], points[:, 1])):  # the route runs into what was seen since
-            self._plan()
+            self._plan(self._local_goal(here))
             points = self._walk(pose)
         if points is None or len(points) < 2:
             return None

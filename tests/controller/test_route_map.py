@@ -138,3 +138,21 @@ def test_an_unknown_arena_and_readings_without_hits():
     route = m.route((0.0, 0.0, 0.0))
     assert route is not None and not route.deviates and not m.blocked_ahead((0.0, 0.0, 0.0))
     assert route.clearance_m == math.inf  # nothing seen: nothing near
+
+
+def test_the_route_runs_back_to_the_path_past_the_obstacle_not_across_the_bend_to_the_goal():
+    path = [(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0)]  # a U: the goal lies 4 m left of the first leg
+    box = [((2.0, -0.3), (2.0, 0.3)), ((2.0, 0.3), (2.4, 0.3)), ((2.4, 0.3), (2.4, -0.3)), ((2.4, -0.3), (2.0, -0.3))]
+    m = RouteMap(path, (-1.0, -2.0, 6.0, 6.0), RADIUS, 0.1)
+    for x in np.arange(0.0, 1.21, 0.1):
+        m.observe((x, 0.0, 0.0), cast((x, 0.0, 0.0), box), ANGLES, MAX_RANGE)
+    pose = (1.2, 0.0, 0.0)
+    assert m.blocked_ahead(pose, progress_s=1.2)
+    route = m.route(pose, progress_s=1.2)
+    assert route is not None and route.deviates
+    walk = m._walk(pose)
+    assert abs(walk[:, 1]).max() > 0.3 and walk[:, 0].max() > 2.4  # round the box, on along the first leg
+    end = np.asarray(m._local_goal(1.2))
+    assert end[0] > 2.4 + RADIUS and abs(end[1]) < 1e-9  # on the first leg, past the box's far side
+    assert m._goal_s <= 4.0  # not beyond the bend: the route does not cut it towards the goal
+    assert m.progress_m(1, 0.5) == pytest.approx(6.0) and m.progress_m(9, 2.0) == pytest.approx(12.0)
