@@ -78,6 +78,7 @@ SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance spee
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
 RELATCH_S, RELATCH_MARGIN = 1.0, 1.0  # re-choose the turn at most this often, when the other side is this much better
 ROUTE_MOVER_NEAR_M = 1.0  # route_plan: a blocked path's route is left to the FLC with a mover this near [m]
+ROUTE_MOVER_MEMORY_S = 1.0  # route_plan: ... or was this recently [s]
 ROUTE_MOVER_EXTRA_M = 0.1  # route_plan: movers are kept this much farther off than the filter's margins [m]
 ROUTE_TURN_RAD, ROUTE_TURN_GAIN = 0.8, 2.5  # route_plan: no speed at this heading error [rad]; turn gain [1/s]
 FOLLOW_VO_HORIZON_S, FOLLOW_VO_COMFORT_M = 1.0, 0.12  # the filter's horizon [s] and comfort [m] while following
@@ -201,7 +202,7 @@ class _Cooperative:
         if self.additions["gap_steer"]:
             self._gaps = gaps.GapFinder(task.robot_radius_m, task.max_range_m, task.dt_s, task.path,
                                         task.path_spacing_m)
-        self._route, self._route_err = None, 0.0
+        self._route, self._route_err, self._mover_k = None, 0.0, -(10**9)
         if self.additions["route_plan"]:
             self._route = route_map.RouteMap(task.path, task.arena, task.robot_radius_m, task.dt_s)
         self._obstacles = None
@@ -318,13 +319,17 @@ class _Cooperative:
             return None
         robot, still = complex(pose[0], pose[1]), route_map_.config.still_mps
         progress = route_map_.progress_m(state.segment, state.fraction)
-        # a route is planned only when it may be driven: avoiding, or the map blocks the path ahead
-        if not (behaviour == "avoid" or route_map_.blocked_ahead(pose, progress)) or gaps.mover_near(
-                robot, moving.points, moving.velocities, still, ROUTE_MOVER_NEAR_M):
+        if gaps.mover_near(robot, moving.points, moving.velocities, still, ROUTE_MOVER_NEAR_M):
+            self._mover_k = self._k
+        # a route is planned only when it may be driven: avoiding, or the map blocks the path ahead; not
+        # with a mover near now or ROUTE_MOVER_MEMORY_S ago (its track may be lost, and a new one reads
+        # still), nor while something ahead closes in, whatever its track says
+        if self._k - self._mover_k <= round(ROUTE_MOVER_MEMORY_S / task.dt_s) or not (
+                behaviour == "avoid" or route_map_.blocked_ahead(pose, progress)):
             return None
         closing = self._predictor.closing if self._predictor is not None else (0.0,)
         if max(closing[flc_mod.FRONT], closing[flc_mod.LEFT], closing[flc_mod.RIGHT]) >= still:
-            return None  # something ahead closes in, whatever its track says (a track lost and new reads still)
+            return None
         route = route_map_.route(pose, progress)
         if route is None or not (route.deviates or behaviour == "avoid"):
             return None
