@@ -70,41 +70,43 @@ def _attacks(run_id: str) -> list[tuple[str, bytes]]:
     return out
 
 
-def _clean_and_attacked(tmp_path, procs, run_id: str, attack) -> tuple[dict, dict, float, float]:
-    """The same episode three times through the same hand-started plant and controller: a warm-up,
-    clean, then attacked once it is 20 steps in; (clean summary, attacked summary, clean wall time,
-    attacked wall time)."""
+def _runs(tmp_path, procs, run_id: str, attacks: list[tuple[str, object]]) -> tuple[dict, float, list]:
+    """The same episode through the same hand-started plant and controller: a warm-up, clean, then once
+    for each ``(name, attack)``, attacked once it is 20 steps in; (clean summary, clean wall time,
+    [(attacked summary, attacked wall time, what the controller logged meanwhile)])."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     procs.start("-m", "plant", "--run-id", run_id, "--listen", endpoint, log="plant.log")
     procs.start("-m", "controller", "--run-id", run_id, "--connect", endpoint, "--controller",
                 "controller.faults:Delayed", "--options", json.dumps({"delay_s": 0.005}), log="controller.log")
-    walls, summaries = [], []
+    controller_log = tmp_path / "controller.log"
+    results = []
     with open_session("intruder", BusOptions(connect=(endpoint,), no_listen=True), wait_s=20) as session:
-        for name in ("warm-up", "clean", "attacked"):  # the first run through fresh processes is slower
+        for name, attack in [("warm-up", None), ("clean", None), *attacks]:  # fresh processes are slower at first
             out = tmp_path / name
+            logged = len(controller_log.read_text()) if controller_log.exists() else 0
             t0 = time.monotonic()
             run = procs.start("-m", "orchestrator", "run", "--attach", "--run-id", run_id, "--connect", endpoint,
                               "--scenario", "fig4_static", "--out", str(out), "--quiet", log=f"{name}.log")
-            if name == "attacked":
+            if attack is not None:
                 wait_for_step(out, 20)
                 assert attack(session, Keys(run_id)) > 0
             assert run.wait(timeout=120) == 0, (tmp_path / f"{name}.log").read_text()
-            walls.append(time.monotonic() - t0)
-            summaries.append(read_summary(out))
-    return summaries[1], summaries[2], walls[1], walls[2]
+            results.append((read_summary(out), time.monotonic() - t0, controller_log.read_text()[logged:]))
+    (clean, clean_s, _), attacked = results[1], results[2:]
+    return clean, clean_s, attacked
 
 
 PLANT_RECEIVES = ("cmd", "ready", "reset")  # the plant counts what it rejects of these in rejected_messages
 CONTROLLER_RECEIVES = ("task", "obs", "end", "reset")  # the controller rejects these in its log
 
 
-def _assert_same_results(clean: dict, attacked: dict, tmp_path, kinds: set[str]) -> None:
+def _assert_same_results(clean: dict, attacked: dict, controller_said: str, kinds: set[str]) -> None:
     assert {k: attacked[k] for k in RESULT_KEYS} == {k: clean[k] for k in RESULT_KEYS}
     assert attacked["reason"] == clean["reason"]
     if kinds & set(PLANT_RECEIVES):
         assert attacked["rejected_messages"] > 0
     if kinds & set(CONTROLLER_RECEIVES):  # the controller says so in its log (step and world: only logged)
-        assert "controller: rejected" in (tmp_path / "controller.log").read_text()
+        assert "controller: rejected" in controller_said
 
 
 def test_malformed_and_foreign_messages_of_every_kind_are_rejected_and_change_nothing(tmp_path, procs):
@@ -116,26 +118,31 @@ def test_malformed_and_foreign_messages_of_every_kind_are_rejected_and_change_no
             session.put(keys.msg(kind), payload)
         return 2 * len(payloads)
 
-    clean, attacked, _, _ = _clean_and_attacked(tmp_path, procs, "hostile", attack)
-    _assert_same_results(clean, attacked, tmp_path, {k for k, _p in _attacks("hostile")})
+    clean, _, [(attacked, _, said)] = _runs(tmp_path, procs, "hostile", [("attacked", attack)])
+    _assert_same_results(clean, attacked, said, {k for k, _p in _attacks("hostile")})
     assert attacked["rejected_ends"] >= 1  # the forged ends are in the log, left out of the outcome
     log = read_log(tmp_path / "attacked" / "run.mcap")
     assert log.complete and len(log.messages) > len(read_log(tmp_path / "clean" / "run.mcap").messages)
 
 
-@pytest.mark.parametrize("kind", ["cmd", "obs", "step", "end", "ready"])
-def test_a_flood_of_5000_messages_neither_hangs_the_run_nor_changes_it(tmp_path, procs, kind):
-    def attack(session, keys: Keys) -> int:
-        payloads = [p for k, p in _attacks(keys.run_id) if k == kind]
-        for i in range(FLOOD):
-            session.put(keys.msg(kind), payloads[i % len(payloads)])
-        return FLOOD
+FLOODED = ("cmd", "obs", "step", "end", "ready")
 
-    clean, attacked, clean_s, attacked_s = _clean_and_attacked(tmp_path, procs, f"flood{kind}", attack)
-    _assert_same_results(clean, attacked, tmp_path, {kind})
-    print(f"flood of {FLOOD} {kind}: wall time {attacked_s:.2f} s attacked vs {clean_s:.2f} s clean "
-          f"({attacked_s / clean_s:.2f}x)")
-    assert attacked_s < 3.0 * clean_s + 10.0, "no hang"  # the ratio itself is reported, not asserted
+
+def test_a_flood_of_5000_messages_of_each_kind_neither_hangs_the_run_nor_changes_it(tmp_path, procs):
+    def flood(kind: str):
+        def attack(session, keys: Keys) -> int:
+            payloads = [p for k, p in _attacks(keys.run_id) if k == kind]
+            for i in range(FLOOD):
+                session.put(keys.msg(kind), payloads[i % len(payloads)])
+            return FLOOD
+        return attack
+
+    clean, clean_s, attacked = _runs(tmp_path, procs, "flood", [(f"flood-{kind}", flood(kind)) for kind in FLOODED])
+    for kind, (summary, attacked_s, said) in zip(FLOODED, attacked, strict=True):
+        _assert_same_results(clean, summary, said, {kind})
+        print(f"flood of {FLOOD} {kind}: wall time {attacked_s:.2f} s attacked vs {clean_s:.2f} s clean "
+              f"({attacked_s / clean_s:.2f}x)")
+        assert attacked_s < 3.0 * clean_s + 10.0, f"no hang ({kind})"  # the ratio itself is reported, not asserted
 
 
 def test_a_reset_whose_world_cannot_be_built_ends_that_episode_and_the_plant_keeps_serving(tmp_path, procs):
