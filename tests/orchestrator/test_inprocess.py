@@ -28,6 +28,11 @@ def bus_payloads(tmp: Path, scenario: str, seed: int, controller: str) -> tuple[
     done = cosim("run", "--scenario", scenario, "--seed", str(seed), "--controller", controller,
                  "--run-id", "same", "--out", str(out), "--quiet")
     assert done.returncode in (0, 1), done.stderr
+    return logged_payloads(out)
+
+
+def logged_payloads(out: Path) -> tuple[dict[str, list[bytes]], bytes]:
+    """The payloads of an episode directory's run.mcap by kind, and its reset's."""
     got: dict[str, list[bytes]] = collections.defaultdict(list)
     for topic, payload, _t in read_log(out / "run.mcap").messages:
         got[topic.rsplit("/", 1)[-1]].append(payload)
@@ -63,7 +68,10 @@ def inprocess_payloads(reset_payload: bytes, controller: str, plant=None) -> dic
 
 
 def check_same(tmp: Path, scenario: str, seed: int, controller: str) -> None:
-    bus, reset = bus_payloads(tmp, scenario, seed, controller)
+    check_same_as(*bus_payloads(tmp, scenario, seed, controller), controller)
+
+
+def check_same_as(bus: dict[str, list[bytes]], reset: bytes, controller: str) -> None:
     mine = inprocess_payloads(reset, controller)
     assert sorted(mine) == sorted(KINDS)
     for kind in KINDS:
@@ -75,10 +83,23 @@ def test_same_payloads_as_the_bus(tmp_path, scenario, seed, controller):
     check_same(tmp_path, scenario, seed, controller)
 
 
+@pytest.fixture(scope="module")
+def builtin_batch(tmp_path_factory) -> Path:
+    """Every built-in scenario's episode (seed 1, fnn_flc) through the bus, in one ``cosim batch`` (two
+    plant and controller pairs reused across the episodes, as a batch does)."""
+    out = tmp_path_factory.mktemp("builtin") / "batch"
+    scenarios = [arg for name in builtin_names() for arg in ("--scenario", name)]
+    done = cosim("batch", *scenarios, "--seeds", "1", "--controller", "fnn_flc", "--jobs", "2", "--out", str(out),
+                 "--quiet", timeout=600)
+    assert done.returncode in (0, 1), done.stdout + done.stderr
+    return out
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", builtin_names())
-def test_same_payloads_as_the_bus_on_every_builtin_scenario(tmp_path, scenario):
-    check_same(tmp_path, scenario, 1, "fnn_flc")
+def test_same_payloads_as_the_bus_on_every_builtin_scenario(builtin_batch, scenario):
+    [episode] = builtin_batch.glob(f"*_{scenario}__fnn_flc__seed1")
+    check_same_as(*logged_payloads(episode), "fnn_flc")
 
 
 @pytest.mark.slow
