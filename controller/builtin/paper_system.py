@@ -31,8 +31,9 @@ Additions (not in the paper; each switchable, ``preset`` sets them all at once; 
 with its source, in docs/controllers.md): for crowds ``obstacle_tracking``, ``vo_filter``,
 ``back_off``, ``escape_arcs`` (opt-in), ``turn_against_all``, ``side_speed_limit``; for traps and
 corners ``corner_lookahead``, ``corner_speed``, ``boundary_follow``; for gaps, doorways and
-clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_map`). Presets:
-``"traps"`` (the default: crowd + traps and corners), ``"route"`` (traps + route_plan, opt-in),
+clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_map`); for crossing
+movers ``crossing_pass`` (:mod:`controller.parts.crossing`). Presets: ``"traps"`` (the default:
+crowd + traps and corners), ``"route"`` (traps + route_plan + crossing_pass, opt-in),
 ``"paper"`` (all off), ``"crowd"`` (the crowd additions), ``"passages"`` (traps + gap_steer).
 With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
 """
@@ -50,7 +51,7 @@ import numpy as np
 from bus_schemas import Observation, Task
 from controller.base import Action, ControllerError, LifecycleError
 from controller.parts import avoidance_flc as flc_mod
-from controller.parts import gaps, ray_groups, route_map
+from controller.parts import crossing, gaps, ray_groups, route_map
 from controller.parts import tracking_fnn as fnn
 from controller.parts import velocity_obstacle as vo
 from controller.parts.arbiter import Arbiter, ArbiterConfig
@@ -64,15 +65,18 @@ REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when c
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit",
-             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan")
+             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan", "crossing_pass")
 CROWD = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
 ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
 PRESETS: dict[str, dict[str, bool]] = {
     "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
     "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
-    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False, "route_plan": False},
-    "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "route_plan": False},  # traps + gap_steer
-    "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},  # traps + route_plan (opt-in)
+    "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False, "route_plan": False,
+                                               "crossing_pass": False},
+    "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "route_plan": False,
+                                                  "crossing_pass": False},  # traps + gap_steer
+    # traps + route_plan + crossing_pass (opt-in)
+    "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
 TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direction (fractions of max_v, max_w)
@@ -142,6 +146,7 @@ class _Cooperative:
         self.follow_vo_config = dataclasses.replace(self.vo_config, horizon_s=FOLLOW_VO_HORIZON_S,
                                                     comfort_m=FOLLOW_VO_COMFORT_M)
         self.gap_vo_config = dataclasses.replace(self.vo_config, horizon_s=1.5, margin_m=0.02, comfort_m=0.05)
+        self.crossing_config = crossing.CrossingConfig()
         self.route_vo_config = dataclasses.replace(self.vo_config, horizon_s=1.0, margin_m=0.0, comfort_m=0.02)
         self._turn = flc_mod.TURN_RIGHT
         self._latched_k = 0
@@ -271,6 +276,9 @@ class _Cooperative:
             return *follow, "follow", "follow"
         if route is not None:
             return *route, "route"
+        passing = self._pass_step(obs, pose, state, predicted, moving)
+        if passing is not None:
+            return *passing, "pass"
         if through is not None and decided == "avoid":  # gap_steer: through the gap, not round its edges
             v, w = gaps.command(through, side_speed_fraction(side), task.max_v_mps, task.max_w_radps,
                                 self._gaps.config)
@@ -290,7 +298,7 @@ class _Cooperative:
         task = self._task
         assert task is not None
         still = self._route.config.still_mps if mode == "route" and self._route else gaps.GapConfig.still_mps
-        if mode == "route":
+        if mode in ("route", "pass"):
             fast = [(p, u) for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) >= still]
             slow = [p for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) < still]
             stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config, ROUTE_MOVER_EXTRA_M),
@@ -306,7 +314,7 @@ class _Cooperative:
                                task.max_w_radps, self.additions["back_off"], config)
             if choice.changed:
                 v, w, behaviour = choice.v_mps, choice.w_radps, "avoid"
-                if config is self.route_vo_config and abs(v) < 1e-9:
+                if mode == "route" and config is self.route_vo_config and abs(v) < 1e-9:
                     v, w = 0.0, min(max(-ROUTE_TURN_GAIN * self._route_err, -task.max_w_radps), task.max_w_radps)
         return v, w, behaviour
 
@@ -346,6 +354,23 @@ class _Cooperative:
         w = min(max(w_n * w_unit, -task.max_w_radps), task.max_w_radps)
         self._route_err = route.heading_err_rad
         return v, w, "avoid" if route.deviates else "track"
+
+    def _pass_step(self, obs: Observation, pose: tuple[float, float, float], state: TrackState,
+                   predicted: tuple[float, ...], moving: Tracks) -> tuple[float, float, str] | None:
+        """crossing_pass: with a mover crossing the path ahead, the tracking command at the speed that
+        lets it pass (:mod:`controller.parts.crossing`); None when no speed on the arc is safe."""
+        task = self._task
+        cfg = self.crossing_config
+        if not self.additions["crossing_pass"] or task is None or abs(state.d_m) > cfg.on_path_m or abs(
+                state.heading_err_rad) > cfg.along_rad or not crossing.crossing_mover(
+                pose, moving.points, moving.velocities, cfg):
+            return None
+        v_t, w_t = self._cooperative_command(obs, state, "track", predicted)
+        v = crossing.pass_speed(pose, (v_t, w_t), moving.points, moving.velocities, task.robot_radius_m,
+                                self.vo_config, cfg)
+        if v is None:
+            return None
+        return v, w_t, "avoid" if v < v_t - 1e-9 else "track"
 
     def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
                              predicted: tuple[float, ...]) -> tuple[float, float]:

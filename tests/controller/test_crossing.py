@@ -1,0 +1,62 @@
+"""Letting a crossing mover pass (controller/parts/crossing.py): which movers count as crossing, and the
+speed chosen on the tracking arc against their predicted motion (the closed loop runs in the gate)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from controller.base import ControllerError
+from controller.parts import velocity_obstacle as vo
+from controller.parts.crossing import CrossingConfig, crossing_mover, pass_speed
+
+CFG = CrossingConfig()
+VO = vo.VoConfig()
+RADIUS, V = 0.2, 0.5
+POSE = (0.0, 0.0, 0.0)  # at the origin, heading +x
+
+
+def disc(centre: complex, velocity: complex, radius: float = 0.25, n: int = 8):
+    """The hit points of a mover's near half, each with its velocity."""
+    pts = [centre + radius * complex(math.cos(a), math.sin(a)) for a in
+           [math.pi / 2 + math.pi * k / (n - 1) for k in range(n)]]
+    return pts, [velocity] * n
+
+
+@pytest.mark.parametrize(("centre", "velocity", "expected"), [
+    (complex(1.5, 1.0), complex(0.0, -0.4), True),  # from the left, across the way ahead
+    (complex(1.5, -1.0), complex(0.1, 0.4), True),  # from the right
+    (complex(1.5, 0.0), complex(-0.45, 0.0), False),  # head-on: the FLC's
+    (complex(1.5, 0.0), complex(0.4, 0.05), False),  # going the robot's way
+    (complex(-1.5, 1.0), complex(0.0, -0.4), False),  # behind
+    (complex(4.0, 1.0), complex(0.0, -0.4), False),  # too far to wait for
+    (complex(1.5, 1.0), complex(0.0, -0.1), False),  # too slow to be a mover
+])
+def test_which_movers_cross_the_way(centre, velocity, expected):
+    pts, vel = disc(centre, velocity)
+    assert crossing_mover(POSE, pts, vel, CFG) is expected
+
+
+def test_the_robot_slows_for_a_mover_that_would_meet_it_and_keeps_full_speed_for_one_that_has_passed():
+    meets = disc(complex(1.0, 1.0), complex(0.0, -0.5))  # reaches the path 1 m ahead in 2 s: at full speed, so would we
+    v = pass_speed(POSE, (V, 0.0), *meets, RADIUS, VO, CFG)
+    assert v is not None and v < V
+    gone = disc(complex(1.0, -0.8), complex(0.0, -0.5))  # below the path, going away from it
+    assert pass_speed(POSE, (V, 0.0), *gone, RADIUS, VO, CFG) == V
+
+
+def test_nothing_to_wait_for_when_the_mover_comes_at_the_robot_or_a_static_obstacle_is_in_the_way():
+    at_us = disc(complex(0.6, 0.6), complex(-0.35, -0.35))  # onto the robot, whatever its speed
+    assert pass_speed(POSE, (V, 0.0), *at_us, RADIUS, VO, CFG) is None
+    crossing = disc(complex(1.0, 1.0), complex(0.0, -0.5))
+    wall = [complex(0.8, y / 10) for y in range(-5, 6)]
+    pts, vel = crossing[0] + wall, crossing[1] + [0j] * len(wall)
+    assert pass_speed(POSE, (V, 0.0), pts, vel, RADIUS, VO, CFG) is None
+
+
+def test_a_bad_configuration_is_refused():
+    with pytest.raises(ControllerError):
+        CrossingConfig(v_fracs=(1.0, 1.5))
+    with pytest.raises(ControllerError):
+        CrossingConfig(v_fracs=())
