@@ -260,7 +260,8 @@ class _Cooperative:
     def _drive(self, obs: Observation, pose: tuple[float, float, float], state: TrackState, scan: Any,
                predicted: tuple[float, ...], decided: str, moving: Tracks) -> tuple[float, float, str, str]:
         """The command before the filter, its behaviour, and which drove it (mode): the planned
-        ``route``, the boundary ``follow``-er, the ``gap`` steer, or the paper's ``arbiter``."""
+        ``route``, the boundary ``follow``-er, the tracking command slowed to let a crossing mover
+        ``pass``, the ``gap`` steer, or the paper's ``arbiter``."""
         task = self._task
         assert task is not None
         side = float(min(scan.clearance_m[flc_mod.LEFT], scan.clearance_m[flc_mod.RIGHT]))
@@ -293,15 +294,18 @@ class _Cooperative:
         """vo_filter: the command checked against the tracked points (a changed one is labelled avoid).
         The follower holds its own clearance from the boundary (a shorter horizon, a smaller comfort);
         the gap steer counts slow tracks static, with its gap margins; on a planned route the movers
-        are checked as ever, then the statics (which the route keeps clear of) at contact only, and a
-        stop there becomes a turn in place towards the route (a disc turning in place touches nothing)."""
+        are checked with the radius widened by ROUTE_MOVER_EXTRA_M, then the statics (which the route
+        keeps clear of) at contact only, and a stop there becomes a turn in place towards the route (a
+        disc turning in place touches nothing); letting a mover pass, the movers are checked as ever
+        (as its speed was chosen) and the statics at contact only."""
         task = self._task
         assert task is not None
         still = self._route.config.still_mps if mode == "route" and self._route else gaps.GapConfig.still_mps
         if mode in ("route", "pass"):
             fast = [(p, u) for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) >= still]
             slow = [p for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) < still]
-            stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config, ROUTE_MOVER_EXTRA_M),
+            extra = ROUTE_MOVER_EXTRA_M if mode == "route" else 0.0  # pass: the radius its speed was chosen with
+            stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config, extra),
                       (slow, [0j] * len(slow), self.route_vo_config, 0.0)]
         elif mode == "gap":
             stages = [(*gaps.slow_as_static(moving.points, moving.velocities, still), self.gap_vo_config, 0.0)]
@@ -331,11 +335,11 @@ class _Cooperative:
             self._mover_k = self._k
         # a route is planned only when it may be driven: avoiding, or the map blocks the path ahead; not
         # with a mover near now or ROUTE_MOVER_MEMORY_S ago (its track may be lost, and a new one reads
-        # still), nor while something ahead closes in, whatever its track says
+        # still), nor while something in front or beside closes in, whatever its track says
         if self._k - self._mover_k <= round(ROUTE_MOVER_MEMORY_S / task.dt_s) or not (
                 behaviour == "avoid" or route_map_.blocked_ahead(pose, progress)):
             return None
-        closing = self._predictor.closing if self._predictor is not None else (0.0,)
+        closing = self._predictor.closing if self._predictor is not None else (0.0,) * flc_mod.N_GROUPS
         if max(closing[flc_mod.FRONT], closing[flc_mod.LEFT], closing[flc_mod.RIGHT]) >= still:
             return None
         route = route_map_.route(pose, progress)

@@ -14,7 +14,8 @@ network is kept, and only the speed along it is chosen against the movers' predi
   robot's way, which a robot behind it would follow into its turn, is the FLC's and the
   velocity-obstacle filter's, as before).
 - **The speed** (:func:`pass_speed`): the candidates ``v_fracs`` x the tracking speed, fastest first,
-  are rolled out on the tracking arc over the filter's horizon (:func:`velocity_obstacle.arc_safety`),
+  each with the tracking turn rate (so a slower one turns more tightly, down to turning in place
+  towards the path's direction), are rolled out over the filter's horizon (:func:`velocity_obstacle.arc_safety`),
   the movers moved at their tracks' velocities; the fastest that keeps ``comfort_m`` from every mover
   is taken (only where the arc at full speed keeps ``comfort_m`` from every static point: a static
   obstacle in the way is the FLC's to go round): full speed when the robot passes in front, less
@@ -45,7 +46,7 @@ class CrossingConfig:
     still_mps: float = 0.15  # tracks slower than this are not movers [m/s]
     near_m: float = 2.5  # movers farther than this are not waited for [m]
     ahead_rad: float = math.radians(75.0)  # a mover within this of the heading is ahead
-    cross_rad: float = math.radians(45.0)  # a mover's velocity at least this far off the path's direction crosses it
+    cross_rad: float = math.radians(45.0)  # a mover's velocity at least this far off the robot's heading crosses
     v_fracs: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the tracking speed, fastest first
     on_path_m: float = 0.5  # only a robot this near the path ...
     along_rad: float = math.radians(35.0)  # ... and heading this near its direction lets movers pass

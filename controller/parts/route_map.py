@@ -1,4 +1,4 @@
-"""A map of what the scan has seen, and a route through it to the goal: grid mapping and Dijkstra.
+"""A map of what the scan has seen, and a route through it past what blocks the path: grid mapping and Dijkstra.
 
 Not in Du & Wang: their system reacts to the current reading only, so a wall across the path with
 one gap, a doorway off the path or a pocket is met by turning away from whatever is nearest, and
@@ -14,14 +14,20 @@ the robot can circle in front of the only way through. Here the readings are kep
   a mover that slips in is cleared again by the rays that later pass through where it was. The
   unknown is free: the route is planned optimistically and replanned as the world is seen (the
   free-space assumption of planning in unknown terrain, as in Koenig and Likhachev's D* Lite, 2002).
-- **The route** (:meth:`RouteMap.route`): Dijkstra from the goal over the 8-connected cells whose
+- **The local goal** (:meth:`RouteMap._local_goal`): the point of the path ``goal_past_m`` past the far
+  side of the mapped obstacles that block it ahead (every run of them, joined by less than the
+  robot's diameter plus ``join_m``, that starts within ``check_m`` of the robot's progress along the
+  path), or ``check_m`` ahead with none. It only moves forward and never past the path's end; a
+  route to the final goal would cut off every bend of the path beyond the obstacle.
+- **The route** (:meth:`RouteMap.route`): Dijkstra from the local goal over the 8-connected cells whose
   clearance (the exact Euclidean distance transform of the obstacles) leaves the robot's disc
   ``margin_m``, with a cell cost that rises by up to ``clear_cost`` as the clearance falls below
   radius + ``comfort_m`` (the inflation of a navigation costmap, as in ROS navfn) and by
   ``path_cost`` per metre away from the path (capped at ``path_cap_m``), so the route keeps to the
   path wherever the path is free and leaves it only where it must. It is replanned every
-  ``replan_s`` and at once when a newly seen obstacle lies on it; between plans the route from the
-  robot's cell follows the last plan's tree.
+  ``replan_s``, at once when a newly seen obstacle lies on it or on the path near the local goal or
+  less than ``check_m`` past it, and when the robot comes within ``renew_m`` of the goal; between plans the route from
+  the robot's cell follows the last plan's tree.
 - :attr:`Route.deviates`: the route's next ``check_m`` leaves the path by more than ``deviate_m``
   (the path ahead is blocked). :attr:`Route.heading_err_rad`: the robot's heading against the
   direction to the point ``lookahead_m`` along the route, the error the tracking network steers out.
@@ -74,6 +80,7 @@ class RouteConfig:
     deviate_m: float = 0.15  # the route leaves the path by more than this: the path ahead is blocked [m]
     still_mps: float = 0.15  # tracks at least this fast are movers, not mapped [m/s]
     goal_past_m: float = 0.5  # the local goal lies this far past the blocking obstacle's far side [m]
+    renew_m: float = 0.5  # a robot this near the local goal (along the path) moves it on [m]
 
     def __post_init__(self) -> None:
         if self.cell_m <= 0.0 or self.max_cells < 100 or self.occupied <= 0 or self.hit <= 0 or self.miss < 0:
@@ -98,7 +105,11 @@ class RouteMap:
     def __init__(self, path: Sequence[tuple[float, float]], arena: Sequence[float], radius_m: float, dt_s: float,
                  config: RouteConfig | None = None) -> None:
         self.config = c = config or RouteConfig()
-        pts = np.asarray(path, dtype=float)
+        kept = [tuple(path[0])]
+        for p in path[1:]:  # repeated points dropped, as the path tracker does, so segment indices agree
+            if math.dist(p, kept[-1]) >= 1e-9:
+                kept.append(tuple(p))
+        pts = np.asarray(kept, dtype=float)
         if len(arena) == 4:
             x0, y0, x1, y1 = (float(v) for v in arena)
         else:
@@ -272,9 +283,12 @@ class RouteMap:
         band = cells[self._path_dist.reshape(-1)[cells] < self.radius_m + c.comfort_m]
         if band.size:
             self._band = np.union1d(self._band, band)
-            # one near or past the local goal moves the goal on: plan again
-            reach = self._goal_s - self.radius_m - c.comfort_m - c.goal_past_m
-            if self._pred is not None and float(self._path_s.reshape(-1)[band].max()) > reach:
+            # one near the local goal, or less than check_m past it (what the robot will soon see ahead),
+            # may move it: plan again
+            s = self._path_s.reshape(-1)[band]
+            near = self._goal_s - self.radius_m - c.comfort_m - c.goal_past_m
+            past = self._goal_s + c.check_m
+            if self._pred is not None and bool(((s > near) & (s < past)).any()):
                 self._blocked_new = True
 
     def progress_m(self, segment: int, fraction: float) -> float:
@@ -309,16 +323,18 @@ class RouteMap:
 
     def _local_goal(self, here_s: float) -> tuple[float, float]:
         """The point of the path the route runs to: goal_past_m past the far side of the obstacles that
-        block the path ahead (those within check_m, and every one joined to them by less than the
-        robot's diameter), or check_m ahead with none; never behind an earlier one, never past the
+        block the path ahead (every run of them, joined by less than the robot's diameter, that starts
+        within check_m), or check_m ahead with none; never behind an earlier one, never past the
         path's end. A route to the final goal would cut every bend of the path beyond the obstacle."""
         c = self.config
         s = self._band_ahead()
         s = s[s > here_s - self.radius_m]
         end = here_s + c.check_m
         if s.size and s[0] < here_s + c.check_m:
-            gaps_ = np.flatnonzero(np.diff(s) > 2.0 * self.radius_m + c.join_m)
-            end = float(s[gaps_[0]] if gaps_.size else s[-1]) + self.radius_m + c.comfort_m + c.goal_past_m
+            cut = np.flatnonzero(np.diff(s) > 2.0 * self.radius_m + c.join_m)  # the runs: s[start] .. s[last]
+            starts, lasts = np.concatenate([[0], cut + 1]), np.concatenate([cut, [s.size - 1]])
+            run = int(np.flatnonzero(s[starts] < here_s + c.check_m)[-1])  # the last run that starts in check_m
+            end = float(s[lasts[run]]) + self.radius_m + c.comfort_m + c.goal_past_m
         self._goal_s = min(max(self._goal_s, end), float(self._cum_m[-1]))
         k = min(int(np.searchsorted(self._cum_m, self._goal_s, side="right")) - 1, len(self._seg_m) - 1)
         t = (self._goal_s - self._cum_m[k]) / max(self._seg_m[k], 1e-12)
@@ -429,7 +445,7 @@ class RouteMap:
         if not self.covers(pose[0], pose[1]):  # off the map (beyond the arena): nothing to plan on
             return None
         here = self._here_s(pose, progress_s)
-        near_goal = self._goal_s < self._cum_m[-1] and here > self._goal_s - self.config.near_m
+        near_goal = self._goal_s < self._cum_m[-1] and here > self._goal_s - self.config.renew_m
         if self._pred is None or self._blocked_new or self._since_plan >= self._replan_steps or near_goal:
             self._plan(self._local_goal(here))
         points = self._walk(pose)

@@ -80,7 +80,8 @@ def test_an_unknown_preset_names_the_presets(preset):
     {"preset": "paper"}, {"preset": "paper", "vo_filter": True}, {"preset": "paper", "turn_against_all": True},
     {"obstacle_tracking": False}, {"back_off": False, "side_speed_limit": False},
     {"preset": "crowd"}, {"preset": "paper", "boundary_follow": True}, {"preset": "paper", "corner_lookahead": True},
-    {"corner_speed": False, "boundary_follow": False},
+    {"corner_speed": False, "boundary_follow": False}, {"preset": "traps"}, {"preset": "passages"},
+    {"route_plan": False}, {"crossing_pass": False}, {"preset": "paper", "crossing_pass": True, "vo_filter": True},
 ])
 def test_every_preset_and_addition_conforms(options):
     check_controller(lambda: make("fnn_flc", options))

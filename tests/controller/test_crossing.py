@@ -60,3 +60,26 @@ def test_a_bad_configuration_is_refused():
         CrossingConfig(v_fracs=(1.0, 1.5))
     with pytest.raises(ControllerError):
         CrossingConfig(v_fracs=())
+
+
+def test_crossing_pass_lets_the_crossing_cylinder_of_fig6_pass_instead_of_swerving_round_it():
+    """Closed loop, in process (the co-simulation's record): with ``crossing_pass`` the robot waits on
+    the path for the cylinder crossing just in front of it; without, the FLC swerves far off the path."""
+    from bus_schemas.scenario import load
+    from controller.base import make
+    from orchestrator.episode.inprocess import run_inprocess
+
+    def episode(options):
+        worst = [0.0]
+
+        def on_step(step, cmd):
+            worst[0] = max(worst[0], abs(step.record.cross_track_m))
+
+        end = run_inprocess(load("fig6_crossing"), 0, make("fnn_flc", options), on_step=on_step)
+        return end, worst[0]
+
+    passing, off_passing = episode({"preset": "route"})
+    swerving, off_swerving = episode({"preset": "route", "crossing_pass": False})
+    assert passing.outcome == swerving.outcome == "reached" and passing.collisions == 0
+    assert off_passing < 0.8 < 2.0 < off_swerving, (off_passing, off_swerving)
+    assert passing.sim_time_s < swerving.sim_time_s

@@ -156,3 +156,15 @@ def test_the_route_runs_back_to_the_path_past_the_obstacle_not_across_the_bend_t
     assert end[0] > 2.4 + RADIUS and abs(end[1]) < 1e-9  # on the first leg, past the box's far side
     assert m._goal_s <= 4.0  # not beyond the bend: the route does not cut it towards the goal
     assert m.progress_m(1, 0.5) == pytest.approx(6.0) and m.progress_m(9, 2.0) == pytest.approx(12.0)
+
+
+def test_the_local_goal_lies_past_every_obstacle_that_starts_within_check_m():
+    def box(x0, x1):
+        return [((x0, -0.3), (x0, 0.3)), ((x0, 0.3), (x1, 0.3)), ((x1, 0.3), (x1, -0.3)), ((x1, -0.3), (x0, -0.3))]
+
+    m = RouteMap([(0.0, 0.0), (8.0, 0.0)], (-1.0, -3.0, 9.0, 3.0), RADIUS, 0.1)
+    two = box(2.0, 2.4) + box(3.0, 3.4)  # 0.6 m apart: the robot fits between, but both block the path
+    for pose in [(1.2, y, a) for y in (-0.8, 0.0, 0.8) for a in (0.0, 0.5, -0.5)]:
+        m.observe(pose, cast(pose, two), ANGLES, MAX_RANGE)
+    x, y = m._local_goal(1.2)
+    assert x > 3.4 + RADIUS and y == 0.0, (x, y)  # past the second box, not between the two

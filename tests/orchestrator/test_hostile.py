@@ -100,13 +100,18 @@ PLANT_RECEIVES = ("cmd", "ready", "reset")  # the plant counts what it rejects o
 CONTROLLER_RECEIVES = ("task", "obs", "end", "reset")  # the controller rejects these in its log
 
 
+# what the controller's log says when it rejects a message of each kind (controller/node.py)
+CONTROLLER_SAYS = {"task": ("rejected a task",), "obs": ("rejected a obs ", "rejected an observation"),
+                   "end": ("rejected a end ", "rejected an end "), "reset": ("rejected a reset",)}
+
+
 def _assert_same_results(clean: dict, attacked: dict, controller_said: str, kinds: set[str]) -> None:
     assert {k: attacked[k] for k in RESULT_KEYS} == {k: clean[k] for k in RESULT_KEYS}
     assert attacked["reason"] == clean["reason"]
     if kinds & set(PLANT_RECEIVES):
-        assert attacked["rejected_messages"] > 0
-    if kinds & set(CONTROLLER_RECEIVES):  # the controller says so in its log (step and world: only logged)
-        assert "controller: rejected" in controller_said
+        assert attacked["rejected_messages"] > clean["rejected_messages"]
+    for kind in kinds & set(CONTROLLER_RECEIVES):  # the controller says so in its log (step and world: only logged)
+        assert any(said in controller_said for said in CONTROLLER_SAYS[kind]), kind
 
 
 def test_malformed_and_foreign_messages_of_every_kind_are_rejected_and_change_nothing(tmp_path, procs):
