@@ -10,10 +10,10 @@ and the mean cross-track RMS. Run from the repository root:
 
 Variants (``--group crowd``, the default): the presets ``paper`` (the system before the additions)
 and ``crowd``, each crowd addition alone on top of ``paper``, and ``crowd`` without each addition.
-``--group traps``: the preset ``crowd``, each traps-and-corners addition (and ``gap_steer`` and
-``route_plan``, for gaps) alone on top of it, the preset ``traps`` (``crowd`` with the first three)
-and ``traps`` without each (``traps`` is the default), ``route`` (``traps`` with ``route_plan``) and
-``route`` without each of the others:
+``--group traps``: the preset ``crowd``, each traps-and-corners addition (and ``gap_steer``,
+``route_plan`` and ``crossing_pass``) alone on top of it, the preset ``traps`` (``crowd`` with the
+first three) and ``traps`` without each, ``route`` (the default: ``traps`` with ``route_plan`` and
+``crossing_pass``) and ``route`` without each of its additions:
 
     python bench/bench_ablation.py --group traps --scenario trap_u --scenario corners_100 --seeds 100-149
 """
@@ -29,7 +29,7 @@ from pathlib import Path
 from controller.builtin.paper_system import PRESETS
 
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit")
-TRAPS_ADDITIONS = ("corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan")
+TRAPS_ADDITIONS = ("corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan", "crossing_pass")
 # an addition that does nothing alone comes with what it needs
 NEEDS = {"back_off": ("vo_filter",), "escape_arcs": ("vo_filter",)}
 
@@ -39,9 +39,9 @@ def variants(group: str = "crowd") -> list[tuple[str, dict]]:
         out = [("crowd", {"preset": "crowd"})]
         out += [(f"crowd + {a}", {"preset": "crowd", a: True}) for a in TRAPS_ADDITIONS]
         for preset in ("traps", "route"):  # each preset, and it without each of its additions
-            out.append((preset + (" (default)" if preset == "traps" else ""), {"preset": preset}))
+            out.append((preset + (" (default)" if preset == "route" else ""), {"preset": preset}))
             out += [(f"{preset} - {a}", {"preset": preset, a: False}) for a in TRAPS_ADDITIONS
-                    if PRESETS[preset][a] and (preset, a) != ("route", "route_plan")]  # that one is traps
+                    if PRESETS[preset][a]]
         return out
     out: list[tuple[str, dict]] = [("paper", {"preset": "paper"})]
     for a in ADDITIONS:

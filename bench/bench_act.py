@@ -78,7 +78,7 @@ def main() -> None:
     task = km.make_task(km.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25), time_limit_s=60.0)
     variants = [("paper", {"preset": "paper"})] + [
         (f"paper + {a}", {"preset": "paper", a: True, **({"vo_filter": True} if a in NEEDS_VO else {})})
-        for a in ADDITIONS] + [("crowd", {"preset": "crowd"}), ("traps", {"preset": "traps"})]
+        for a in ADDITIONS] + [(p, {"preset": p}) for p in ("crowd", "traps", "route")]
     print("| variant | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
     for label, options in variants:
         times: dict[str, list[float]] = {name: [] for name in makers}

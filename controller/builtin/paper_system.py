@@ -32,8 +32,8 @@ with its source, in docs/controllers.md): for crowds ``obstacle_tracking``, ``vo
 ``back_off``, ``escape_arcs`` (opt-in), ``turn_against_all``, ``side_speed_limit``; for traps and
 corners ``corner_lookahead``, ``corner_speed``, ``boundary_follow``; for gaps, doorways and
 clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_map`); for crossing
-movers ``crossing_pass`` (:mod:`controller.parts.crossing`). Presets: ``"traps"`` (the default:
-crowd + traps and corners), ``"route"`` (traps + route_plan + crossing_pass, opt-in),
+movers ``crossing_pass`` (:mod:`controller.parts.crossing`). Presets: ``"route"`` (the default:
+traps + route_plan + crossing_pass), ``"traps"`` (crowd + traps and corners, the default before),
 ``"paper"`` (all off), ``"crowd"`` (the crowd additions), ``"passages"`` (traps + gap_steer).
 With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
 """
@@ -75,7 +75,7 @@ PRESETS: dict[str, dict[str, bool]] = {
                                                "crossing_pass": False},
     "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "route_plan": False,
                                                   "crossing_pass": False},  # traps + gap_steer
-    # traps + route_plan + crossing_pass (opt-in)
+    # the default: traps + route_plan + crossing_pass
     "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
@@ -109,7 +109,7 @@ class _Cooperative:
         reach_radius_m: float | None = None,
         min_dwell_steps: int | None = None,
         min_dwell_s: float = 0.5,
-        preset: str = "traps",
+        preset: str = "route",
         **gains: Any,
     ) -> None:
         self._configure(preset, gains)

@@ -149,7 +149,7 @@ def test_symmetric_obstacle_turn_is_decided_and_held(y_m, expected):
 
 
 def test_reset_clears_the_latch_and_the_avoidance():
-    ctrl = FnnFlc()
+    ctrl = FnnFlc(preset="traps")  # the FLC's latch (the default's route drives on past a box beside the path)
     ctrl.reset(TASK)
     assert ctrl.act(_obs(0, _ranges((30, 80), 0.4))).w_radps < 0  # latched right
     ctrl.reset(TASK)

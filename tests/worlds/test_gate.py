@@ -4,9 +4,10 @@ every family at each of the difficulties 0.25, 0.5 and 0.75, from the gate seeds
 (the co-simulation's record, bit for bit), so the gate costs seconds per family.
 
 The gate is a ratchet. Every world the default reaches today must be reached, without a collision:
-a change that breaks passages, corridors, crossings, crowds or traps turns the suite red. The worlds
-it does not reach yet are named in ``NOT_YET`` (with how they fail today); one of them that starts
-passing fails the gate too, until it is taken out of the set, so the set only shrinks.
+a change that breaks passages, corridors, doorways, clutter, crossings, crowds or traps turns the
+suite red. A world it did not reach would be named in ``NOT_YET`` (with how it fails); one of them
+that starts passing fails the gate too, until it is taken out of the set, so the set only shrinks.
+Since the route map became the default (preset ``route``) the default reaches every gate world.
 """
 
 from __future__ import annotations
@@ -21,11 +22,7 @@ from worlds.split import seeds
 
 LEVELS = (0.25, 0.5, 0.75)
 GATE = [(family, level, seed) for family in worlds.FAMILY_NAMES for level in LEVELS for seed in seeds("gate", 1)]
-NOT_YET = {  # the default's timeouts today: gaps it hunts in front of, doorways, dense clutter, a crowd
-    "passage_d0.25_s1000", "passage_d0.50_s1000", "passage_d0.75_s1000", "corridor_d0.75_s1000",
-    "doorway_d0.25_s1000", "doorway_d0.50_s1000", "doorway_d0.75_s1000", "clutter_d0.25_s1000",
-    "clutter_d0.50_s1000", "crowd_d0.50_s1000",
-}
+NOT_YET: set[str] = set()  # the default reaches every gate world
 
 
 @pytest.fixture(scope="module")
@@ -48,15 +45,4 @@ def test_the_default_controller_holds_the_gate(family, level, seed, plant):
 
 def test_the_gate_names_only_its_own_worlds():
     names = {worlds.world_name(f, d, s) for f, d, s in GATE}
-    assert NOT_YET <= names and len(names - NOT_YET) >= 10
-
-
-@pytest.mark.parametrize("name", sorted(NOT_YET))
-def test_the_route_preset_reaches_the_worlds_the_default_does_not_yet(name, plant):
-    """The opt-in route map (preset ``route``) on the gate worlds the default fails: it must reach
-    them, without a collision, so that a change to it that loses passages or doorways turns CI red."""
-    family, level, seed = next((f, d, s) for f, d, s in GATE if worlds.world_name(f, d, s) == name)
-    world = worlds.generate(family, level, seed)
-    end = run_inprocess(world.scenario, seed, make("fnn_flc", {"preset": "route"}), name="fnn_flc", run_id="gate",
-                        plant=plant)
-    assert end.outcome == "reached" and end.collisions == 0, f"{name}: {end.outcome} ({end.reason})"
+    assert NOT_YET <= names and len(names - NOT_YET) >= 10 and len(names) == len(GATE)
