@@ -83,7 +83,7 @@ TURN_ARC_V_FRAC, TURN_ARC_W_FRAC = 0.3, 0.7  # the arcs that judge a turn direct
 RELATCH_S, RELATCH_MARGIN = 1.0, 1.0  # re-choose the turn at most this often, when the other side is this much better
 ROUTE_MOVER_NEAR_M = 1.0  # route_plan: a blocked path's route is left to the FLC with a mover this near [m]
 ROUTE_MOVER_MEMORY_S = 1.0  # route_plan: ... or was this recently [s]
-ROUTE_MOVER_EXTRA_M = 0.1  # route_plan: movers are kept this much farther off than the filter's margins [m]
+ROUTE_MOVER_EXTRA_M = 0.1  # route_plan, crossing_pass: movers are kept this much farther off than the filter's [m]
 ROUTE_TURN_RAD, ROUTE_TURN_GAIN = 0.8, 2.5  # route_plan: no speed at this heading error [rad]; turn gain [1/s]
 FOLLOW_VO_HORIZON_S, FOLLOW_VO_COMFORT_M = 1.0, 0.12  # the filter's horizon [s] and comfort [m] while following
 _FLC_KEYS = ("near_m", "medium_m", "far_m", "horizon_s", "front_half_angle_rad", "side_max_angle_rad")
@@ -293,19 +293,20 @@ class _Cooperative:
                 moving: Tracks) -> tuple[float, float, str]:
         """vo_filter: the command checked against the tracked points (a changed one is labelled avoid).
         The follower holds its own clearance from the boundary (a shorter horizon, a smaller comfort);
-        the gap steer counts slow tracks static, with its gap margins; on a planned route the movers
-        are checked with the radius widened by ROUTE_MOVER_EXTRA_M, then the statics (which the route
-        keeps clear of) at contact only, and a stop there becomes a turn in place towards the route (a
-        disc turning in place touches nothing); letting a mover pass, the movers are checked as ever
-        (as its speed was chosen) and the statics at contact only."""
+        the gap steer counts slow tracks static, with its gap margins; on a planned route and while
+        letting a mover pass the movers are checked with the radius widened by ROUTE_MOVER_EXTRA_M (a
+        passing speed, chosen at the plain radius, that is marginal there is replaced by the filter's
+        candidate: the safety net that held crossings and crowds on the tune seeds), then the statics
+        at contact only (the route keeps clear of them, and a pass is taken only with none near its
+        arc); on a route a stop there becomes a turn in place towards it (a disc turning in place
+        touches nothing)."""
         task = self._task
         assert task is not None
         still = self._route.config.still_mps if mode == "route" and self._route else gaps.GapConfig.still_mps
         if mode in ("route", "pass"):
             fast = [(p, u) for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) >= still]
             slow = [p for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) < still]
-            extra = ROUTE_MOVER_EXTRA_M if mode == "route" else 0.0  # pass: the radius its speed was chosen with
-            stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config, extra),
+            stages = [([p for p, _ in fast], [u for _, u in fast], self.vo_config, ROUTE_MOVER_EXTRA_M),
                       (slow, [0j] * len(slow), self.route_vo_config, 0.0)]
         elif mode == "gap":
             stages = [(*gaps.slow_as_static(moving.points, moving.velocities, still), self.gap_vo_config, 0.0)]
