@@ -209,7 +209,8 @@ class _Cooperative:
                                         task.path_spacing_m)
         self._route, self._route_err, self._mover_k = None, 0.0, -(10**9)
         if self.additions["route_plan"]:
-            self._route = route_map.RouteMap(task.path, task.arena, task.robot_radius_m, task.dt_s)
+            # the tracker's points (repeated ones dropped), so that its segment indices are the map's
+            self._route = route_map.RouteMap(self._tracker.points, task.arena, task.robot_radius_m, task.dt_s)
         self._obstacles = None
         if self.additions["obstacle_tracking"]:
             self._obstacles = ObstacleTracker(task.dt_s, task.max_v_mps, task.ray_angles_rad, task.max_range_m)
@@ -302,7 +303,8 @@ class _Cooperative:
         touches nothing)."""
         task = self._task
         assert task is not None
-        still = self._route.config.still_mps if mode == "route" and self._route else gaps.GapConfig.still_mps
+        still = (self._route.config.still_mps if mode == "route" and self._route else
+                 self.crossing_config.still_mps if mode == "pass" else gaps.GapConfig.still_mps)
         if mode in ("route", "pass"):
             fast = [(p, u) for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) >= still]
             slow = [p for p, u in zip(moving.points, moving.velocities, strict=True) if abs(u) < still]

@@ -93,7 +93,7 @@ def pass_speed(pose: tuple[float, float, float], proposal: tuple[float, float], 
         _, clear = vo.arc_safety(pose, speeds, turns, xy[fast], uv[fast], radius_m, vo_config)
         ok &= clear >= vo_config.comfort_m
     if (~fast).any():  # something static near the arc at full speed: the FLC's to go round, not this
-        _, clear = vo.arc_safety(pose, speeds[:1] * 0.0 + max(float(v0), 0.0), turns[:1], xy[~fast], uv[~fast],
+        _, clear = vo.arc_safety(pose, np.array([max(float(v0), 0.0)]), turns[:1], xy[~fast], uv[~fast],
                                  radius_m, vo_config)
         if clear[0] < vo_config.comfort_m:
             return None

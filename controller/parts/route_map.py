@@ -105,11 +105,7 @@ class RouteMap:
     def __init__(self, path: Sequence[tuple[float, float]], arena: Sequence[float], radius_m: float, dt_s: float,
                  config: RouteConfig | None = None) -> None:
         self.config = c = config or RouteConfig()
-        kept = [tuple(path[0])]
-        for p in path[1:]:  # repeated points dropped, as the path tracker does, so segment indices agree
-            if math.dist(p, kept[-1]) >= 1e-9:
-                kept.append(tuple(p))
-        pts = np.asarray(kept, dtype=float)
+        pts = np.asarray(path, dtype=float)
         if len(arena) == 4:
             x0, y0, x1, y1 = (float(v) for v in arena)
         else:
@@ -124,7 +120,6 @@ class RouteMap:
         if len(arena) == 4:  # the arena's walls are known: its border cells are obstacles
             self.walls[[0, -1], :] = True
             self.walls[:, [0, -1]] = True
-        self.goal = (float(pts[-1, 0]), float(pts[-1, 1]))
         self._path = pts
         seg = np.hypot(*np.diff(pts, axis=0).T)
         self._seg_m, self._cum_m = seg, np.concatenate([[0.0], np.cumsum(seg)])
@@ -302,11 +297,11 @@ class RouteMap:
             return float(progress_s)
         return float(self._path_s.reshape(-1)[self._cell_of(pose[0], pose[1])])
 
-    def _band_ahead(self) -> np.ndarray:
-        """The arclengths along the path of the occupied cells seen on it (sorted) [m]."""
+    def _band_s(self) -> np.ndarray:
+        """The arclengths along the path of the occupied cells seen on it [m]."""
         ev = self.evidence.reshape(-1)
         band = self._band[ev[self._band] >= self.config.occupied] if self._band.size else self._band
-        return np.sort(self._path_s.reshape(-1)[band])
+        return self._path_s.reshape(-1)[band]
 
     def blocked_ahead(self, pose: tuple[float, float, float], progress_s: float | None = None) -> bool:
         """Whether an obstacle of the map blocks the path within check_m ahead of the robot's place on
@@ -318,7 +313,7 @@ class RouteMap:
         robot = self._cell_of(pose[0], pose[1])
         if self._path_dist.reshape(-1)[robot] > self.config.detour_m:
             return True
-        ahead = self._band_ahead() - self._here_s(pose, progress_s)
+        ahead = self._band_s() - self._here_s(pose, progress_s)
         return bool(((ahead > -self.radius_m) & (ahead < self.config.check_m)).any())
 
     def _local_goal(self, here_s: float) -> tuple[float, float]:
@@ -327,7 +322,7 @@ class RouteMap:
         within check_m), or check_m ahead with none; never behind an earlier one, never past the
         path's end. A route to the final goal would cut every bend of the path beyond the obstacle."""
         c = self.config
-        s = self._band_ahead()
+        s = np.sort(self._band_s())
         s = s[s > here_s - self.radius_m]
         end = here_s + c.check_m
         if s.size and s[0] < here_s + c.check_m:
