@@ -9,9 +9,12 @@ shared. A worker that dies mid-episode takes its plant and controller with it (t
 parent); the scheduler runs the task again on another worker, up to its
 ``distributed.scheduler.allowed-failures``, after which the episode is recorded as aborted with
 the reason. Results do not depend on which worker ran an episode or in which order (the record is
-the plant's, from scenario and seed). With ``--inprocess`` the plugin keeps in-process pairs instead
-(:class:`orchestrator.batch.inprocess.InprocessPairs`): start such workers as processes of one
-thread each, since Dask's threads share one interpreter.
+the plant's, from scenario and seed). A scheduler that is lost (restarted, say) cancels every
+task; the client reconnects for up to ``RECONNECT_S`` and sends the episodes not yet back again
+(the plugin registered anew: a new scheduler knows none), or the batch stops with one line naming
+the lost scheduler, its finished episodes kept for a resume. With ``--inprocess`` the plugin keeps
+in-process pairs instead (:class:`orchestrator.batch.inprocess.InprocessPairs`): start such
+workers as processes of one thread each, since Dask's threads share one interpreter.
 
 An ``fmu:PATH`` controller's file goes to the workers as data (no shared disk): the client scatters
 its bytes once per batch, each task names it by its sha256, and a worker stores it once under
@@ -27,6 +30,7 @@ import shutil
 import sys
 import tempfile
 import threading
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import replace
@@ -34,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from distributed import Client, as_completed, get_worker
+from distributed.client import FutureCancelledError
 from distributed.diagnostics.plugin import WorkerPlugin
 from distributed.scheduler import KilledWorker
 
@@ -45,6 +50,8 @@ from orchestrator.errors import RunError
 
 PLUGIN = "cosim-episode-hosts"
 CONNECT_TIMEOUT_S = 10.0  # [s] to reach the scheduler
+RECONNECT_S = 60.0  # [s] for a lost scheduler to be back (a restart) before the batch stops
+LOST = "scheduler-connection-lost"  # the reason the client cancels every future with when its scheduler goes
 
 
 class EpisodeHosts(WorkerPlugin):
@@ -140,7 +147,7 @@ def _connect(address: str) -> Client:
 
     try:
         asyncio.run(probe())
-        return Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+        return Client(address, timeout=RECONNECT_S, set_as_default=False)  # timeout: also how long it reconnects
     except Exception as err:  # OSError, TimeoutError; TypeError for tls:// without a TLS configuration
         raise RunError(f"cannot reach the dask scheduler at {address}: {type(err).__name__}: {err} (is `dask "
                        "scheduler` running there, the address reachable from here, and for tls:// Dask's TLS "
@@ -150,36 +157,88 @@ def _connect(address: str) -> Client:
 def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]], out: Path,
                    done: Callable[[int, Result], None], quiet: bool = False) -> bool:
     """Run the episodes as tasks on the cluster at address and write each one's files into out as it
-    arrives; True if interrupted (Ctrl-C: the tasks not finished are cancelled)."""
+    arrives; True if interrupted (Ctrl-C: the tasks not finished are cancelled). A lost scheduler
+    that is back within RECONNECT_S gets the episodes not yet back again; one that is not stops the
+    batch (RunError) with the finished episodes kept."""
     client = _connect(address)
+    batch = uuid.uuid4().hex[:8]
     try:
-        try:
-            client.register_plugin(EpisodeHosts(), name=PLUGIN)
-        except Exception as err:  # what a worker raised while loading or setting up the plugin
-            raise RunError(f"a dask worker of {address} cannot set up cosim: {type(err).__name__}: {err} (is the "
-                           "same cosim installed on every worker's machine?)") from err
+        _register(client, address)
         if not quiet:
             workers = client.scheduler_info(n_workers=-1).get("workers", {})
             threads = sum(w.get("nthreads", 0) for w in workers.values())
             print(f"cosim batch: {len(todo)} episodes to the cluster at {address}: {len(workers)} workers, "
                   f"{threads} threads" + ("" if workers else " (none yet: the episodes wait for `dask worker`)"),
                   file=sys.stderr, flush=True)
-        batch = uuid.uuid4().hex[:8]
-        fmus = _ship_fmus(client, todo)
-        futures = {client.submit(run_episode_task, base, index, ep, **fmus.get(ep.controller, {}),
-                                 key=f"cosim-{batch}-{ep.label(index)}", pure=False): (index, ep)
-                   for index, ep in todo}
-        try:
-            for future in as_completed(futures, loop=client.loop):
-                index, ep = futures.pop(future)
-                done(index, _collect(future, out / ep.label(index), ep))
-                future.release()  # the workers drop the episode's files once they are written here
-        except KeyboardInterrupt:
-            client.cancel(list(futures))
-            return True
+        attempt = 0
+        while todo:
+            lost = _run_tasks(client, base, todo, out, done, f"cosim-{batch}-{attempt}")
+            if lost is None:
+                return True
+            todo, attempt = lost, attempt + 1
+            if todo:
+                _reconnected(client, address, len(todo))
+                _register(client, address)
+                print(f"cosim batch: the dask scheduler at {address} was lost and is back: {len(todo)} episodes "
+                      "sent again", file=sys.stderr, flush=True)
     finally:
         client.close()
     return False
+
+
+def _register(client: Client, address: str) -> None:
+    """The plugin on the scheduler (so on every worker, and on each that joins later)."""
+    try:
+        client.register_plugin(EpisodeHosts(), name=PLUGIN)
+    except Exception as err:  # what a worker raised while loading or setting up the plugin
+        raise RunError(f"a dask worker of {address} cannot set up cosim: {type(err).__name__}: {err} (is the "
+                       "same cosim installed on every worker's machine?)") from err
+
+
+def _run_tasks(client: Client, base: RunConfig, todo: list[tuple[int, Episode]], out: Path,
+               done: Callable[[int, Result], None], prefix: str) -> list[tuple[int, Episode]] | None:
+    """One task per episode, each result handed to done as it arrives; the episodes whose task the
+    loss of the scheduler cancelled (to send again), or None if interrupted."""
+    fmus = _ship_fmus(client, todo)
+    futures = {client.submit(run_episode_task, base, index, ep, **fmus.get(ep.controller, {}),
+                             key=f"{prefix}-{ep.label(index)}", pure=False): (index, ep)
+               for index, ep in todo}
+    lost: list[tuple[int, Episode]] = []
+    try:
+        for future in as_completed(futures, loop=client.loop):
+            index, ep = futures.pop(future)
+            if _lost_with_scheduler(future):
+                lost.append((index, ep))
+                continue
+            done(index, _collect(future, out / ep.label(index), ep))
+            future.release()  # the workers drop the episode's files once they are written here
+    except KeyboardInterrupt:
+        client.cancel(list(futures))
+        return None
+    return sorted(lost, key=lambda item: item[0])
+
+
+def _lost_with_scheduler(future: Any) -> bool:
+    """The client cancelled this task when it lost the connection to its scheduler."""
+    if not future.cancelled():
+        return False
+    try:
+        future.result()
+    except FutureCancelledError as err:
+        return err.reason == LOST
+    except Exception:  # noqa: BLE001 - any other end: _collect records it
+        return False
+    return False
+
+
+def _reconnected(client: Client, address: str, left: int) -> None:
+    """Wait for the client to reconnect (it tries for RECONNECT_S); RunError if it gave up."""
+    deadline = time.monotonic() + RECONNECT_S + CONNECT_TIMEOUT_S
+    while client.status != "running" and client.status not in ("closing", "closed") and time.monotonic() < deadline:
+        time.sleep(0.1)  # the client's own reconnect loop runs on its thread; its status is all it tells
+    if client.status != "running":
+        raise RunError(f"lost the dask scheduler at {address} and it was not back within {RECONNECT_S:.0f} s: {left} "
+                       "episode(s) not run; the finished ones are kept, run the same command again to resume them")
 
 
 def _collect(future: Any, out_dir: Path, ep: Episode) -> Result:

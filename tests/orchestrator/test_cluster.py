@@ -22,27 +22,35 @@ IDENTITY = ("run_id", "episode")  # which host ran an episode, and its how-many-
 class Cluster:
     """A dask scheduler and workers on 127.0.0.1 (dashboards off), each ended by its pid at teardown."""
 
-    def __init__(self, tmp: Path, workers: int, scheduler_env: dict[str, str] | None = None) -> None:
+    def __init__(self, tmp: Path, workers: int, scheduler_env: dict[str, str] | None = None, port: int = 0,
+                 nanny: bool = False) -> None:
         self.tmp = tmp
         self.procs: list[subprocess.Popen] = []
         self.env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
-        sched_file = tmp / "scheduler.json"
-        self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                                     "--scheduler-file", str(sched_file), env={**self.env, **(scheduler_env or {})})
-        wait_for(sched_file.is_file, 60, "the scheduler's address file")
-        wait_for(lambda: "address" in sched_file.read_text(), 10, "the scheduler's address")
-        self.address = json.loads(sched_file.read_text())["address"]
+        self.nanny = nanny
+        self.scheduler_env = {**self.env, **(scheduler_env or {})}
+        self.start_scheduler(port)
         self.workers: list[subprocess.Popen] = []
         self.add_workers(workers)
 
+    def start_scheduler(self, port: int) -> None:
+        """A scheduler on 127.0.0.1:port (0: any free port); waits for its address file."""
+        sched_file = self.tmp / "scheduler.json"
+        sched_file.unlink(missing_ok=True)
+        self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                                     "--scheduler-file", str(sched_file), env=self.scheduler_env)
+        wait_for(sched_file.is_file, 60, "the scheduler's address file")
+        wait_for(lambda: "address" in sched_file.read_text(), 10, "the scheduler's address")
+        self.address = json.loads(sched_file.read_text())["address"]
+
     def add_workers(self, n: int) -> None:
-        """Start n more workers (one thread each, no nanny: the pid is the worker's) and wait until
-        the scheduler counts every live one."""
+        """Start n more workers (one thread each; without a nanny the pid is the worker's, with one a
+        worker that dies is started again) and wait until the scheduler counts every live one."""
         for _ in range(n):
             i = len(self.workers)
             self.workers.append(self._start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard",
-                                            "--nthreads", "1", "--no-nanny", "--local-directory",
-                                            str(self.worker_dir(i)), log=f"w{i}"))
+                                            "--nthreads", "1", "--nanny" if self.nanny else "--no-nanny",
+                                            "--local-directory", str(self.worker_dir(i)), log=f"w{i}"))
         with self.client() as client:
             client.wait_for_workers(sum(w.poll() is None for w in self.workers), timeout=60)
 
@@ -206,3 +214,48 @@ def test_a_cluster_batch_in_process_gives_the_local_batchs_summaries(cluster, tm
         assert _without_identity(there[label]) == _without_identity(here[label]), label
     # each worker thread kept its in-process pair between its episodes: one run id per worker
     assert len({s["run_id"] for s in there.values()}) <= 2 and max(s["episode"] for s in there.values()) >= 1
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def test_a_scheduler_restarted_mid_batch_gets_the_episodes_not_yet_back_again(tmp_path):
+    port = _free_port()
+    (tmp_path / "cluster").mkdir()
+    cluster = Cluster(tmp_path / "cluster", workers=2, port=port, nanny=True)
+    try:
+        out = tmp_path / "batch"
+        argv = [sys.executable, "-m", "orchestrator", "batch", "--scenario", "straight", "--seeds", "0-3",
+                "--controller", "controller.faults:Delayed", "--controller-options", SLOW, "--scheduler",
+                cluster.address, "--out", str(out), "--quiet"]
+        batch = subprocess.Popen(argv, cwd=REPO, env=cluster.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
+        try:
+            wait_for(lambda: any(p.stat().st_size > 0 for i in range(2)
+                                 for p in cluster.worker_dir(i).rglob("episodes/*/run.mcap")), 60,
+                     "an episode under way on a worker")
+            os.kill(cluster.scheduler.pid, signal.SIGKILL)  # the scheduler lost mid-episode, then started again
+            cluster.scheduler.wait(timeout=10)
+            cluster.start_scheduler(port)
+            for worker in cluster.workers:  # a worker (and its nanny) ends with its scheduler: as a supervisor
+                worker.wait(timeout=60)     # would, start them again
+            cluster.add_workers(2)
+            stdout, stderr = batch.communicate(timeout=180)
+        finally:
+            if batch.poll() is None:
+                batch.kill()
+                batch.wait(timeout=10)
+        assert batch.returncode == 0, stderr
+        assert f"the dask scheduler at tcp://127.0.0.1:{port} was lost and is back:" in stderr, stderr
+        summaries = _summaries(out)
+        assert len(summaries) == 4 and all(s["outcome"] == "reached" for s in summaries.values())
+        alike = {json.dumps({k: v for k, v in s.items() if k not in (*IDENTITY, "seed", "config")}, sort_keys=True)
+                 for s in summaries.values()}
+        assert len(alike) == 1, alike  # straight is one episode for every seed: the ones sent again too
+    finally:
+        cluster.close()
