@@ -93,7 +93,9 @@ def run_here_inprocess(base: RunConfig, todo: list[tuple[int, Episode]], out: Pa
             for future in as_completed(futures):
                 index, ep = futures.pop(future)  # a finished future holds its result: the whole summary
                 try:
-                    result = future.result()
+                    # the worker's result holds its own copy of the episode (its scenario unpickled anew,
+                    # several kB an episode if kept): the plan's is the same
+                    result = replace(future.result(), episode=ep)
                 except OSError as err:
                     if not is_disk_error(err):
                         raise
