@@ -7,7 +7,13 @@ episode's run.mcap shows step >= K (the log is flushed every 0.5 s; it is polled
   episode (found by the run id in the log's topics: ``--run-id`` on the participant's command line);
 - ``stop_plant``, ``stop_controller``, ``stop_worker`` (in-process lane: the worker that holds the
   episode's run.mcap open): SIGSTOP for 5 s, then SIGCONT;
-- ``kill_batch`` (in-process lane): SIGKILL of the ``cosim batch`` process itself (always the last).
+- ``kill_batch`` (in-process lane): SIGKILL of the ``cosim batch`` process itself (always the last);
+- ``kill_worker`` (cluster lane: a Dask scheduler and ``--jobs`` workers with nannies, one thread
+  each, started here on loopback): SIGKILL of the worker process recording the episode (its nanny
+  starts it again, the scheduler gives the episode to a worker again);
+- ``restart_scheduler`` (cluster lane): SIGKILL of the scheduler, a new one on its port and new
+  workers (a Dask worker ends with its scheduler; a supervisor starts it again): the batch
+  reconnects and sends the episodes not yet back again.
 
 An undisturbed batch of the same plan is run first (the reference). Then: every episode of the
 disturbed run that was not aborted (or torn) equals the reference (``run_id``, ``episode``,
@@ -19,6 +25,8 @@ process the batches started is left.
 
     .venv/bin/python bench/chaos.py --episodes 300 --faults 12 --out runs/chaos
     .venv/bin/python bench/chaos.py --episodes 300 --faults 8 --lane inprocess --out runs/chaos-ip
+    .venv/bin/python bench/chaos.py --episodes 300 --faults 6 --lane cluster --reference-lane inprocess \
+        --out runs/chaos-cluster
 """
 
 from __future__ import annotations
@@ -46,7 +54,8 @@ SCENARIOS = ("straight", "fig4_static", "corners_100")
 CONTROLLERS = ("fnn_flc", "pure_pursuit")
 IGNORED = ("run_id", "episode", "rejected_messages")
 KINDS = {"cosim": ("kill_plant", "kill_controller", "stop_plant", "stop_controller"),
-         "inprocess": ("stop_worker", "kill_batch")}
+         "inprocess": ("stop_worker", "kill_batch"),
+         "cluster": ("kill_worker", "restart_scheduler")}
 STOP_S = 5.0
 
 
@@ -65,7 +74,8 @@ def seeds_for(episodes: int, scenarios: tuple[str, ...] = SCENARIOS) -> int:
     return math.ceil(episodes / (len(scenarios) * len(CONTROLLERS)))
 
 
-def plan_argv(episodes: int, out: Path, jobs: int, lane: str, scenarios: tuple[str, ...] = SCENARIOS) -> list[str]:
+def plan_argv(episodes: int, out: Path, jobs: int, lane: str, scenarios: tuple[str, ...] = SCENARIOS,
+              scheduler: str | None = None) -> list[str]:
     seeds = seeds_for(episodes, scenarios)
     argv = [sys.executable, "-m", "orchestrator", "batch", "--jobs", str(jobs), "--quiet", "--out", str(out),
             "--seeds", f"0-{seeds - 1}"]
@@ -73,7 +83,92 @@ def plan_argv(episodes: int, out: Path, jobs: int, lane: str, scenarios: tuple[s
         argv += ["--scenario", s]
     for c in CONTROLLERS:
         argv += ["--controller", c]
+    if lane == "cluster":
+        argv += ["--scheduler", scheduler or ""]
     return argv + (["--inprocess"] if lane == "inprocess" else [])
+
+
+class Cluster:
+    """A Dask scheduler on a free loopback port and ``jobs`` workers under nannies (one thread each),
+    started here; the scheduler can be killed and started again on its port."""
+
+    def __init__(self, out: Path, jobs: int) -> None:
+        import socket
+
+        self.out = out
+        self.procs: list[subprocess.Popen] = []
+        with socket.socket() as sock:
+            sock.bind(("127.0.0.1", 0))
+            self.port = sock.getsockname()[1]
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        self.jobs = jobs
+        self.start_scheduler()
+        self.start_workers()
+
+    def start_workers(self) -> None:
+        """``jobs`` workers under nannies, one thread each; waits until the scheduler has them."""
+        from distributed import Client
+
+        self.workers = self._start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard", "--nworkers",
+                                   str(self.jobs), "--nthreads", "1", "--local-directory", str(self.out / "workers"),
+                                   log="workers")
+        with Client(self.address, timeout=60, set_as_default=False) as client:
+            client.wait_for_workers(self.jobs, timeout=120)
+
+    def start_scheduler(self) -> None:
+        address_file = self.out / "scheduler.json"
+        address_file.unlink(missing_ok=True)
+        self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", str(self.port), "--no-dashboard",
+                                     "--scheduler-file", str(address_file), log="scheduler")
+        end = time.monotonic() + 60
+        while not (address_file.is_file() and "address" in address_file.read_text()):
+            if time.monotonic() > end or self.scheduler.poll() is not None:
+                raise RuntimeError(f"the dask scheduler did not start on port {self.port}")
+            time.sleep(0.05)
+
+    def restart_scheduler(self) -> psutil.Process:
+        """SIGKILL of the scheduler, a new one on its port, and new workers: a Dask worker (and its
+        nanny) ends when it loses its scheduler, so they are started again, as a supervisor would."""
+        victim = psutil.Process(self.scheduler.pid)
+        victim.send_signal(signal.SIGKILL)
+        self.scheduler.wait(timeout=10)
+        self.start_scheduler()
+        self.workers.wait(timeout=60)
+        self.start_workers()
+        return victim
+
+    def _start(self, what: str, *argv: str, log: str) -> subprocess.Popen:
+        with (self.out / f"{log}.log").open("ab") as f:
+            proc = subprocess.Popen([sys.executable, "-m", "dask", what, *argv], stdout=f, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, start_new_session=True)
+        self.procs.append(proc)
+        return proc
+
+    def processes(self) -> list[psutil.Process]:
+        """Every process of the cluster's, with their children (workers, plants, controllers)."""
+        out = []
+        for proc in self.procs:
+            try:
+                root = psutil.Process(proc.pid)
+                out += [root, *root.children(recursive=True)]
+            except psutil.Error:
+                continue
+        return out
+
+    def episode_dirs(self) -> dict[int, Path]:
+        """The episodes under way on the workers (a worker's directory <label>-<random>, gone once back)."""
+        return {int(p.name[:4]): p for p in (self.out / "workers").glob("**/episodes/[0-9][0-9][0-9][0-9]_*")
+                if p.is_dir()}
+
+    def close(self) -> None:
+        for proc in reversed(self.procs):  # the workers first: their plugin stops the plants and controllers
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
 
 
 def schedule(seed: int, episodes: int, faults: int, lane: str) -> list[Fault]:
@@ -101,10 +196,11 @@ def episode_dirs(out: Path) -> dict[int, Path]:
     return {int(p.name[:4]): p for p in out.glob("[0-9][0-9][0-9][0-9]_*") if p.is_dir()}
 
 
-def _victim(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path) -> psutil.Process | None:
+def _victim(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path,
+            cluster: Cluster | None = None) -> psutil.Process | None:
     if fault.kind == "kill_batch":
         return batch
-    for child in batch.children(recursive=True):
+    for child in cluster.processes() if cluster is not None else batch.children(recursive=True):
         try:
             cmd = child.cmdline()
             if fault.kind.endswith("_worker"):
@@ -118,13 +214,20 @@ def _victim(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path)
 
 
 def fire(batch: psutil.Process, fault: Fault, run_id: str | None, mcap: Path, out: Path,
-         paused: list[tuple[float, psutil.Process]]) -> bool:
+         paused: list[tuple[float, psutil.Process]], cluster: Cluster | None = None) -> bool:
     """Fire the fault at the process it names; a paused one is added to ``paused`` (when to continue it)."""
-    victim = _victim(batch, fault, run_id, mcap)
+    if fault.kind == "restart_scheduler":
+        assert cluster is not None
+        fault.running = sorted(i for i, d in cluster.episode_dirs().items() if not (d / "summary.json").is_file())
+        fault.fired_at = time.monotonic()
+        fault.victim = cluster.restart_scheduler().pid
+        return True
+    victim = _victim(batch, fault, run_id, mcap, cluster)
     if victim is None:
         return False
     fault.victim, fault.fired_at = victim.pid, time.monotonic()
-    fault.running = sorted(i for i, d in episode_dirs(out).items() if not (d / "summary.json").is_file())
+    dirs = cluster.episode_dirs() if cluster is not None else episode_dirs(out)
+    fault.running = sorted(i for i, d in dirs.items() if not (d / "summary.json").is_file())
     if fault.kind.startswith("kill"):
         victim.send_signal(signal.SIGKILL)
     else:
@@ -145,9 +248,10 @@ def _continue_due(paused: list[tuple[float, psutil.Process]], every: bool = Fals
 
 
 def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int], log: Path,
-                  deadline_s: float = 3600.0) -> int:
+                  deadline_s: float = 3600.0, cluster: Cluster | None = None) -> int:
     """Run the batch and fire each fault when its episode reaches its step; the batch's exit code
-    (TimeoutError, the batch killed, if it runs past the deadline)."""
+    (TimeoutError, the batch killed, if it runs past the deadline). On a cluster the episodes are
+    watched in the workers' directories."""
     with log.open("w") as f:
         proc = subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT)
     batch = psutil.Process(proc.pid)
@@ -159,8 +263,10 @@ def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int
             proc.wait()
             raise TimeoutError(f"{argv[3]} in {out} still ran after {deadline_s:.0f} s")
         _note_children(batch, seen)
+        if cluster is not None:
+            seen.update(p.pid for p in cluster.processes())
         _continue_due(paused)
-        dirs = episode_dirs(out)
+        dirs = cluster.episode_dirs() if cluster is not None else episode_dirs(out)
         watching = False  # a fault's episode runs: poll its log often (an episode may take only a second)
         for fault in list(pending):
             d = dirs.get(fault.episode)
@@ -168,7 +274,7 @@ def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int
                 continue
             watching = True
             run_id, steps = progress(d / "run.mcap")
-            if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out, paused):
+            if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out, paused, cluster):
                 pending.remove(fault)
         time.sleep(0.01 if watching else 0.1)
     _continue_due(paused, every=True)
@@ -249,7 +355,7 @@ def judge(episodes: int, reference: dict, first: dict, first_outcomes: dict, fin
     for f in faults:
         if f.fired_at is None:
             problems.append(f"fault {f.kind} at episode {f.episode} step {f.step} never fired")
-        elif f.kind.startswith("kill") and f.kind != "kill_batch" and first_outcomes.get(f.episode, ("",))[0] \
+        elif f.kind in ("kill_plant", "kill_controller") and first_outcomes.get(f.episode, ("",))[0] \
                 != "aborted" and not _after_its_end(first.get(f.episode), reference.get(f.episode)):
             problems.append(f"episode {f.episode}: its {f.kind.split('_')[1]} was killed, yet it is not aborted")
     return problems
@@ -263,33 +369,42 @@ def chaos(out: Path, episodes: int, n_faults: int, lane: str = "cosim", jobs: in
     out.mkdir(parents=True, exist_ok=True)
     episodes = seeds_for(episodes, scenarios) * len(scenarios) * len(CONTROLLERS)
     times = {}
-    t0 = time.monotonic()
     seen: set[int] = set()
     ref_dir, run_dir = out / "reference", out / "disturbed"
-    run_disturbed(plan_argv(episodes, ref_dir, jobs, reference_lane or lane, scenarios), ref_dir, [], seen,
-                  out / "reference.log", deadline_s)
-    times["reference_s"] = round(time.monotonic() - t0, 1)
-    faults = schedule(seed, episodes, n_faults, lane)
-    t0 = time.monotonic()
-    argv = plan_argv(episodes, run_dir, jobs, lane, scenarios)
-    code = run_disturbed(argv, run_dir, faults, seen, out / "disturbed.log", deadline_s)
-    times["disturbed_s"] = round(time.monotonic() - t0, 1)
-    first, first_outcomes = summaries(run_dir), outcomes(run_dir)
-    orphans_before_resume = left_behind(seen)
-    t0 = time.monotonic()
-    resume_code = run_disturbed(argv, run_dir, [], seen, out / "resume.log", deadline_s)
-    times["resume_s"] = round(time.monotonic() - t0, 1)
+    cluster = Cluster(out, jobs) if lane == "cluster" or reference_lane == "cluster" else None
+    address = cluster.address if cluster is not None else None
+    try:
+        t0 = time.monotonic()
+        run_disturbed(plan_argv(episodes, ref_dir, jobs, reference_lane or lane, scenarios, address), ref_dir, [],
+                      seen, out / "reference.log", deadline_s, cluster)
+        times["reference_s"] = round(time.monotonic() - t0, 1)
+        faults = schedule(seed, episodes, n_faults, lane)
+        t0 = time.monotonic()
+        argv = plan_argv(episodes, run_dir, jobs, lane, scenarios, address)
+        code = run_disturbed(argv, run_dir, faults, seen, out / "disturbed.log", deadline_s,
+                             cluster if lane == "cluster" else None)
+        times["disturbed_s"] = round(time.monotonic() - t0, 1)
+        first, first_outcomes = summaries(run_dir), outcomes(run_dir)
+        orphans_before_resume = [] if cluster is not None else left_behind(seen)  # a cluster's run till closed
+        t0 = time.monotonic()
+        resume_code = run_disturbed(argv, run_dir, [], seen, out / "resume.log", deadline_s, cluster)
+        times["resume_s"] = round(time.monotonic() - t0, 1)
+    finally:
+        if cluster is not None:
+            cluster.close()
     reference, final = summaries(ref_dir), summaries(run_dir)
     problems = judge(episodes, reference, first, first_outcomes, final, faults)
     if len(reference) != episodes or any(s is None or s["outcome"] == "aborted" for s in reference.values()):
         problems.append("the reference batch did not finish every episode")
     orphans = left_behind(seen)
     problems += [f"process {pid} left behind" for pid in orphans]
+    disturbed_log = (out / "disturbed.log").read_text()
     return {"lane": lane, "episodes": episodes, "exit_codes": [code, resume_code], "times": times,
             "faults": [vars(f) | {"fired_at": f.fired_at is not None} for f in faults],
             "aborted_or_torn": {i: first_outcomes.get(i, ("torn", ""))[1] or "torn: no summary"
                                 for i in range(episodes) if first_outcomes.get(i, ("torn",))[0] in ("aborted", "torn")},
             "orphans_before_resume": orphans_before_resume, "processes_seen": len(seen),
+            "sent_again": disturbed_log.count("was lost and is back"),
             "reran": (out / "resume.log").read_text().count("run again"), "problems": problems}
 
 
@@ -297,10 +412,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--faults", type=int, default=12)
-    parser.add_argument("--lane", choices=("cosim", "inprocess"), default="cosim")
+    parser.add_argument("--lane", choices=("cosim", "inprocess", "cluster"), default="cosim")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--reference-lane", choices=("cosim", "inprocess"), default=None,
+    parser.add_argument("--reference-lane", choices=("cosim", "inprocess", "cluster"), default=None,
                         help="the lane of the undisturbed batch (default --lane's)")
     parser.add_argument("--out", type=Path, default=Path("runs/chaos"))
     args = parser.parse_args(argv)
