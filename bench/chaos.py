@@ -93,13 +93,11 @@ class Cluster:
     started here; the scheduler can be killed and started again on its port."""
 
     def __init__(self, out: Path, jobs: int) -> None:
-        import socket
+        from orchestrator.episode.procs import free_loopback_port
 
         self.out = out
         self.procs: list[subprocess.Popen] = []
-        with socket.socket() as sock:
-            sock.bind(("127.0.0.1", 0))
-            self.port = sock.getsockname()[1]
+        self.port = free_loopback_port()
         self.address = f"tcp://127.0.0.1:{self.port}"
         self.jobs = jobs
         self.start_scheduler()

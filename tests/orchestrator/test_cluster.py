@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import REPO, cosim, wait_for
+from tests.helpers import REPO, cosim, free_port, wait_for
 
 pytestmark = pytest.mark.slow  # real processes, whole episodes
 
@@ -216,16 +216,8 @@ def test_a_cluster_batch_in_process_gives_the_local_batchs_summaries(cluster, tm
     assert len({s["run_id"] for s in there.values()}) <= 2 and max(s["episode"] for s in there.values()) >= 1
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 def test_a_scheduler_restarted_mid_batch_gets_the_episodes_not_yet_back_again(tmp_path):
-    port = _free_port()
+    port = free_port()
     (tmp_path / "cluster").mkdir()
     cluster = Cluster(tmp_path / "cluster", workers=2, port=port, nanny=True)
     try:
