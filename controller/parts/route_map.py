@@ -199,8 +199,12 @@ class RouteMap:
             length.append(np.full(int(ok.sum()), math.hypot(di, dj)))
         s, d, ln = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
         order = np.lexsort((d, s))
-        self._src, self._dst, self._len = s[order], d[order], ln[order]
-        self._indptr = np.searchsorted(self._src, np.arange(self.nx * self.ny + 1))
+        self._src, self._dst, self._half_len = s[order], d[order], ln[order] * 0.5
+        n = self.nx * self.ny
+        self._indptr = np.searchsorted(self._src, np.arange(n + 1))
+        self._degree = np.diff(self._indptr)  # edges out of each cell: cost[src] is np.repeat(cost, degree)
+        # the graph, built (and its index arrays checked) once; each plan writes its weights in place
+        self._graph = csr_matrix((np.zeros(len(self._dst)), self._dst, self._indptr), shape=(n, n))
 
     def mapped(self, points: Sequence[complex]) -> np.ndarray:
         """Whether each point lies on or next to (one cell) a cell of the map seen as an obstacle again and
@@ -357,9 +361,10 @@ class RouteMap:
         free = (clear >= self.radius_m + self.margin_m).ravel()
         short = np.clip((self.radius_m + c.comfort_m - clear) / max(c.comfort_m - self.margin_m, 1e-9), 0.0, 1.0)
         cost = (1.0 + c.clear_cost * short * short + c.path_cost * np.minimum(self._path_dist, c.path_cap_m)).ravel()
-        weight = self._len * 0.5 * (cost[self._src] + cost[self._dst])
-        weight[~(free[self._src] & free[self._dst])] = np.inf
-        graph = csr_matrix((weight * self.cell_m, self._dst, self._indptr), shape=(free.size, free.size))
+        weight = self._half_len * (np.repeat(cost, self._degree) + cost[self._dst])
+        weight[~(np.repeat(free, self._degree) & free[self._dst])] = np.inf
+        graph = self._graph
+        np.multiply(weight, self.cell_m, out=graph.data)
         gi, gj = self._goal_cell(clear, goal)
         self._dist, pred = dijkstra(graph, directed=True, indices=gi * self.nx + gj, return_predecessors=True)
         self._pred, self._clear = pred, clear
