@@ -125,8 +125,12 @@ def _ship_fmus(client: Client, todo: list[tuple[int, Episode]]) -> dict[str, dic
         path = fmu_file(controller)
         if path is not None:
             data = path.read_bytes()
-            out[controller] = {"fmu_sha": hashlib.sha256(data).hexdigest(),
-                               "fmu_data": client.scatter(data, broadcast=True)}
+            try:  # hash=False: a key of its own each time, never one a lost scheduler's release may reach
+                scattered = client.scatter(data, broadcast=True, hash=False)
+            except TimeoutError as err:  # no worker to take it (after a lost scheduler: none back yet)
+                raise RunError(f"no dask worker took the FMU {path.name} within {RECONNECT_S:.0f} s; the finished "
+                               "episodes are kept, run the same command again to resume") from err
+            out[controller] = {"fmu_sha": hashlib.sha256(data).hexdigest(), "fmu_data": scattered}
     return out
 
 
@@ -178,27 +182,33 @@ def run_on_cluster(address: str, base: RunConfig, todo: list[tuple[int, Episode]
             todo, attempt = lost, attempt + 1
             if todo:
                 _reconnected(client, address, len(todo))
-                _register(client, address)
+                _register(client, address, again=True)
                 print(f"cosim batch: the dask scheduler at {address} was lost and is back: {len(todo)} episodes "
                       "sent again", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:  # while waiting for a lost scheduler, or sending the episodes again
+        return True
     finally:
         client.close()
     return False
 
 
-def _register(client: Client, address: str) -> None:
+def _register(client: Client, address: str, again: bool = False) -> None:
     """The plugin on the scheduler (so on every worker, and on each that joins later)."""
     try:
         client.register_plugin(EpisodeHosts(), name=PLUGIN)
     except Exception as err:  # what a worker raised while loading or setting up the plugin
+        if again and client.status != "running":
+            raise RunError(f"lost the dask scheduler at {address} again while reconnecting: {type(err).__name__}: "
+                           f"{err}; the finished episodes are kept, run the same command again to resume") from err
         raise RunError(f"a dask worker of {address} cannot set up cosim: {type(err).__name__}: {err} (is the "
                        "same cosim installed on every worker's machine?)") from err
 
 
 def _run_tasks(client: Client, base: RunConfig, todo: list[tuple[int, Episode]], out: Path,
                done: Callable[[int, Result], None], prefix: str) -> list[tuple[int, Episode]] | None:
-    """One task per episode, each result handed to done as it arrives; the episodes whose task the
-    loss of the scheduler cancelled (to send again), or None if interrupted."""
+    """One task per episode, each result handed to done as it arrives; the episodes to send again
+    (their task cancelled by the loss of the scheduler, or failed while it was lost: a result being
+    fetched, a task that reached a new scheduler before the plugin did), or None if interrupted."""
     fmus = _ship_fmus(client, todo)
     futures = {client.submit(run_episode_task, base, index, ep, **fmus.get(ep.controller, {}),
                              key=f"{prefix}-{ep.label(index)}", pure=False): (index, ep)
@@ -207,28 +217,16 @@ def _run_tasks(client: Client, base: RunConfig, todo: list[tuple[int, Episode]],
     try:
         for future in as_completed(futures, loop=client.loop):
             index, ep = futures.pop(future)
-            if _lost_with_scheduler(future):
+            result = _collect(future, out / ep.label(index), ep, disturbed=bool(lost) or client.status != "running")
+            if result is None:
                 lost.append((index, ep))
                 continue
-            done(index, _collect(future, out / ep.label(index), ep))
+            done(index, result)
             future.release()  # the workers drop the episode's files once they are written here
     except KeyboardInterrupt:
         client.cancel(list(futures))
         return None
     return sorted(lost, key=lambda item: item[0])
-
-
-def _lost_with_scheduler(future: Any) -> bool:
-    """The client cancelled this task when it lost the connection to its scheduler."""
-    if not future.cancelled():
-        return False
-    try:
-        future.result()
-    except FutureCancelledError as err:
-        return err.reason == LOST
-    except Exception:  # noqa: BLE001 - any other end: _collect records it
-        return False
-    return False
 
 
 def _reconnected(client: Client, address: str, left: int) -> None:
@@ -241,14 +239,22 @@ def _reconnected(client: Client, address: str, left: int) -> None:
                        "episode(s) not run; the finished ones are kept, run the same command again to resume them")
 
 
-def _collect(future: Any, out_dir: Path, ep: Episode) -> Result:
-    """The task's result, its files written into out_dir; a task that failed is an aborted episode."""
+def _collect(future: Any, out_dir: Path, ep: Episode, disturbed: bool = False) -> Result | None:
+    """The task's result, its files written into out_dir; a task that failed is an aborted episode.
+    None: the episode is to be sent again (the loss of the scheduler cancelled its task, or it failed
+    while the scheduler was lost, ``disturbed``)."""
     shutil.rmtree(out_dir, ignore_errors=True)  # what an earlier, unfinished attempt left there
     try:
         payload = future.result()
     except KilledWorker as err:
         return Result(ep, out_dir, None, f"cluster: every worker that ran it died ({err})")
+    except FutureCancelledError as err:
+        if err.reason == LOST:
+            return None
+        return Result(ep, out_dir, None, f"cluster error: {type(err).__name__}: {err}")
     except Exception as err:  # the task raised on the worker, or could not be sent there
+        if disturbed:
+            return None
         return Result(ep, out_dir, None, f"cluster error: {type(err).__name__}: {err}")
     out_dir.mkdir(parents=True, exist_ok=True)
     files = payload["files"]

@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -249,5 +250,33 @@ def test_a_scheduler_restarted_mid_batch_gets_the_episodes_not_yet_back_again(tm
         alike = {json.dumps({k: v for k, v in s.items() if k not in (*IDENTITY, "seed", "config")}, sort_keys=True)
                  for s in summaries.values()}
         assert len(alike) == 1, alike  # straight is one episode for every seed: the ones sent again too
+    finally:
+        cluster.close()
+
+
+def test_a_scheduler_that_is_not_back_in_time_stops_the_batch_with_one_line(tmp_path, monkeypatch, capsys):
+    from orchestrator.batch import cluster as on_cluster
+    from orchestrator.cli import main
+
+    monkeypatch.setattr(on_cluster, "RECONNECT_S", 2.0)  # how long the batch waits for a lost scheduler
+    (tmp_path / "cluster").mkdir()
+    cluster = Cluster(tmp_path / "cluster", workers=1)
+    try:
+        def kill_the_scheduler_mid_episode() -> None:
+            wait_for(lambda: any(p.stat().st_size > 0 for p in cluster.worker_dir(0).rglob("episodes/*/run.mcap")),
+                     60, "an episode under way on the worker")
+            os.kill(cluster.scheduler.pid, signal.SIGKILL)
+
+        killer = threading.Thread(target=kill_the_scheduler_mid_episode, daemon=True)
+        killer.start()
+        code = main(["batch", "--scenario", "straight", "--seeds", "0-3", "--controller", "controller.faults:Delayed",
+                     "--controller-options", SLOW, "--scheduler", cluster.address, "--out", str(tmp_path / "b"),
+                     "--quiet"])
+        killer.join(timeout=60)
+        err = capsys.readouterr().err
+        assert code == 1, err
+        assert err.splitlines() == [f"cosim batch: lost the dask scheduler at {cluster.address} and it was not back "
+                                    "within 2 s: 4 episode(s) not run; the finished ones are kept, run the same "
+                                    "command again to resume them"], err
     finally:
         cluster.close()
