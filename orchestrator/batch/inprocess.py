@@ -14,8 +14,11 @@ same summary.json but for the run id.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import shutil
 import signal
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
@@ -24,7 +27,7 @@ from pathlib import Path
 from orchestrator.batch.hosts import pair_key
 from orchestrator.batch.plan import Episode, Result
 from orchestrator.config import RunConfig
-from orchestrator.errors import STOPPED, disk_error, is_disk_error, naming
+from orchestrator.errors import EXIT_FAILED, STOPPED, disk_error, is_disk_error, naming
 
 
 class InprocessPairs:
@@ -67,11 +70,25 @@ class InprocessPairs:
 _PAIRS: InprocessPairs | None = None  # this worker process's
 
 
-def _start_worker() -> None:
-    """A worker process ignores Ctrl-C: the batch decides, and lets the running episodes finish."""
+ORPHAN_POLL_S = 0.5  # [s] how often a worker looks whether the batch process is still there
+
+
+def _start_worker(batch_pid: int) -> None:
+    """A worker process ignores Ctrl-C: the batch decides, and lets the running episodes finish. It
+    ends when the batch process is gone (killed, with no chance to end its workers), mid-episode too:
+    that episode is left torn, for a resume to run again."""
     global _PAIRS
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _PAIRS = InprocessPairs()
+    threading.Thread(target=_end_with_batch, args=(batch_pid,), name="cosim-orphan-watch", daemon=True).start()
+
+
+def _end_with_batch(batch_pid: int) -> None:
+    from bus_runtime.transport import orphaned
+
+    while not orphaned(batch_pid):
+        time.sleep(ORPHAN_POLL_S)
+    os._exit(EXIT_FAILED)
 
 
 def _episode_task(base: RunConfig, index: int, ep: Episode, out_dir: Path) -> Result:
@@ -86,7 +103,8 @@ def run_here_inprocess(base: RunConfig, todo: list[tuple[int, Episode]], out: Pa
     started are dropped, the running ones finish and their files stay for a resume)."""
     context = multiprocessing.get_context("spawn")
     workers = max(1, min(jobs, len(todo)))
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker,
+                             initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(_episode_task, base, index, ep, out / ep.label(index)): (index, ep)
                    for index, ep in todo}
         try:

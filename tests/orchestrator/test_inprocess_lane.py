@@ -66,3 +66,41 @@ def test_bus_flags_are_refused_in_one_line(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip() == "cosim run: --connect needs the bus; --inprocess runs without one"
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.slow
+def test_a_killed_inprocess_batch_leaves_no_worker_and_a_resume_finishes_it(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import psutil  # distributed's
+
+    from tests.helpers import REPO, wait_for
+
+    out = tmp_path / "b"
+    argv = [sys.executable, "-m", "orchestrator", "batch", "--inprocess", "--jobs", "2", "--scenario", "straight",
+            "--seeds", "0-5", "--controller", "controller.faults:Delayed", "--controller-options",
+            '{"inner": "pure_pursuit", "delay_s": 0.005}', "--quiet", "--out", str(out)]
+    batch = subprocess.Popen(argv, cwd=REPO, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        wait_for(lambda: any(p.stat().st_size > 0 for p in out.glob("*/run.mcap")), 60, "an episode under way")
+        children = psutil.Process(batch.pid).children(recursive=True)
+        assert children  # its workers (and multiprocessing's resource tracker)
+        os.kill(batch.pid, signal.SIGKILL)  # no chance to end its workers
+        batch.wait(timeout=10)
+    finally:
+        if batch.poll() is None:
+            batch.kill()
+            batch.wait(timeout=10)
+
+    def all_gone() -> bool:
+        return not [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+
+    wait_for(all_gone, 10, "the killed batch's workers to end")
+    again = cosim(*argv[3:])
+    assert again.returncode == 0, again.stderr
+    assert "left torn by an earlier run" in again.stderr
+    assert len(list(out.glob("*/summary.json"))) == 6
