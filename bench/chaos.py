@@ -1,7 +1,9 @@
 """A chaos run: a local batch disturbed while it runs, then one resume (issue 25).
 
 The faults come at seeded episode indices and steps, not wall-clock times: fault i fires when its
-episode's run.mcap shows step >= K (the log is flushed every 0.5 s; it is polled). Kinds:
+episode's run.mcap shows step >= K (the log is flushed every 0.5 s; it is polled). An episode that
+ends before its log shows step K (an in-process one may take less than the flush period) passes its
+fault on to the next episode (``moved`` counts how often). Kinds:
 
 - ``kill_plant``, ``kill_controller``: SIGKILL of the plant or controller of the pair running the
   episode (found by the run id in the log's topics: ``--run-id`` on the participant's command line);
@@ -67,6 +69,7 @@ class Fault:
     fired_at: float | None = None
     victim: int | None = None  # its pid
     running: list[int] = field(default_factory=list)  # the episodes without a summary when it fired
+    moved: int = 0  # episodes it moved on by: each ended before its log showed the step (see run_disturbed)
 
 
 def seeds_for(episodes: int, scenarios: tuple[str, ...] = SCENARIOS) -> int:
@@ -90,7 +93,8 @@ def plan_argv(episodes: int, out: Path, jobs: int, lane: str, scenarios: tuple[s
 
 class Cluster:
     """A Dask scheduler on a free loopback port and ``jobs`` workers under nannies (one thread each),
-    started here; the scheduler can be killed and started again on its port."""
+    started here; the scheduler can be killed and started again on its port. One that fails to start
+    is closed (every process it started ended)."""
 
     def __init__(self, out: Path, jobs: int) -> None:
         from orchestrator.episode.procs import free_loopback_port
@@ -100,8 +104,12 @@ class Cluster:
         self.port = free_loopback_port()
         self.address = f"tcp://127.0.0.1:{self.port}"
         self.jobs = jobs
-        self.start_scheduler()
-        self.start_workers()
+        try:
+            self.start_scheduler()
+            self.start_workers()
+        except BaseException:
+            self.close()
+            raise
 
     def start_workers(self) -> None:
         """``jobs`` workers under nannies, one thread each; waits until the scheduler has them."""
@@ -255,26 +263,40 @@ def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int
     batch = psutil.Process(proc.pid)
     pending, paused = list(faults), []
     end = time.monotonic() + deadline_s
-    while proc.poll() is None:
-        if time.monotonic() > end:
+    try:
+        while proc.poll() is None:
+            if time.monotonic() > end:
+                proc.kill()
+                proc.wait()
+                raise TimeoutError(f"{argv[3]} in {out} still ran after {deadline_s:.0f} s")
+            _note_children(batch, seen)
+            if cluster is not None:
+                seen.update(p.pid for p in cluster.processes())
+            _continue_due(paused)
+            dirs = cluster.episode_dirs() if cluster is not None else episode_dirs(out)
+            watching = False  # a fault's episode runs: poll its log often (an episode may take only a second)
+            batch_dirs = episode_dirs(out) if cluster is not None else dirs  # where a finished one's summary is
+            for fault in list(pending):
+                ended = batch_dirs.get(fault.episode)
+                if ended is not None and (ended / "summary.json").is_file():
+                    # it ended before its log (flushed every 0.5 s) showed the step, as an in-process episode
+                    # may: the fault moves to the next episode
+                    fault.episode += 1
+                    fault.moved += 1
+                    continue
+                d = dirs.get(fault.episode)
+                if d is None or (d / "summary.json").is_file():
+                    continue
+                watching = True
+                run_id, steps = progress(d / "run.mcap")
+                if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out, paused, cluster):
+                    pending.remove(fault)
+            time.sleep(0.01 if watching else 0.1)
+    except BaseException:  # a fault that could not be fired (a scheduler that would not start, say)
+        if proc.poll() is None:
             proc.kill()
             proc.wait()
-            raise TimeoutError(f"{argv[3]} in {out} still ran after {deadline_s:.0f} s")
-        _note_children(batch, seen)
-        if cluster is not None:
-            seen.update(p.pid for p in cluster.processes())
-        _continue_due(paused)
-        dirs = cluster.episode_dirs() if cluster is not None else episode_dirs(out)
-        watching = False  # a fault's episode runs: poll its log often (an episode may take only a second)
-        for fault in list(pending):
-            d = dirs.get(fault.episode)
-            if d is None or (d / "summary.json").is_file():
-                continue
-            watching = True
-            run_id, steps = progress(d / "run.mcap")
-            if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out, paused, cluster):
-                pending.remove(fault)
-        time.sleep(0.01 if watching else 0.1)
+        raise
     _continue_due(paused, every=True)
     return proc.wait()
 
@@ -337,6 +359,8 @@ def judge(episodes: int, reference: dict, first: dict, first_outcomes: dict, fin
     """What is wrong, one line each (nothing: the run holds every property)."""
     problems = []
     disturbed = {i for f in faults for i in f.running}
+    if any(f.kind == "kill_batch" and f.fired_at is not None for f in faults):  # the batch's death: what had not
+        disturbed |= {i for i in range(episodes) if first.get(i) is None}      # finished never will in that run
     for i in range(episodes):
         s, (outcome, reason) = first.get(i), first_outcomes.get(i, ("torn", ""))
         late = i in disturbed and _after_its_end(s, reference.get(i))
@@ -369,9 +393,11 @@ def chaos(out: Path, episodes: int, n_faults: int, lane: str = "cosim", jobs: in
     times = {}
     seen: set[int] = set()
     ref_dir, run_dir = out / "reference", out / "disturbed"
-    cluster = Cluster(out, jobs) if lane == "cluster" or reference_lane == "cluster" else None
-    address = cluster.address if cluster is not None else None
+    cluster: Cluster | None = None
     try:
+        if lane == "cluster" or reference_lane == "cluster":
+            cluster = Cluster(out, jobs)
+        address = cluster.address if cluster is not None else None
         t0 = time.monotonic()
         run_disturbed(plan_argv(episodes, ref_dir, jobs, reference_lane or lane, scenarios, address), ref_dir, [],
                       seen, out / "reference.log", deadline_s, cluster)
@@ -382,8 +408,11 @@ def chaos(out: Path, episodes: int, n_faults: int, lane: str = "cosim", jobs: in
         code = run_disturbed(argv, run_dir, faults, seen, out / "disturbed.log", deadline_s,
                              cluster if lane == "cluster" else None)
         times["disturbed_s"] = round(time.monotonic() - t0, 1)
-        first, first_outcomes = summaries(run_dir), outcomes(run_dir)
-        orphans_before_resume = [] if cluster is not None else left_behind(seen)  # a cluster's run till closed
+        first = summaries(run_dir)
+        # a killed batch writes no results.csv: the outcomes are its summaries'
+        first_outcomes = outcomes(run_dir) or {i: (s["outcome"], s.get("reason", "")) for i, s in first.items()
+                                                if s is not None}
+        orphans_before_resume = [] if lane == "cluster" else left_behind(seen)  # a cluster's run till closed
         t0 = time.monotonic()
         resume_code = run_disturbed(argv, run_dir, [], seen, out / "resume.log", deadline_s, cluster)
         times["resume_s"] = round(time.monotonic() - t0, 1)
