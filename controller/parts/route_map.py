@@ -199,12 +199,12 @@ class RouteMap:
             length.append(np.full(int(ok.sum()), math.hypot(di, dj)))
         s, d, ln = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
         order = np.lexsort((d, s))
-        self._src, self._dst, self._half_len = s[order], d[order], ln[order] * 0.5
+        self._dst, self._half_len = d[order], ln[order] * 0.5
         n = self.nx * self.ny
-        self._indptr = np.searchsorted(self._src, np.arange(n + 1))
-        self._degree = np.diff(self._indptr)  # edges out of each cell: cost[src] is np.repeat(cost, degree)
+        indptr = np.searchsorted(s[order], np.arange(n + 1))
+        self._degree = np.diff(indptr)  # edges out of each cell: an edge's source cost is np.repeat(cost, degree)
         # the graph, built (and its index arrays checked) once; each plan writes its weights in place
-        self._graph = csr_matrix((np.zeros(len(self._dst)), self._dst, self._indptr), shape=(n, n))
+        self._graph = csr_matrix((np.zeros(len(self._dst)), self._dst, indptr), shape=(n, n))
 
     def mapped(self, points: Sequence[complex]) -> np.ndarray:
         """Whether each point lies on or next to (one cell) a cell of the map seen as an obstacle again and
