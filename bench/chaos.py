@@ -50,6 +50,7 @@ import psutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench.lab.dask_cluster import LoopbackCluster  # noqa: E402
 from orchestrator.record.recorder import read_log  # noqa: E402
 
 SCENARIOS = ("straight", "fig4_static", "corners_100")
@@ -91,7 +92,7 @@ def plan_argv(episodes: int, out: Path, jobs: int, lane: str, scenarios: tuple[s
     return argv + (["--inprocess"] if lane == "inprocess" else [])
 
 
-class Cluster:
+class Cluster(LoopbackCluster):
     """A Dask scheduler on a free loopback port and ``jobs`` workers under nannies (one thread each),
     started here; the scheduler can be killed and started again on its port. One that fails to start
     is closed (every process it started ended)."""
@@ -99,13 +100,12 @@ class Cluster:
     def __init__(self, out: Path, jobs: int) -> None:
         from orchestrator.episode.procs import free_loopback_port
 
+        super().__init__(out)
         self.out = out
-        self.procs: list[subprocess.Popen] = []
         self.port = free_loopback_port()
-        self.address = f"tcp://127.0.0.1:{self.port}"
         self.jobs = jobs
         try:
-            self.start_scheduler()
+            self.start_scheduler(self.port)
             self.start_workers()
         except BaseException:
             self.close()
@@ -115,22 +115,11 @@ class Cluster:
         """``jobs`` workers under nannies, one thread each; waits until the scheduler has them."""
         from distributed import Client
 
-        self.workers = self._start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard", "--nworkers",
-                                   str(self.jobs), "--nthreads", "1", "--local-directory", str(self.out / "workers"),
-                                   log="workers")
+        self.workers = self.start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard", "--nworkers",
+                                  str(self.jobs), "--nthreads", "1", "--local-directory", str(self.out / "workers"),
+                                  log="workers")
         with Client(self.address, timeout=60, set_as_default=False) as client:
             client.wait_for_workers(self.jobs, timeout=120)
-
-    def start_scheduler(self) -> None:
-        address_file = self.out / "scheduler.json"
-        address_file.unlink(missing_ok=True)
-        self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", str(self.port), "--no-dashboard",
-                                     "--scheduler-file", str(address_file), log="scheduler")
-        end = time.monotonic() + 60
-        while not (address_file.is_file() and "address" in address_file.read_text()):
-            if time.monotonic() > end or self.scheduler.poll() is not None:
-                raise RuntimeError(f"the dask scheduler did not start on port {self.port}")
-            time.sleep(0.05)
 
     def restart_scheduler(self) -> psutil.Process:
         """SIGKILL of the scheduler, a new one on its port, and new workers: a Dask worker (and its
@@ -138,17 +127,10 @@ class Cluster:
         victim = psutil.Process(self.scheduler.pid)
         victim.send_signal(signal.SIGKILL)
         self.scheduler.wait(timeout=10)
-        self.start_scheduler()
+        self.start_scheduler(self.port)
         self.workers.wait(timeout=60)
         self.start_workers()
         return victim
-
-    def _start(self, what: str, *argv: str, log: str) -> subprocess.Popen:
-        with (self.out / f"{log}.log").open("ab") as f:
-            proc = subprocess.Popen([sys.executable, "-m", "dask", what, *argv], stdout=f, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True)
-        self.procs.append(proc)
-        return proc
 
     def processes(self) -> list[psutil.Process]:
         """Every process of the cluster's, with their children (workers, plants, controllers)."""
@@ -162,19 +144,14 @@ class Cluster:
         return out
 
     def episode_dirs(self) -> dict[int, Path]:
-        """The episodes under way on the workers (a worker's directory <label>-<random>, gone once back)."""
-        return {int(p.name[:4]): p for p in (self.out / "workers").glob("**/episodes/[0-9][0-9][0-9][0-9]_*")
-                if p.is_dir()}
-
-    def close(self) -> None:
-        for proc in reversed(self.procs):  # the workers first: their plugin stops the plants and controllers
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        """The episodes under way on the workers (a worker's directory <label>-<random>, gone once back);
+        {} if a directory went while it was looked through (a worker's, purged after a restart): the
+        next look, a moment later, sees the rest."""
+        pattern = "dask-scratch-space/worker-*/cosim/episodes/[0-9][0-9][0-9][0-9]_*"
+        try:
+            return {int(p.name[:4]): p for p in (self.out / "workers").glob(pattern) if p.is_dir()}
+        except OSError:
+            return {}
 
 
 def schedule(seed: int, episodes: int, faults: int, lane: str) -> list[Fault]:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from bench.lab.dask_cluster import LoopbackCluster
 from tests.helpers import REPO, cosim, free_port, wait_for
 
 pytestmark = pytest.mark.slow  # real processes, whole episodes
@@ -20,38 +21,30 @@ pytestmark = pytest.mark.slow  # real processes, whole episodes
 IDENTITY = ("run_id", "episode")  # which host ran an episode, and its how-many-th: differ by design
 
 
-class Cluster:
+class Cluster(LoopbackCluster):
     """A dask scheduler and workers on 127.0.0.1 (dashboards off), each ended by its pid at teardown."""
 
     def __init__(self, tmp: Path, workers: int, scheduler_env: dict[str, str] | None = None, port: int = 0,
                  nanny: bool = False) -> None:
+        super().__init__(tmp, env={**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}, cwd=REPO)
         self.tmp = tmp
-        self.procs: list[subprocess.Popen] = []
-        self.env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
         self.nanny = nanny
         self.scheduler_env = {**self.env, **(scheduler_env or {})}
         self.start_scheduler(port)
         self.workers: list[subprocess.Popen] = []
         self.add_workers(workers)
 
-    def start_scheduler(self, port: int) -> None:
-        """A scheduler on 127.0.0.1:port (0: any free port); waits for its address file."""
-        sched_file = self.tmp / "scheduler.json"
-        sched_file.unlink(missing_ok=True)
-        self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
-                                     "--scheduler-file", str(sched_file), env=self.scheduler_env)
-        wait_for(sched_file.is_file, 60, "the scheduler's address file")
-        wait_for(lambda: "address" in sched_file.read_text(), 10, "the scheduler's address")
-        self.address = json.loads(sched_file.read_text())["address"]
+    def start_scheduler(self, port: int = 0, env: dict[str, str] | None = None) -> None:
+        super().start_scheduler(port, env=env or self.scheduler_env)
 
     def add_workers(self, n: int) -> None:
         """Start n more workers (one thread each; without a nanny the pid is the worker's, with one a
         worker that dies is started again) and wait until the scheduler counts every live one."""
         for _ in range(n):
             i = len(self.workers)
-            self.workers.append(self._start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard",
-                                            "--nthreads", "1", "--nanny" if self.nanny else "--no-nanny",
-                                            "--local-directory", str(self.worker_dir(i)), log=f"w{i}"))
+            self.workers.append(self.start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard",
+                                           "--nthreads", "1", "--nanny" if self.nanny else "--no-nanny",
+                                           "--local-directory", str(self.worker_dir(i)), log=f"w{i}"))
         with self.client() as client:
             client.wait_for_workers(sum(w.poll() is None for w in self.workers), timeout=60)
 
@@ -60,25 +53,11 @@ class Cluster:
 
         return Client(self.address, timeout=30, set_as_default=False)
 
-    def _start(self, what: str, *argv: str, log: str | None = None, env: dict | None = None) -> subprocess.Popen:
-        with open(self.tmp / f"{log or what}.log", "ab") as out:
-            proc = subprocess.Popen([sys.executable, "-m", "dask", what, *argv], stdout=out, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, cwd=REPO, env=env or self.env, start_new_session=True)
-        self.procs.append(proc)
-        return proc
-
     def worker_dir(self, i: int) -> Path:
         return self.tmp / f"w{i}"
 
     def close(self) -> None:
-        for proc in reversed(self.procs):  # workers first: their plugin stops the plants and controllers
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        super().close(grace_s=15.0)
 
 
 @pytest.fixture(scope="module")
