@@ -3,7 +3,8 @@
 The faults come at seeded episode indices and steps, not wall-clock times: fault i fires when its
 episode's run.mcap shows step >= K (the log is flushed every 0.5 s; it is polled). An episode that
 ends before its log shows step K (an in-process one may take less than the flush period) passes its
-fault on to the next episode (``moved`` counts how often). Kinds:
+fault on to the next episode, where it fires as soon as that runs (``moved`` counts how often).
+Kinds:
 
 - ``kill_plant``, ``kill_controller``: SIGKILL of the plant or controller of the pair running the
   episode (found by the run id in the log's topics: ``--run-id`` on the participant's command line);
@@ -145,13 +146,15 @@ class Cluster(LoopbackCluster):
 
     def episode_dirs(self) -> dict[int, Path]:
         """The episodes under way on the workers (a worker's directory <label>-<random>, gone once back);
-        {} if a directory went while it was looked through (a worker's, purged after a restart): the
-        next look, a moment later, sees the rest."""
+        {} if a directory went while it was looked through (a worker's, purged after a restart) three
+        times running: the next look, a moment later, sees the rest."""
         pattern = "dask-scratch-space/worker-*/cosim/episodes/[0-9][0-9][0-9][0-9]_*"
-        try:
-            return {int(p.name[:4]): p for p in (self.out / "workers").glob(pattern) if p.is_dir()}
-        except OSError:
-            return {}
+        for _ in range(3):
+            try:
+                return {int(p.name[:4]): p for p in (self.out / "workers").glob(pattern) if p.is_dir()}
+            except OSError:
+                continue
+        return {}
 
 
 def schedule(seed: int, episodes: int, faults: int, lane: str) -> list[Fault]:
@@ -231,10 +234,11 @@ def _continue_due(paused: list[tuple[float, psutil.Process]], every: bool = Fals
 
 
 def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int], log: Path,
-                  deadline_s: float = 3600.0, cluster: Cluster | None = None) -> int:
+                  deadline_s: float = 3600.0, cluster: Cluster | None = None, last: int | None = None) -> int:
     """Run the batch and fire each fault when its episode reaches its step; the batch's exit code
     (TimeoutError, the batch killed, if it runs past the deadline). On a cluster the episodes are
-    watched in the workers' directories."""
+    watched in the workers' directories. A fault whose episode ended unseen moves to the next one (not
+    past ``last``) and fires as soon as that one runs."""
     with log.open("w") as f:
         proc = subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT)
     batch = psutil.Process(proc.pid)
@@ -258,15 +262,17 @@ def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int
                 if ended is not None and (ended / "summary.json").is_file():
                     # it ended before its log (flushed every 0.5 s) showed the step, as an in-process episode
                     # may: the fault moves to the next episode
-                    fault.episode += 1
-                    fault.moved += 1
+                    if last is None or fault.episode < last:
+                        fault.episode += 1
+                        fault.moved += 1
                     continue
                 d = dirs.get(fault.episode)
                 if d is None or (d / "summary.json").is_file():
                     continue
                 watching = True
                 run_id, steps = progress(d / "run.mcap")
-                if steps >= fault.step and fire(batch, fault, run_id, d / "run.mcap", out, paused, cluster):
+                due = fault.step if not fault.moved else 0  # moved on: as soon as its new episode runs
+                if steps >= due and fire(batch, fault, run_id, d / "run.mcap", out, paused, cluster):
                     pending.remove(fault)
             time.sleep(0.01 if watching else 0.1)
     except BaseException:  # a fault that could not be fired (a scheduler that would not start, say)
@@ -274,7 +280,8 @@ def run_disturbed(argv: list[str], out: Path, faults: list[Fault], seen: set[int
             proc.kill()
             proc.wait()
         raise
-    _continue_due(paused, every=True)
+    finally:
+        _continue_due(paused, every=True)  # never leave a process stopped
     return proc.wait()
 
 
@@ -383,13 +390,15 @@ def chaos(out: Path, episodes: int, n_faults: int, lane: str = "cosim", jobs: in
         t0 = time.monotonic()
         argv = plan_argv(episodes, run_dir, jobs, lane, scenarios, address)
         code = run_disturbed(argv, run_dir, faults, seen, out / "disturbed.log", deadline_s,
-                             cluster if lane == "cluster" else None)
+                             cluster if lane == "cluster" else None, last=episodes - 1)
         times["disturbed_s"] = round(time.monotonic() - t0, 1)
         first = summaries(run_dir)
         # a killed batch writes no results.csv: the outcomes are its summaries'
         first_outcomes = outcomes(run_dir) or {i: (s["outcome"], s.get("reason", "")) for i, s in first.items()
                                                 if s is not None}
-        orphans_before_resume = [] if lane == "cluster" else left_behind(seen)  # a cluster's run till closed
+        # a cluster's processes run on until it closes: only the rest may be left behind before the resume
+        ours = {proc.pid for proc in cluster.processes()} if cluster is not None else set()
+        orphans_before_resume = [] if lane == "cluster" else left_behind(seen - ours)
         t0 = time.monotonic()
         resume_code = run_disturbed(argv, run_dir, [], seen, out / "resume.log", deadline_s, cluster)
         times["resume_s"] = round(time.monotonic() - t0, 1)

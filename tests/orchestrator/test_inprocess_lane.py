@@ -85,21 +85,28 @@ def test_a_killed_inprocess_batch_leaves_no_worker_and_a_resume_finishes_it(tmp_
             '{"inner": "pure_pursuit", "delay_s": 0.005}', "--quiet", "--out", str(out)]
     batch = subprocess.Popen(argv, cwd=REPO, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                              stderr=subprocess.DEVNULL, start_new_session=True)
+    children: list[psutil.Process] = []
+
+    def running(child: psutil.Process) -> bool:
+        try:
+            return child.status() != psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return False
+
     try:
         wait_for(lambda: any(p.stat().st_size > 0 for p in out.glob("*/run.mcap")), 60, "an episode under way")
         children = psutil.Process(batch.pid).children(recursive=True)
         assert children  # its workers (and multiprocessing's resource tracker)
         os.kill(batch.pid, signal.SIGKILL)  # no chance to end its workers
         batch.wait(timeout=10)
+        wait_for(lambda: not any(running(c) for c in children), 10, "the killed batch's workers to end")
     finally:
         if batch.poll() is None:
             batch.kill()
             batch.wait(timeout=10)
-
-    def all_gone() -> bool:
-        return not [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
-
-    wait_for(all_gone, 10, "the killed batch's workers to end")
+        for child in children:  # what the test started, should a worker have outlived the batch
+            if running(child):
+                child.kill()
     again = cosim(*argv[3:])
     assert again.returncode == 0, again.stderr
     assert "left torn by an earlier run" in again.stderr
