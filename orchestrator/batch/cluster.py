@@ -248,12 +248,8 @@ def _collect(future: Any, out_dir: Path, ep: Episode, disturbed: bool = False) -
         payload = future.result()
     except KilledWorker as err:
         return Result(ep, out_dir, None, f"cluster: every worker that ran it died ({err})")
-    except FutureCancelledError as err:
-        if err.reason == LOST:
-            return None
-        return Result(ep, out_dir, None, f"cluster error: {type(err).__name__}: {err}")
     except Exception as err:  # the task raised on the worker, or could not be sent there
-        if disturbed:
+        if disturbed or (isinstance(err, FutureCancelledError) and err.reason == LOST):
             return None
         return Result(ep, out_dir, None, f"cluster error: {type(err).__name__}: {err}")
     out_dir.mkdir(parents=True, exist_ok=True)
