@@ -75,6 +75,21 @@ def _without_identity(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k not in IDENTITY}
 
 
+def _metrics_alike(summaries: dict[str, dict]) -> set[str]:
+    """The distinct summaries but for identity, seed and config: one for episodes of straight (the same
+    episode for every seed)."""
+    return {json.dumps({k: v for k, v in s.items() if k not in (*IDENTITY, "seed", "config")}, sort_keys=True)
+            for s in summaries.values()}
+
+
+def _under_way(cluster: Cluster, *workers: int) -> bool:
+    """One of these workers has an episode logging steps (one that ends while looked at: not yet)."""
+    try:
+        return any(p.stat().st_size > 0 for i in workers for p in cluster.worker_dir(i).rglob("episodes/*/run.mcap"))
+    except FileNotFoundError:
+        return False
+
+
 BATCH = ["--scenario", "random_dynamic", "--scenario", "straight", "--controller", "fnn_flc", "--seeds", "3,4",
          "--quiet"]
 
@@ -146,8 +161,7 @@ def test_a_worker_killed_mid_episode_loses_no_episode(cluster, tmp_path):
     assert len(summaries) == 3 and _label(left) in summaries  # the killed worker's episode ran elsewhere
     assert all(s["outcome"] == "reached" for s in summaries.values())
     # straight is the same episode for every seed: the re-run one matches the others in every metric
-    alike = {json.dumps({k: v for k, v in s.items() if k not in (*IDENTITY, "seed", "config")}, sort_keys=True)
-             for s in summaries.values()}
+    alike = _metrics_alike(summaries)
     assert len(alike) == 1, alike
 
 
@@ -208,9 +222,7 @@ def test_a_scheduler_restarted_mid_batch_gets_the_episodes_not_yet_back_again(tm
         batch = subprocess.Popen(argv, cwd=REPO, env=cluster.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, text=True, start_new_session=True)
         try:
-            wait_for(lambda: any(p.stat().st_size > 0 for i in range(2)
-                                 for p in cluster.worker_dir(i).rglob("episodes/*/run.mcap")), 60,
-                     "an episode under way on a worker")
+            wait_for(lambda: _under_way(cluster, 0, 1), 60, "an episode under way on a worker")
             os.kill(cluster.scheduler.pid, signal.SIGKILL)  # the scheduler lost mid-episode, then started again
             cluster.scheduler.wait(timeout=10)
             cluster.start_scheduler(port)
@@ -226,8 +238,7 @@ def test_a_scheduler_restarted_mid_batch_gets_the_episodes_not_yet_back_again(tm
         assert f"the dask scheduler at tcp://127.0.0.1:{port} was lost and is back:" in stderr, stderr
         summaries = _summaries(out)
         assert len(summaries) == 4 and all(s["outcome"] == "reached" for s in summaries.values())
-        alike = {json.dumps({k: v for k, v in s.items() if k not in (*IDENTITY, "seed", "config")}, sort_keys=True)
-                 for s in summaries.values()}
+        alike = _metrics_alike(summaries)
         assert len(alike) == 1, alike  # straight is one episode for every seed: the ones sent again too
     finally:
         cluster.close()
@@ -242,8 +253,7 @@ def test_a_scheduler_that_is_not_back_in_time_stops_the_batch_with_one_line(tmp_
     cluster = Cluster(tmp_path / "cluster", workers=1)
     try:
         def kill_the_scheduler_mid_episode() -> None:
-            wait_for(lambda: any(p.stat().st_size > 0 for p in cluster.worker_dir(0).rglob("episodes/*/run.mcap")),
-                     60, "an episode under way on the worker")
+            wait_for(lambda: _under_way(cluster, 0), 60, "an episode under way on the worker")
             os.kill(cluster.scheduler.pid, signal.SIGKILL)
 
         killer = threading.Thread(target=kill_the_scheduler_mid_episode, daemon=True)
