@@ -5,7 +5,7 @@ and their predicted clearances (:mod:`controller.parts.ray_groups`), the priorit
 (:mod:`controller.parts.arbiter`), then either the FLC avoidance command or the FNN tracking command
 (:mod:`controller.parts.tracking_fnn`). At the final path point it stops (v = w = 0, behaviour "goal") and stays
 stopped. Past the end of the last segment without having reached the goal it steers straight at the
-final point. Commands lie in [0, max_v] x [-max_w, max_w] (with ``back_off``, v down to -max_v / 2);
+final point. Commands lie in [0, max_v] x [-max_w, max_w] (with ``back_off``, v down to -max_v);
 near the goal v is capped at ``sqrt(2 * max_acc_v * distance)`` so the robot can stop there.
 
 The arbiter gets the predicted front clearance minus the robot's own travel over the prediction
@@ -35,7 +35,7 @@ clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_
 movers ``crossing_pass`` (:mod:`controller.parts.crossing`). Presets: ``"route"`` (the default:
 traps + route_plan + crossing_pass), ``"traps"`` (crowd + traps and corners, the default before),
 ``"paper"`` (all off), ``"crowd"`` (the crowd additions), ``"passages"`` (traps + gap_steer).
-With ``back_off`` v lies in [-max_v / 2, max_v], else in [0, max_v].
+With ``back_off`` v lies in [-max_v, max_v], else in [0, max_v].
 """
 
 from __future__ import annotations

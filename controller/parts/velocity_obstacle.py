@@ -48,7 +48,8 @@ class VoConfig:
     ttc_weight: float = 6.0
     clear_weight: float = 2.0
     w_weight: float = 0.3
-    v_fracs: tuple[float, ...] = (-0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
+    # backing off at full speed too: a mover faster than half of max_v outruns a robot backing at half
+    v_fracs: tuple[float, ...] = (-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0)
     w_fracs: tuple[float, ...] = (-1.0, -0.6, -0.3, 0.0, 0.3, 0.6, 1.0)
     turn_then_go_rad: float = 0.0  # > 0: a turning candidate is also judged turning this far, then straight
 

@@ -226,5 +226,5 @@ def test_prediction_saves_the_robot_from_a_head_on_obstacle(horizon_s, collides)
     path = kinematic.polyline_path([(0.0, 0.0), (12.0, 0.0)], 0.25)
     task = kinematic.make_task(path, time_limit_s=60.0)
     mover = kinematic.Circle(8.0, 0.0, 0.3, -0.8 * task.max_v_mps, 0.0)
-    traj = kinematic.simulate(FnnFlc(horizon_s=horizon_s), task, (0.0, 0.0, 0.0), (mover,))
+    traj = kinematic.simulate(FnnFlc(horizon_s=horizon_s, preset="paper"), task, (0.0, 0.0, 0.0), (mover,))
     assert (traj.collisions > 0) == collides
