@@ -1,0 +1,71 @@
+"""The orchestrator's priority as a candidate for the bus's lock-step: interleaved ``cosim run
+--scenario bench`` episodes, one as it is and one with the orchestrator process alone reniced to
+``--nice`` once its plant and controller run (they keep their priority), each beside a ``--inprocess``
+run of the same seed for the in-process step. Step times come from the observations' log times in
+run.mcap (as ``cosim bench`` takes them). Not a test: prints one line per seed and the medians.
+Run from the repository root: ``python bench/orchestrator_priority.py --pairs 8``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from orchestrator.bench.bus_runs import obs_times_by_run
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True, check=False)
+    return [int(p) for p in out.stdout.split()]
+
+
+def step_us(seed: int, out: Path, *, nice: int | None = None, inprocess: bool = False) -> float:
+    """Mean wall time per step [us] of one episode of ``bench``; ``nice``: renice the orchestrator."""
+    cmd = [sys.executable, "-m", "orchestrator", "run", "--scenario", "bench", "--seed", str(seed),
+           "--out", str(out), "--quiet", "--force", *(["--inprocess"] if inprocess else [])]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if nice is not None:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and len(_children(proc.pid)) < 2:  # plant and controller started
+            time.sleep(0.01)
+        participants = _children(proc.pid)
+        os.setpriority(os.PRIO_PROCESS, proc.pid, nice)
+        for pid in participants:  # they were started before the renice, but be explicit
+            os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, os.getpid()))
+    _, err = proc.communicate()
+    if proc.returncode != 0:
+        raise SystemExit(f"cosim run exited {proc.returncode}: {err.strip().splitlines()[-1:]}")
+    _, times = obs_times_by_run(out / "run.mcap")
+    return (times[-1] - times[0]) / 1e3 / (len(times) - 1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--pairs", type=int, default=8)
+    parser.add_argument("--nice", type=int, default=10)
+    args = parser.parse_args()
+    plain, niced, inproc = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.pairs):
+            seed = 1 + i
+            inproc.append(step_us(seed, Path(tmp, "in"), inprocess=True))
+            for nice in ((None, args.nice) if i % 2 == 0 else (args.nice, None)):  # alternate which goes first
+                (plain if nice is None else niced).append(step_us(seed, Path(tmp, str(nice)), nice=nice))
+            print(f"seed {seed}: in process {inproc[-1]:.0f} us, as is {plain[-1]:.0f} us, reniced {niced[-1]:.0f} us",
+                  flush=True)
+    ratios = [b / a for a, b in zip(plain, niced, strict=True)]
+    print(f"median step: in process {statistics.median(inproc):.0f} us, as is {statistics.median(plain):.0f} us, "
+          f"reniced {statistics.median(niced):.0f} us; reniced / as is {statistics.median(ratios):.3f} "
+          f"({min(ratios):.3f} to {max(ratios):.3f}); extra over in process: as is "
+          f"{statistics.median([a - z for a, z in zip(plain, inproc, strict=True)]):.0f} us, reniced "
+          f"{statistics.median([b - z for b, z in zip(niced, inproc, strict=True)]):.0f} us")
+
+
+if __name__ == "__main__":
+    main()
