@@ -102,7 +102,6 @@ class Cluster(LoopbackCluster):
         from orchestrator.episode.procs import free_loopback_port
 
         super().__init__(out)
-        self.out = out
         self.port = free_loopback_port()
         self.jobs = jobs
         try:
@@ -117,7 +116,7 @@ class Cluster(LoopbackCluster):
         from distributed import Client
 
         self.workers = self.start("worker", self.address, "--host", "127.0.0.1", "--no-dashboard", "--nworkers",
-                                  str(self.jobs), "--nthreads", "1", "--local-directory", str(self.out / "workers"),
+                                  str(self.jobs), "--nthreads", "1", "--local-directory", str(self.root / "workers"),
                                   log="workers")
         with Client(self.address, timeout=60, set_as_default=False) as client:
             client.wait_for_workers(self.jobs, timeout=120)
@@ -151,7 +150,7 @@ class Cluster(LoopbackCluster):
         pattern = "dask-scratch-space/worker-*/cosim/episodes/[0-9][0-9][0-9][0-9]_*"
         for _ in range(3):
             try:
-                return {int(p.name[:4]): p for p in (self.out / "workers").glob(pattern) if p.is_dir()}
+                return {int(p.name[:4]): p for p in (self.root / "workers").glob(pattern) if p.is_dir()}
             except OSError:
                 continue
         return {}

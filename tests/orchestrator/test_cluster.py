@@ -27,7 +27,6 @@ class Cluster(LoopbackCluster):
     def __init__(self, tmp: Path, workers: int, scheduler_env: dict[str, str] | None = None, port: int = 0,
                  nanny: bool = False) -> None:
         super().__init__(tmp, env={**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}, cwd=REPO)
-        self.tmp = tmp
         self.nanny = nanny
         self.scheduler_env = {**self.env, **(scheduler_env or {})}
         self.start_scheduler(port)
@@ -54,7 +53,7 @@ class Cluster(LoopbackCluster):
         return Client(self.address, timeout=30, set_as_default=False)
 
     def worker_dir(self, i: int) -> Path:
-        return self.tmp / f"w{i}"
+        return self.root / f"w{i}"
 
     def close(self) -> None:
         super().close(grace_s=15.0)
