@@ -9,7 +9,6 @@ Run from the repository root: ``python bench/orchestrator_priority.py --pairs 8`
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
@@ -17,12 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
+import psutil  # distributed's
+
 from orchestrator.bench.bus_runs import obs_times_by_run
-
-
-def _children(pid: int) -> list[int]:
-    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True, check=False)
-    return [int(p) for p in out.stdout.split()]
 
 
 def step_us(seed: int, out: Path, *, nice: int | None = None, inprocess: bool = False) -> float:
@@ -30,14 +26,12 @@ def step_us(seed: int, out: Path, *, nice: int | None = None, inprocess: bool = 
     cmd = [sys.executable, "-m", "orchestrator", "run", "--scenario", "bench", "--seed", str(seed),
            "--out", str(out), "--quiet", "--force", *(["--inprocess"] if inprocess else [])]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    if nice is not None:
+    if nice is not None:  # once plant and controller run (started before it: they keep their priority)
+        orchestrator = psutil.Process(proc.pid)
         deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline and len(_children(proc.pid)) < 2:  # plant and controller started
+        while time.monotonic() < deadline and len(orchestrator.children()) < 2:
             time.sleep(0.01)
-        participants = _children(proc.pid)
-        os.setpriority(os.PRIO_PROCESS, proc.pid, nice)
-        for pid in participants:  # they were started before the renice, but be explicit
-            os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, os.getpid()))
+        orchestrator.nice(nice)
     _, err = proc.communicate()
     if proc.returncode != 0:
         raise SystemExit(f"cosim run exited {proc.returncode}: {err.strip().splitlines()[-1:]}")
