@@ -11,9 +11,10 @@ and the mean cross-track RMS. Run from the repository root:
 Variants (``--group crowd``, the default): the presets ``paper`` (the system before the additions)
 and ``crowd``, each crowd addition alone on top of ``paper``, and ``crowd`` without each addition.
 ``--group traps``: the preset ``crowd``, each traps-and-corners addition (and ``gap_steer``,
-``route_plan`` and ``crossing_pass``) alone on top of it, the preset ``traps`` (``crowd`` with the
-first three) and ``traps`` without each, ``route`` (the default: ``traps`` with ``route_plan`` and
-``crossing_pass``) and ``route`` without each of its additions:
+``route_plan``, ``crossing_pass`` and ``crossing_plan``, with ``crossing_pass``) alone on top of it,
+the preset ``traps`` (``crowd`` with the first three) and ``traps`` without each, ``route`` (the
+default: ``traps`` with ``route_plan``, ``crossing_pass`` and ``crossing_plan``) and ``route``
+without each of its additions:
 
     python bench/bench_ablation.py --group traps --scenario trap_u --scenario corners_100 --seeds 100-149
 """
@@ -29,15 +30,17 @@ from pathlib import Path
 from controller.builtin.paper_system import PRESETS
 
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit")
-TRAPS_ADDITIONS = ("corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan", "crossing_pass")
+TRAPS_ADDITIONS = ("corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan", "crossing_pass",
+                   "crossing_plan")
 # an addition that does nothing alone comes with what it needs
-NEEDS = {"back_off": ("vo_filter",), "escape_arcs": ("vo_filter",)}
+NEEDS = {"back_off": ("vo_filter",), "escape_arcs": ("vo_filter",), "crossing_plan": ("crossing_pass",)}
 
 
 def variants(group: str = "crowd") -> list[tuple[str, dict]]:
     if group == "traps":
         out = [("crowd", {"preset": "crowd"})]
-        out += [(f"crowd + {a}", {"preset": "crowd", a: True}) for a in TRAPS_ADDITIONS]
+        out += [(f"crowd + {a}", {"preset": "crowd", **dict.fromkeys((a, *NEEDS.get(a, ())), True)})
+                for a in TRAPS_ADDITIONS]
         for preset in ("traps", "route"):  # each preset, and it without each of its additions
             out.append((preset + (" (default)" if preset == "route" else ""), {"preset": preset}))
             out += [(f"{preset} - {a}", {"preset": preset, a: False}) for a in TRAPS_ADDITIONS

@@ -32,9 +32,10 @@ with its source, in docs/controllers.md): for crowds ``obstacle_tracking``, ``vo
 ``back_off``, ``escape_arcs`` (opt-in), ``turn_against_all``, ``side_speed_limit``; for traps and
 corners ``corner_lookahead``, ``corner_speed``, ``boundary_follow``; for gaps, doorways and
 clutter ``gap_steer`` (opt-in) and ``route_plan`` (:mod:`controller.parts.route_map`); for crossing
-movers ``crossing_pass`` (:mod:`controller.parts.crossing`). Presets: ``"route"`` (the default:
-traps + route_plan + crossing_pass), ``"traps"`` (crowd + traps and corners, the default before),
-``"paper"`` (all off), ``"crowd"`` (the crowd additions), ``"passages"`` (traps + gap_steer).
+movers ``crossing_pass`` and ``crossing_plan`` (:mod:`controller.parts.crossing`). Presets:
+``"route"`` (the default: traps + route_plan + crossing_pass + crossing_plan), ``"traps"`` (crowd +
+traps and corners, the default before), ``"paper"`` (all off), ``"crowd"`` (the crowd additions),
+``"passages"`` (traps + gap_steer).
 With ``back_off`` v lies in [-max_v, max_v], else in [0, max_v].
 """
 
@@ -65,17 +66,18 @@ REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when c
 
 _ARBITER_KEYS = ("on_front_m", "off_front_m", "on_side_m", "off_side_m")
 ADDITIONS = ("obstacle_tracking", "vo_filter", "back_off", "escape_arcs", "turn_against_all", "side_speed_limit",
-             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan", "crossing_pass")
+             "corner_lookahead", "corner_speed", "boundary_follow", "gap_steer", "route_plan", "crossing_pass",
+             "crossing_plan")
 CROWD = ("obstacle_tracking", "vo_filter", "back_off", "turn_against_all", "side_speed_limit")
 ESCAPE_TURN_RAD = math.pi / 2  # escape_arcs: a turning candidate is also judged turning this far, then straight
 PRESETS: dict[str, dict[str, bool]] = {
     "paper": dict.fromkeys(ADDITIONS, False),  # the system before the crowd additions
     "crowd": {**dict.fromkeys(ADDITIONS, False), **dict.fromkeys(CROWD, True)},  # escape_arcs: opt-in
     "traps": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False, "route_plan": False,
-                                               "crossing_pass": False},
+                                               "crossing_pass": False, "crossing_plan": False},
     "passages": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "route_plan": False,
-                                                  "crossing_pass": False},  # traps + gap_steer
-    # the default: traps + route_plan + crossing_pass
+                                                  "crossing_pass": False, "crossing_plan": False},  # traps + gap_steer
+    # the default: traps + route_plan + crossing_pass + crossing_plan
     "route": dict.fromkeys(ADDITIONS, True) | {"escape_arcs": False, "gap_steer": False},
 }
 SIDE_SLOW_M, SIDE_FULL_M, SIDE_MIN_FRAC = 0.03, 0.30, 0.3  # side clearance speed limit [m], [m], [-]
@@ -131,6 +133,7 @@ class _Cooperative:
         self.arbiter = Arbiter(self.arbiter_config)
         self._task: Task | None = None
         self._tracker: PathTracker | None = None
+        self._line: crossing.PathLine | None = None
         self._predictor: ray_groups.RangePredictor | None = None
         self._masks: np.ndarray | None = None
         self._groups: ray_groups.RayGroups | None = None
@@ -189,6 +192,7 @@ class _Cooperative:
         self.arbiter = Arbiter(dataclasses.replace(self.arbiter_config, min_dwell_steps=dwell))
         self._task = task
         self._tracker = PathTracker(task.path, reach_radius_m=reach, goal_radius_m=task.goal_radius_m)
+        self._line = crossing.PathLine(self._tracker.points) if self.additions["crossing_plan"] else None
         self._predictor = ray_groups.RangePredictor(
             task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
         )
@@ -365,7 +369,8 @@ class _Cooperative:
     def _pass_step(self, obs: Observation, pose: tuple[float, float, float], state: TrackState,
                    predicted: tuple[float, ...], moving: Tracks) -> tuple[float, float, str] | None:
         """crossing_pass: with a mover crossing the path ahead, the tracking command at the speed that
-        lets it pass (:mod:`controller.parts.crossing`); None when no speed on the arc is safe."""
+        lets it pass (:mod:`controller.parts.crossing`); where no speed on the arc is safe, with
+        ``crossing_plan`` the path-time plan's speed (backwards along the path too); None when none is."""
         task = self._task
         cfg = self.crossing_config
         if not self.additions["crossing_pass"] or task is None or abs(state.d_m) > cfg.on_path_m or abs(
@@ -375,9 +380,16 @@ class _Cooperative:
         v_t, w_t = self._cooperative_command(obs, state, "track", predicted)
         v = crossing.pass_speed(pose, (v_t, w_t), moving.points, moving.velocities, task.robot_radius_m,
                                 self.vo_config, cfg)
+        if v is None and self._line is not None and crossing.statics_clear(
+                pose, (v_t, w_t), moving.points, moving.velocities, task.robot_radius_m, self.vo_config, cfg):
+            # crossing_plan: no speed on the arc is safe: the plan's (slower for longer, or a step back), not
+            # the FLC's turn
+            v = crossing.plan_speed(pose, self._line.at(state.segment, state.fraction), self._line, obs.v_mps,
+                                    max(v_t, 0.0), moving.points, moving.velocities, task.robot_radius_m,
+                                    task.max_v_mps, task.max_acc_v_mps2, self.vo_config.comfort_m, cfg)
         if v is None:
             return None
-        return v, w_t, "avoid" if v < v_t - 1e-9 else "track"
+        return v, (w_t if v >= 0.0 else 0.0), "avoid" if v < v_t - 1e-9 else "track"
 
     def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
                              predicted: tuple[float, ...]) -> tuple[float, float]:

@@ -50,10 +50,21 @@ class CrossingConfig:
     v_fracs: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the tracking speed, fastest first
     on_path_m: float = 0.5  # only a robot this near the path ...
     along_rad: float = math.radians(35.0)  # ... and heading this near its direction lets movers pass
+    plan_s: float = 10.0  # crossing_plan: the path-time plan's horizon (:func:`plan_speed`) [s]
+    plan_step_s: float = 0.2  # the plan's time step [s]
+    plan_tol_m: float = 0.02  # plans this near the farthest are as good: the speed changes least [m]
+    hold_s: tuple[float, ...] = tuple(float(k) for k in range(1, 9))  # how long a plan's first speed is held [s]
+    hold_fracs: tuple[float, ...] = (-1.0, -0.5, 0.0, 0.2, 0.4, 0.6, 0.8)  # its first speeds (< 0: of max_v)
 
     def __post_init__(self) -> None:
         if not self.v_fracs or any(not 0.0 <= f <= 1.0 for f in self.v_fracs):
             raise ControllerError("crossing: v_fracs must be fractions in [0, 1]")
+        if self.plan_s <= 0.0 or self.plan_step_s <= 0.0:
+            raise ControllerError("crossing: need plan_s > 0 and plan_step_s > 0")
+        if not (self.hold_s and all(0.0 < h <= self.plan_s for h in self.hold_s)):
+            raise ControllerError("crossing: hold_s must lie in (0, plan_s]")
+        if any(not -1.0 <= f < 1.0 for f in self.hold_fracs):
+            raise ControllerError("crossing: hold_fracs must be fractions in [-1, 1)")
 
 
 def crossing_mover(pose: tuple[float, float, float], points: Sequence[complex], velocities: Sequence[complex],
@@ -92,10 +103,81 @@ def pass_speed(pose: tuple[float, float, float], proposal: tuple[float, float], 
     if fast.any():
         _, clear = vo.arc_safety(pose, speeds, turns, xy[fast], uv[fast], radius_m, vo_config)
         ok &= clear >= vo_config.comfort_m
-    if (~fast).any():  # something static near the arc at full speed: the FLC's to go round, not this
-        _, clear = vo.arc_safety(pose, np.array([max(float(v0), 0.0)]), turns[:1], xy[~fast], uv[~fast],
-                                 radius_m, vo_config)
-        if clear[0] < vo_config.comfort_m:
-            return None
+    if not statics_clear(pose, proposal, points, velocities, radius_m, vo_config, config):
+        return None
     good = np.flatnonzero(ok)
     return float(speeds[good[0]]) if good.size else None
+
+
+def statics_clear(pose: tuple[float, float, float], proposal: tuple[float, float], points: Sequence[complex],
+                  velocities: Sequence[complex], radius_m: float, vo_config: vo.VoConfig, config: CrossingConfig
+                  ) -> bool:
+    """Whether the proposal's arc at its speed keeps the filter's comfort from every static point (tracks
+    slower than ``still_mps``) over the filter's horizon: else a static obstacle is in the way, the FLC's."""
+    slow = [(p, u) for p, u in zip(points, velocities, strict=True) if abs(u) < config.still_mps]
+    if not slow:
+        return True
+    xy = np.array([p for p, _ in slow], dtype=complex).view(float).reshape(-1, 2)
+    _, clear = vo.arc_safety(pose, np.array([max(float(proposal[0]), 0.0)]), np.array([float(proposal[1])]), xy,
+                             np.zeros_like(xy), radius_m, vo_config)
+    return bool(clear[0] >= vo_config.comfort_m)
+
+
+class PathLine:
+    """The path as arclength and points, for placing the robot along it (:func:`plan_speed`)."""
+
+    def __init__(self, points: Sequence[tuple[float, float]]) -> None:
+        self.xy = np.asarray(points, dtype=float)
+        seg = np.hypot(*np.diff(self.xy, axis=0).T)
+        self.seg_m, self.cum_m = seg, np.concatenate([[0.0], np.cumsum(seg)])
+
+    def at(self, segment: int, fraction: float) -> float:
+        """The arclength of ``fraction`` of the way along ``segment`` [m]."""
+        k = min(max(int(segment), 0), len(self.seg_m) - 1)
+        return float(self.cum_m[k] + min(max(fraction, 0.0), 1.0) * self.seg_m[k])
+
+    def points(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x and y of the path at arclengths ``s_m`` (held at its ends)."""
+        return np.interp(s_m, self.cum_m, self.xy[:, 0]), np.interp(s_m, self.cum_m, self.xy[:, 1])
+
+
+def plan_speed(pose: tuple[float, float, float], here_s: float, line: PathLine, v_now: float, cruise: float,
+               points: Sequence[complex], velocities: Sequence[complex], radius_m: float, max_v: float,
+               max_acc: float, comfort_m: float, config: CrossingConfig) -> float | None:
+    """The speed now of the path-time plan that gets farthest along the path in ``plan_s`` and keeps
+    ``comfort_m`` from every mover (moved at its track's velocity), and a plan that steps back from
+    every static point too (ahead, static points are :func:`statics_clear`'s) (path-velocity
+    decomposition, Kant and Zucker 1986): each plan holds a first speed (``hold_fracs``: of the
+    cruise speed, or backwards of max_v) for one of ``hold_s`` and then cruises, every change slewed
+    at ``max_acc`` as the plant slews the robot's; the robot moves along the path, its offset from it
+    kept. Of the plans within ``plan_tol_m`` of the farthest, the one whose first speed is nearest
+    the speed now. None: no plan is safe."""
+    c = config
+    times = np.arange(1, round(c.plan_s / c.plan_step_s) + 1) * c.plan_step_s
+    holds = np.array([0.0] + [h for h in c.hold_s for _ in c.hold_fracs])
+    first = np.array([cruise] + [f * (max_v if f < 0.0 else cruise) for _ in c.hold_s for f in c.hold_fracs])
+    mid = (times - 0.5 * c.plan_step_s)[None, :]  # each step's middle: its mean speed
+    h = holds[:, None]
+    v_hold = v_now + np.clip(first[:, None] - v_now, -max_acc * h, max_acc * h)  # the speed when the hold ends
+    during = v_now + np.clip(first[:, None] - v_now, -max_acc * mid, max_acc * mid)
+    after = v_hold + np.clip(cruise - v_hold, -max_acc * (mid - h), max_acc * (mid - h))
+    s = here_s + np.cumsum(np.where(mid < h, during, after), axis=1) * c.plan_step_s  # (P, T) along the path
+    x0, y0 = line.points(np.array([here_s]))
+    px, py = line.points(s)
+    robot = (px + (pose[0] - x0[0])) + 1j * (py + (pose[1] - y0[0]))  # (P, T)
+    clear = np.full(len(first), np.inf)
+    if len(points):
+        z, u = np.asarray(points, dtype=complex), np.asarray(velocities, dtype=complex)
+        fast = np.abs(u) >= c.still_mps
+        if fast.any():
+            at = z[fast, None] + u[fast, None] * times[None, :]  # (N, T)
+            clear = np.abs(robot[:, None, :] - at[None, :, :]).min(axis=(1, 2)) - radius_m
+        back = first < 0.0
+        if (~fast).any() and back.any():
+            near = np.abs(robot[back][:, None, :] - z[~fast, None]).min(axis=(1, 2)) - radius_m
+            clear[back] = np.minimum(clear[back], near)
+    ok = np.flatnonzero(clear >= comfort_m)
+    if not ok.size:
+        return None
+    good = ok[s[ok, -1] >= s[ok, -1].max() - c.plan_tol_m]
+    return float(first[good[np.argmin(np.abs(first[good] - v_now))]])

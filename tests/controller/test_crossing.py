@@ -1,15 +1,17 @@
-"""Letting a crossing mover pass (controller/parts/crossing.py): which movers count as crossing, and the
-speed chosen on the tracking arc against their predicted motion (the closed loop runs in the gate)."""
+"""Letting a crossing mover pass (controller/parts/crossing.py): which movers count as crossing, the
+speed chosen on the tracking arc against their predicted motion, and the path-time plan (a speed
+held longer, or a step back) where no speed on the arc is safe (the closed loop runs in the gate)."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from controller.base import ControllerError
 from controller.parts import velocity_obstacle as vo
-from controller.parts.crossing import CrossingConfig, crossing_mover, pass_speed
+from controller.parts.crossing import CrossingConfig, PathLine, crossing_mover, pass_speed, plan_speed
 
 CFG = CrossingConfig()
 VO = vo.VoConfig()
@@ -55,11 +57,47 @@ def test_nothing_to_wait_for_when_the_mover_comes_at_the_robot_or_a_static_obsta
     assert pass_speed(POSE, (V, 0.0), pts, vel, RADIUS, VO, CFG) is None
 
 
+LINE = PathLine([(-5.0, 0.0), (10.0, 0.0)])  # the robot at POSE is 5 m along it, on it
+ACC = 1.0
+
+
+def plan(pts, vel, v_now=0.5):
+    return plan_speed(POSE, 5.0, LINE, v_now, V, pts, vel, RADIUS, V, ACC, VO.comfort_m, CFG)
+
+
+def test_the_path_line_gives_points_along_the_path():
+    x, y = LINE.points(np.array([0.0, 5.0, 20.0]))
+    assert np.allclose(x, [-5.0, 0.0, 10.0]) and np.allclose(y, 0.0)  # held at the path's end
+    assert LINE.at(0, 0.5) == pytest.approx(7.5)
+
+
+def test_a_plan_keeps_full_speed_for_a_mover_gone_and_slows_earlier_than_the_arc_for_one_still_to_cross():
+    assert plan(*disc(complex(1.0, -0.8), complex(0.0, -0.5))) == V
+    coming = disc(complex(1.5, 1.0), complex(0.0, -0.4))  # crosses 1.5 m ahead in about 2.5 s
+    v = plan(*coming)
+    arc = pass_speed(POSE, (V, 0.0), *coming, RADIUS, VO, CFG)
+    assert v is not None and arc is not None and 0.0 < v < arc <= V
+
+
+def test_a_plan_steps_back_along_the_path_from_a_mover_that_would_run_into_the_waiting_robot():
+    onto = disc(complex(0.5, 1.2), complex(0.0, -0.4))  # crosses where the robot stands
+    assert pass_speed(POSE, (V, 0.0), *onto, RADIUS, VO, CFG) is None  # no speed forward is safe
+    v = plan(*onto, v_now=0.0)
+    assert v is not None and v < 0.0
+    wall = [complex(-0.5, y / 10) for y in range(-5, 6)]  # ... but not into a wall behind it
+    stepped = plan(onto[0] + wall, onto[1] + [0j] * len(wall), v_now=0.0)
+    assert stepped is None or stepped >= 0.0
+
+
 def test_a_bad_configuration_is_refused():
     with pytest.raises(ControllerError):
         CrossingConfig(v_fracs=(1.0, 1.5))
     with pytest.raises(ControllerError):
         CrossingConfig(v_fracs=())
+    with pytest.raises(ControllerError):
+        CrossingConfig(hold_s=(1.0, 20.0))  # longer than plan_s
+    with pytest.raises(ControllerError):
+        CrossingConfig(hold_fracs=(-1.5,))
 
 
 def test_crossing_pass_lets_the_crossing_cylinder_of_fig6_pass_instead_of_swerving_round_it():
@@ -83,3 +121,28 @@ def test_crossing_pass_lets_the_crossing_cylinder_of_fig6_pass_instead_of_swervi
     assert passing.outcome == swerving.outcome == "reached" and passing.collisions == 0
     assert off_passing < 0.8 < 2.0 < off_swerving, (off_passing, off_swerving)
     assert passing.sim_time_s < swerving.sim_time_s
+
+
+def test_crossing_plan_steps_back_where_the_flc_would_run_beside_the_mover_far_off_the_path():
+    """Closed loop, in process, on a generated crossing world (tune seed 8 at 0.75, three movers): the
+    robot waiting in a mover's way finds no safe speed on its arc; with ``crossing_plan`` it steps back
+    along the path and goes on after the mover, without it the FLC turns the way the mover goes and
+    runs beside it, metres off the path."""
+    import worlds
+    from controller.base import make
+    from orchestrator.episode.inprocess import run_inprocess
+
+    scenario = worlds.generate("crossing", 0.75, 8).scenario
+
+    def episode(options):
+        worst = [0.0]
+
+        def on_step(step, cmd):
+            worst[0] = max(worst[0], abs(step.record.cross_track_m))
+
+        return run_inprocess(scenario, 8, make("fnn_flc", options), on_step=on_step), worst[0]
+
+    (planned, off_planned), (flc, off_flc) = episode({}), episode({"crossing_plan": False})
+    assert planned.outcome == "reached" and planned.collisions == 0
+    assert off_planned < 0.5 < 3.0 < off_flc, (off_planned, off_flc)
+    assert planned.sim_time_s < 0.5 * flc.sim_time_s, (planned.sim_time_s, flc.sim_time_s)
