@@ -19,9 +19,13 @@ network is kept, and only the speed along it is chosen against the movers' predi
   the movers moved at their tracks' velocities; the fastest that keeps ``comfort_m`` from every mover
   is taken (only where the arc at full speed keeps ``comfort_m`` from every static point: a static
   obstacle in the way is the FLC's to go round): full speed when the robot passes in front, less
-  (down to waiting in place) when the mover passes in front of it. By time to collision: when no
-  speed on the arc is safe (the mover comes at the robot, or it waits in the mover's way), there is
-  nothing to wait for, and the FLC goes round as before.
+  (down to waiting in place) when the mover passes in front of it. When no speed on the arc is safe
+  (the mover comes at the robot, or it waits in the mover's way), the FLC goes round as before,
+  unless ``crossing_plan`` finds a plan.
+- **The plan** (``crossing_plan``, :func:`plan_speed`): speeds along the path over ``plan_s``, a first
+  speed held and then cruising, backwards too; the FLC's turn away from a crossing mover is often
+  the way the mover goes, and the robot then ran beside it, metres off the path, for as long as the
+  mover went on. A step back along the path lets the mover cross, and the robot goes on after it.
 
 Pure: no I/O, no clock.
 """
