@@ -361,10 +361,11 @@ class RouteMap:
         free = (clear >= self.radius_m + self.margin_m).ravel()
         short = np.clip((self.radius_m + c.comfort_m - clear) / max(c.comfort_m - self.margin_m, 1e-9), 0.0, 1.0)
         cost = (1.0 + c.clear_cost * short * short + c.path_cost * np.minimum(self._path_dist, c.path_cap_m)).ravel()
-        weight = self._half_len * (np.repeat(cost, self._degree) + cost[self._dst])
-        weight[~(np.repeat(free, self._degree) & free[self._dst])] = np.inf
+        cost[~free] = np.inf  # an edge into or out of a cell that is not free costs inf: the sum below is inf
         graph = self._graph
-        np.multiply(weight, self.cell_m, out=graph.data)
+        weight = np.add(np.repeat(cost, self._degree), cost[self._dst], out=graph.data)
+        np.multiply(weight, self._half_len, out=weight)
+        np.multiply(weight, self.cell_m, out=weight)
         gi, gj = self._goal_cell(clear, goal)
         self._dist, pred = dijkstra(graph, directed=True, indices=gi * self.nx + gj, return_predecessors=True)
         self._pred, self._clear = pred, clear
