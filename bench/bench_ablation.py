@@ -39,8 +39,9 @@ NEEDS = {"back_off": ("vo_filter",), "escape_arcs": ("vo_filter",), "crossing_pl
 def variants(group: str = "crowd") -> list[tuple[str, dict]]:
     if group == "traps":
         out = [("crowd", {"preset": "crowd"})]
-        out += [(f"crowd + {a}", {"preset": "crowd", **dict.fromkeys((a, *NEEDS.get(a, ())), True)})
-                for a in TRAPS_ADDITIONS]
+        for a in TRAPS_ADDITIONS:
+            extra = dict.fromkeys((a, *NEEDS.get(a, ())), True)
+            out.append((f"crowd + {' + '.join(extra)}", {"preset": "crowd", **extra}))
         for preset in ("traps", "route"):  # each preset, and it without each of its additions
             out.append((preset + (" (default)" if preset == "route" else ""), {"preset": preset}))
             out += [(f"{preset} - {a}", {"preset": preset, a: False}) for a in TRAPS_ADDITIONS

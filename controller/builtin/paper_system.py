@@ -386,10 +386,11 @@ class _Cooperative:
             # the FLC's turn
             v = crossing.plan_speed(pose, self._line.at(state.segment, state.fraction), self._line, obs.v_mps,
                                     max(v_t, 0.0), moving.points, moving.velocities, task.robot_radius_m,
-                                    task.max_v_mps, task.max_acc_v_mps2, self.vo_config.comfort_m, cfg)
+                                    task.max_v_mps, task.max_acc_v_mps2, self.vo_config.comfort_m, cfg,
+                                    reverse=self.additions["back_off"])
         if v is None:
             return None
-        return v, (w_t if v >= 0.0 else 0.0), "avoid" if v < v_t - 1e-9 else "track"
+        return v, (w_t if v >= 0.0 else 0.0), "avoid" if v < v_t - 1e-9 else "track"  # backing up: straight back
 
     def _cooperative_command(self, obs: Observation, state: TrackState, behaviour: str,
                              predicted: tuple[float, ...]) -> tuple[float, float]:

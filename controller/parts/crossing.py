@@ -63,8 +63,8 @@ class CrossingConfig:
     def __post_init__(self) -> None:
         if not self.v_fracs or any(not 0.0 <= f <= 1.0 for f in self.v_fracs):
             raise ControllerError("crossing: v_fracs must be fractions in [0, 1]")
-        if self.plan_s <= 0.0 or self.plan_step_s <= 0.0:
-            raise ControllerError("crossing: need plan_s > 0 and plan_step_s > 0")
+        if not 0.0 < self.plan_step_s <= self.plan_s or self.plan_tol_m < 0.0:
+            raise ControllerError("crossing: need 0 < plan_step_s <= plan_s and plan_tol_m >= 0")
         if not (self.hold_s and all(0.0 < h <= self.plan_s for h in self.hold_s)):
             raise ControllerError("crossing: hold_s must lie in (0, plan_s]")
         if any(not -1.0 <= f < 1.0 for f in self.hold_fracs):
@@ -147,19 +147,22 @@ class PathLine:
 
 def plan_speed(pose: tuple[float, float, float], here_s: float, line: PathLine, v_now: float, cruise: float,
                points: Sequence[complex], velocities: Sequence[complex], radius_m: float, max_v: float,
-               max_acc: float, comfort_m: float, config: CrossingConfig) -> float | None:
+               max_acc: float, comfort_m: float, config: CrossingConfig, reverse: bool = True) -> float | None:
     """The speed now of the path-time plan that gets farthest along the path in ``plan_s`` and keeps
     ``comfort_m`` from every mover (moved at its track's velocity), and a plan that steps back from
     every static point too (ahead, static points are :func:`statics_clear`'s) (path-velocity
     decomposition, Kant and Zucker 1986): each plan holds a first speed (``hold_fracs``: of the
     cruise speed, or backwards of max_v) for one of ``hold_s`` and then cruises, every change slewed
-    at ``max_acc`` as the plant slews the robot's; the robot moves along the path, its offset from it
-    kept. Of the plans within ``plan_tol_m`` of the farthest, the one whose first speed is nearest
-    the speed now. None: no plan is safe."""
+    at ``max_acc`` as the plant slews the robot's; the robot moves along the path, shifted by the
+    robot's offset from its place on it now (backing up, it goes straight back: a plan that would
+    back past the path's start is not safe). Without ``reverse`` no plan backs up. Of the plans within
+    ``plan_tol_m`` of the farthest, the one whose first speed is nearest the speed now. None: no plan
+    is safe."""
     c = config
     times = np.arange(1, round(c.plan_s / c.plan_step_s) + 1) * c.plan_step_s
-    holds = np.array([0.0] + [h for h in c.hold_s for _ in c.hold_fracs])
-    first = np.array([cruise] + [f * (max_v if f < 0.0 else cruise) for _ in c.hold_s for f in c.hold_fracs])
+    fracs = [f for f in c.hold_fracs if reverse or f >= 0.0]
+    holds = np.array([0.0] + [h for h in c.hold_s for _ in fracs])
+    first = np.array([cruise] + [f * (max_v if f < 0.0 else cruise) for _ in c.hold_s for f in fracs])
     mid = (times - 0.5 * c.plan_step_s)[None, :]  # each step's middle: its mean speed
     h = holds[:, None]
     v_hold = v_now + np.clip(first[:, None] - v_now, -max_acc * h, max_acc * h)  # the speed when the hold ends
@@ -180,7 +183,7 @@ def plan_speed(pose: tuple[float, float, float], here_s: float, line: PathLine, 
         if (~fast).any() and back.any():
             near = np.abs(robot[back][:, None, :] - z[~fast, None]).min(axis=(1, 2)) - radius_m
             clear[back] = np.minimum(clear[back], near)
-    ok = np.flatnonzero(clear >= comfort_m)
+    ok = np.flatnonzero((clear >= comfort_m) & (s.min(axis=1) >= 0.0))
     if not ok.size:
         return None
     good = ok[s[ok, -1] >= s[ok, -1].max() - c.plan_tol_m]

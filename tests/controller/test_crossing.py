@@ -87,6 +87,10 @@ def test_a_plan_steps_back_along_the_path_from_a_mover_that_would_run_into_the_w
     wall = [complex(-0.5, y / 10) for y in range(-5, 6)]  # ... but not into a wall behind it
     stepped = plan(onto[0] + wall, onto[1] + [0j] * len(wall), v_now=0.0)
     assert stepped is None or stepped >= 0.0
+    near_start = plan_speed(POSE, 0.3, LINE, 0.0, V, *onto, RADIUS, V, ACC, VO.comfort_m, CFG)
+    assert near_start is None or near_start >= 0.0  # ... nor back past the path's start (0.3 m behind)
+    forward_only = plan_speed(POSE, 5.0, LINE, 0.0, V, *onto, RADIUS, V, ACC, VO.comfort_m, CFG, reverse=False)
+    assert forward_only is None or forward_only >= 0.0  # without back_off the robot never backs up
 
 
 def test_a_bad_configuration_is_refused():
@@ -98,6 +102,10 @@ def test_a_bad_configuration_is_refused():
         CrossingConfig(hold_s=(1.0, 20.0))  # longer than plan_s
     with pytest.raises(ControllerError):
         CrossingConfig(hold_fracs=(-1.5,))
+    with pytest.raises(ControllerError):
+        CrossingConfig(plan_s=1.0, plan_step_s=3.0, hold_s=(1.0,))
+    with pytest.raises(ControllerError):
+        CrossingConfig(plan_tol_m=-0.1)
 
 
 def test_crossing_pass_lets_the_crossing_cylinder_of_fig6_pass_instead_of_swerving_round_it():
