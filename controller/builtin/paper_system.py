@@ -380,8 +380,9 @@ class _Cooperative:
         v_t, w_t = self._cooperative_command(obs, state, "track", predicted)
         v = crossing.pass_speed(pose, (v_t, w_t), moving.points, moving.velocities, task.robot_radius_m,
                                 self.vo_config, cfg)
-        if v is None and self._line is not None and crossing.statics_clear(
-                pose, (v_t, w_t), moving.points, moving.velocities, task.robot_radius_m, self.vo_config, cfg):
+        if v is None and self._line is not None and crossing.lone_mover(pose, moving.points, moving.velocities, cfg) \
+                and crossing.statics_clear(pose, (v_t, w_t), moving.points, moving.velocities, task.robot_radius_m,
+                                           self.vo_config, cfg):
             # crossing_plan: no speed on the arc is safe: the plan's (slower for longer, or a step back), not
             # the FLC's turn
             v = crossing.plan_speed(pose, self._line.at(state.segment, state.fraction), self._line, obs.v_mps,

@@ -57,6 +57,7 @@ class CrossingConfig:
     plan_s: float = 10.0  # crossing_plan: the path-time plan's horizon (:func:`plan_speed`) [s]
     plan_step_s: float = 0.2  # the plan's time step [s]
     plan_tol_m: float = 0.02  # plans this near the farthest are as good: the speed changes least [m]
+    lone_m: float = 1.0  # crossing_plan only for one mover: the fast points within near_m span at most this [m]
     hold_s: tuple[float, ...] = tuple(float(k) for k in range(1, 9))  # how long a plan's first speed is held [s]
     hold_fracs: tuple[float, ...] = (-1.0, -0.5, 0.0, 0.2, 0.4, 0.6, 0.8)  # its first speeds (< 0: of max_v)
 
@@ -125,6 +126,17 @@ def statics_clear(pose: tuple[float, float, float], proposal: tuple[float, float
     _, clear = vo.arc_safety(pose, np.array([max(float(proposal[0]), 0.0)]), np.array([float(proposal[1])]), xy,
                              np.zeros_like(xy), radius_m, vo_config)
     return bool(clear[0] >= vo_config.comfort_m)
+
+
+def lone_mover(pose: tuple[float, float, float], points: Sequence[complex], velocities: Sequence[complex],
+               config: CrossingConfig) -> bool:
+    """Whether the fast tracked points within ``near_m`` of the robot all lie within ``lone_m`` of each
+    other: one mover, whose straight crossing the plan can predict (among several, wandering as in a
+    crowd, a plan that waits on the path for them is outdone by the FLC's way round)."""
+    robot = complex(pose[0], pose[1])
+    near = np.array([p for p, u in zip(points, velocities, strict=True)
+                     if abs(u) >= config.still_mps and abs(p - robot) < config.near_m], dtype=complex)
+    return bool(near.size) and float(np.abs(near[:, None] - near[None, :]).max()) <= config.lone_m
 
 
 class PathLine:

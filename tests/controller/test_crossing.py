@@ -11,7 +11,7 @@ import pytest
 
 from controller.base import ControllerError
 from controller.parts import velocity_obstacle as vo
-from controller.parts.crossing import CrossingConfig, PathLine, crossing_mover, pass_speed, plan_speed
+from controller.parts.crossing import CrossingConfig, PathLine, crossing_mover, lone_mover, pass_speed, plan_speed
 
 CFG = CrossingConfig()
 VO = vo.VoConfig()
@@ -91,6 +91,18 @@ def test_a_plan_steps_back_along_the_path_from_a_mover_that_would_run_into_the_w
     assert near_start is None or near_start >= 0.0  # ... nor back past the path's start (0.3 m behind)
     forward_only = plan_speed(POSE, 5.0, LINE, 0.0, V, *onto, RADIUS, V, ACC, VO.comfort_m, CFG, reverse=False)
     assert forward_only is None or forward_only >= 0.0  # without back_off the robot never backs up
+
+
+def test_the_plan_is_for_a_lone_mover_not_for_a_crowd():
+    one = disc(complex(1.0, 1.0), complex(0.0, -0.4))
+    assert lone_mover(POSE, *one, CFG)
+    two = disc(complex(1.0, 1.0), complex(0.0, -0.4)), disc(complex(1.5, -1.0), complex(0.1, 0.4))
+    assert not lone_mover(POSE, two[0][0] + two[1][0], two[0][1] + two[1][1], CFG)
+    far = disc(complex(4.0, 1.0), complex(0.0, -0.4))  # a second one beyond near_m does not count
+    assert lone_mover(POSE, one[0] + far[0], one[1] + far[1], CFG)
+    still = [complex(0.8, y / 10) for y in range(-5, 6)]  # nor do static points
+    assert lone_mover(POSE, one[0] + still, one[1] + [0j] * len(still), CFG)
+    assert not lone_mover(POSE, still, [0j] * len(still), CFG)  # no mover at all
 
 
 def test_a_bad_configuration_is_refused():
