@@ -370,7 +370,8 @@ class _Cooperative:
                    predicted: tuple[float, ...], moving: Tracks) -> tuple[float, float, str] | None:
         """crossing_pass: with a mover crossing the path ahead, the tracking command at the speed that
         lets it pass (:mod:`controller.parts.crossing`); where no speed on the arc is safe, with
-        ``crossing_plan`` the path-time plan's speed (backwards along the path too); None when none is."""
+        ``crossing_plan``, for a lone mover and no static point near the arc, the path-time plan's speed
+        (backwards along the path too); None when none is."""
         task = self._task
         cfg = self.crossing_config
         if not self.additions["crossing_pass"] or task is None or abs(state.d_m) > cfg.on_path_m or abs(

@@ -22,8 +22,9 @@ network is kept, and only the speed along it is chosen against the movers' predi
   (down to waiting in place) when the mover passes in front of it. When no speed on the arc is safe
   (the mover comes at the robot, or it waits in the mover's way), the FLC goes round as before,
   unless ``crossing_plan`` finds a plan.
-- **The plan** (``crossing_plan``, :func:`plan_speed`): speeds along the path over ``plan_s``, a first
-  speed held and then cruising, backwards too; the FLC's turn away from a crossing mover is often
+- **The plan** (``crossing_plan``, :func:`plan_speed`), only for a lone mover (:func:`lone_mover`) and
+  with no static point near the arc at full speed (:func:`statics_clear`): speeds along the path over
+  ``plan_s``, a first speed held and then cruising, backwards too; the FLC's turn away from a crossing mover is often
   the way the mover goes, and the robot then ran beside it, metres off the path, for as long as the
   mover went on. A step back along the path lets the mover cross, and the robot goes on after it.
 
@@ -64,8 +65,8 @@ class CrossingConfig:
     def __post_init__(self) -> None:
         if not self.v_fracs or any(not 0.0 <= f <= 1.0 for f in self.v_fracs):
             raise ControllerError("crossing: v_fracs must be fractions in [0, 1]")
-        if not 0.0 < self.plan_step_s <= self.plan_s or self.plan_tol_m < 0.0:
-            raise ControllerError("crossing: need 0 < plan_step_s <= plan_s and plan_tol_m >= 0")
+        if not 0.0 < self.plan_step_s <= self.plan_s or self.plan_tol_m < 0.0 or self.lone_m <= 0.0:
+            raise ControllerError("crossing: need 0 < plan_step_s <= plan_s, plan_tol_m >= 0 and lone_m > 0")
         if not (self.hold_s and all(0.0 < h <= self.plan_s for h in self.hold_s)):
             raise ControllerError("crossing: hold_s must lie in (0, plan_s]")
         if any(not -1.0 <= f < 1.0 for f in self.hold_fracs):
@@ -166,8 +167,9 @@ def plan_speed(pose: tuple[float, float, float], here_s: float, line: PathLine, 
     decomposition, Kant and Zucker 1986): each plan holds a first speed (``hold_fracs``: of the
     cruise speed, or backwards of max_v) for one of ``hold_s`` and then cruises, every change slewed
     at ``max_acc`` as the plant slews the robot's; the robot moves along the path, shifted by the
-    robot's offset from its place on it now (backing up, it goes straight back: a plan that would
-    back past the path's start is not safe). Without ``reverse`` no plan backs up. Of the plans within
+    robot's offset from its place on it now (backing up, the command goes straight back, which this
+    approximates for a robot heading along the path; a plan that would back past the path's start is
+    not safe). Without ``reverse`` no plan backs up. Of the plans within
     ``plan_tol_m`` of the farthest, the one whose first speed is nearest the speed now. None: no plan
     is safe."""
     c = config
