@@ -59,7 +59,7 @@ from controller.parts.arbiter import Arbiter, ArbiterConfig
 from controller.parts.boundary_following import BoundaryFollower, FollowConfig, StallDetector, choose_side
 from controller.parts.corners import CornerPlanner
 from controller.parts.obstacle_tracker import ObstacleTracker, Tracks
-from controller.parts.path_geometry import PathTracker, TrackState, heading_error
+from controller.parts.path_geometry import PathLine, PathTracker, TrackState, heading_error
 
 DEFAULT_PARAMS_FILE = Path(__file__).resolve().parents[1] / "params" / "fnn_trained.json"
 REAR_CLOSING_MPS = 0.05  # an obstacle behind counts for the arbiter only when closing faster [m/s]
@@ -133,7 +133,7 @@ class _Cooperative:
         self.arbiter = Arbiter(self.arbiter_config)
         self._task: Task | None = None
         self._tracker: PathTracker | None = None
-        self._line: crossing.PathLine | None = None
+        self._line: PathLine | None = None
         self._predictor: ray_groups.RangePredictor | None = None
         self._masks: np.ndarray | None = None
         self._groups: ray_groups.RayGroups | None = None
@@ -192,7 +192,7 @@ class _Cooperative:
         self.arbiter = Arbiter(dataclasses.replace(self.arbiter_config, min_dwell_steps=dwell))
         self._task = task
         self._tracker = PathTracker(task.path, reach_radius_m=reach, goal_radius_m=task.goal_radius_m)
-        self._line = crossing.PathLine(self._tracker.points) if self.additions["crossing_plan"] else None
+        self._line = PathLine(self._tracker.points) if self.additions["crossing_plan"] else None
         self._predictor = ray_groups.RangePredictor(
             task.dt_s, task.max_v_mps, task.robot_radius_m, task.ray_angles_rad, self.flc_config
         )

@@ -42,6 +42,7 @@ import numpy as np
 from bus_schemas.geometry import wrap_angle
 from controller.base import ControllerError
 from controller.parts import velocity_obstacle as vo
+from controller.parts.path_geometry import PathLine
 
 
 @dataclass(frozen=True)
@@ -138,24 +139,6 @@ def lone_mover(pose: tuple[float, float, float], points: Sequence[complex], velo
     near = np.array([p for p, u in zip(points, velocities, strict=True)
                      if abs(u) >= config.still_mps and abs(p - robot) < config.near_m], dtype=complex)
     return bool(near.size) and float(np.abs(near[:, None] - near[None, :]).max()) <= config.lone_m
-
-
-class PathLine:
-    """The path as arclength and points, for placing the robot along it (:func:`plan_speed`)."""
-
-    def __init__(self, points: Sequence[tuple[float, float]]) -> None:
-        self.xy = np.asarray(points, dtype=float)
-        seg = np.hypot(*np.diff(self.xy, axis=0).T)
-        self.seg_m, self.cum_m = seg, np.concatenate([[0.0], np.cumsum(seg)])
-
-    def at(self, segment: int, fraction: float) -> float:
-        """The arclength of ``fraction`` of the way along ``segment`` [m]."""
-        k = min(max(int(segment), 0), len(self.seg_m) - 1)
-        return float(self.cum_m[k] + min(max(fraction, 0.0), 1.0) * self.seg_m[k])
-
-    def points(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """x and y of the path at arclengths ``s_m`` (held at its ends)."""
-        return np.interp(s_m, self.cum_m, self.xy[:, 0]), np.interp(s_m, self.cum_m, self.xy[:, 1])
 
 
 def plan_speed(pose: tuple[float, float, float], here_s: float, line: PathLine, v_now: float, cruise: float,

@@ -21,6 +21,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from bus_schemas.geometry import wrap_angle
 from controller.base import ControllerError
 
@@ -152,3 +154,22 @@ def distance_to_polyline(points: Sequence[Point], p: Point) -> tuple[float, int]
         if dist < best:
             best, best_i = dist, i
     return best, best_i
+
+
+class PathLine:
+    """The path as arclength and points: a place on it (segment, fraction) as its arclength, and back
+    (the route map's local goal, the crossing plan)."""
+
+    def __init__(self, points: Sequence[tuple[float, float]]) -> None:
+        self.xy = np.asarray(points, dtype=float)
+        seg = np.hypot(*np.diff(self.xy, axis=0).T)
+        self.seg_m, self.cum_m = seg, np.concatenate([[0.0], np.cumsum(seg)])
+
+    def at(self, segment: int, fraction: float) -> float:
+        """The arclength of ``fraction`` of the way along ``segment`` [m]."""
+        k = min(max(int(segment), 0), len(self.seg_m) - 1)
+        return float(self.cum_m[k] + min(max(fraction, 0.0), 1.0) * self.seg_m[k])
+
+    def points(self, s_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x and y of the path at arclengths ``s_m`` (held at its ends)."""
+        return np.interp(s_m, self.cum_m, self.xy[:, 0]), np.interp(s_m, self.cum_m, self.xy[:, 1])

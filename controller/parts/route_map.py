@@ -48,6 +48,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from bus_schemas.geometry import wrap_angle
 from controller.base import ControllerError
+from controller.parts.path_geometry import PathLine
 
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1), (0, -1), (-1, 0), (-1, -1), (-1, 1))
 
@@ -121,8 +122,8 @@ class RouteMap:
             self.walls[[0, -1], :] = True
             self.walls[:, [0, -1]] = True
         self._path = pts
-        seg = np.hypot(*np.diff(pts, axis=0).T)
-        self._seg_m, self._cum_m = seg, np.concatenate([[0.0], np.cumsum(seg)])
+        self._line = PathLine(pts)
+        self._seg_m, self._cum_m = self._line.seg_m, self._line.cum_m
         self._goal_s = 0.0  # the local goal's arclength: it only moves forward
         self._path_dist, self._path_s = self._distance_to(pts)
         self._join_m = 2.0 * self.radius_m + c.join_m
@@ -292,8 +293,7 @@ class RouteMap:
 
     def progress_m(self, segment: int, fraction: float) -> float:
         """The arclength along the path of a place on it: ``fraction`` of the way along ``segment`` [m]."""
-        k = min(max(int(segment), 0), len(self._seg_m) - 1)
-        return float(self._cum_m[k] + min(max(fraction, 0.0), 1.0) * self._seg_m[k])
+        return self._line.at(segment, fraction)
 
     def _here_s(self, pose: tuple[float, float, float], progress_s: float | None) -> float:
         """The robot's place along the path: the tracker's progress, else its nearest path point's."""

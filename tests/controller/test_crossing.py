@@ -11,7 +11,8 @@ import pytest
 
 from controller.base import ControllerError
 from controller.parts import velocity_obstacle as vo
-from controller.parts.crossing import CrossingConfig, PathLine, crossing_mover, lone_mover, pass_speed, plan_speed
+from controller.parts.crossing import CrossingConfig, crossing_mover, lone_mover, pass_speed, plan_speed
+from controller.parts.path_geometry import PathLine
 
 CFG = CrossingConfig()
 VO = vo.VoConfig()
