@@ -119,6 +119,26 @@ def test_a_bad_configuration_is_refused(bad):
         RouteConfig(**bad)
 
 
+def test_the_plan_searches_only_as_far_as_a_little_past_the_robot_and_agrees_there_with_the_whole_search():
+    from scipy.sparse.csgraph import dijkstra
+
+    m = RouteMap([(0.0, 0.0), (14.0, 0.0)], (-1.0, -6.0, 15.0, 6.0), RADIUS, 0.1)
+    for pose in APPROACH:
+        m.observe(pose, cast(pose, WALL), ANGLES, MAX_RANGE)
+    assert m.route((2.0, 0.0, 0.0)) is not None  # the first plan: a detour dearer than twice its length
+    for pose in [(2.2, 0.2, 0.5)] * 25:  # 2.5 s on: the next plan, bounded by what the first one cost
+        m.observe(pose, cast(pose, WALL), ANGLES, MAX_RANGE)
+    assert m.route((2.2, 0.2, 0.5)) is not None and m.plans == 2 and math.isfinite(m._limit)
+    dist, pred = dijkstra(m._graph, directed=True, indices=m._source, return_predecessors=True)
+    reached = np.isfinite(m._dist)
+    assert reached.sum() < 0.6 * np.isfinite(dist).sum()  # a bounded search: much of the free grid unreached
+    assert np.array_equal(m._dist[reached], dist[reached]) and np.array_equal(m._pred[reached], pred[reached])
+    far = (-0.5, 5.5, 0.0)  # the robot where the bounded search did not reach: the whole search answers
+    assert not np.isfinite(m._dist[m._cell_of(far[0], far[1])])
+    walked = m._walk(far)
+    assert walked is not None and np.array_equal(m._dist, dist) and np.array_equal(m._pred, pred)
+
+
 def test_a_plan_is_never_older_than_replan_s_and_never_runs_into_what_was_seen_since():
     m = seen(APPROACH[:1], segments=[])  # nothing seen yet
     assert m.route((0.5, 0.0, 0.0)) is not None and m.plans == 1
