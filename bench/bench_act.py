@@ -139,10 +139,12 @@ def bench_loop(rev: str, steps: int) -> None:
             run_inprocess(sc, episode, pair, run_id=RUN_ID, episode=episode, plant=plant)
             episode += 1
     times = pair.times
-    print("| controller package | act() median [us] | act() p95 [us] | calls |\n| --- | --- | --- | --- |")
+    print("| controller package | act() median [us] | act() mean [us] | act() p95 [us] | calls |\n"
+          "| --- | --- | --- | --- | --- |")
     for name, spent in times.items():
         q = statistics.quantiles(spent, n=20)
-        print(f"| {name} | {statistics.median(spent) * 1e6:.0f} | {q[-1] * 1e6:.0f} | {len(spent)} |")
+        print(f"| {name} | {statistics.median(spent) * 1e6:.0f} | {statistics.fmean(spent) * 1e6:.0f} "
+              f"| {q[-1] * 1e6:.0f} | {len(spent)} |")
     ratio = statistics.median(x / y for x, y in zip(times["this tree"], times[rev], strict=True))
     print(f"\nmedian per-step ratio this tree / {rev}: {ratio:.3f} (same commands at every step)")
 
