@@ -33,8 +33,8 @@ class ZenohPing:
     answering from a controller-configured client session, kept up so that blocks of round trips can
     be measured between other measurements (:meth:`times`). A context manager."""
 
-    def __init__(self, obs: bytes, cmd: bytes) -> None:
-        self.obs, self.cmd = obs, cmd
+    def __init__(self, obs: bytes, cmd: bytes, endpoint: str | None = None) -> None:
+        self.obs, self.cmd, self.endpoint = obs, cmd, endpoint  # endpoint: default a free loopback TCP port
 
     def __enter__(self) -> ZenohPing:
         from bus_runtime.inbox import Inbox
@@ -42,7 +42,7 @@ class ZenohPing:
         from bus_schemas import Keys
         from orchestrator.episode.procs import free_loopback_port
 
-        endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+        endpoint = self.endpoint or f"tcp/127.0.0.1:{free_loopback_port()}"
         keys = Keys(RUN_ID)
         self.session = open_session("plant", BusOptions(listen=(endpoint,)))
         self.inbox = inbox = Inbox()

@@ -1,0 +1,124 @@
+"""Candidates for the bus's lock-step that the issue names, measured side by side. Not a test: prints
+numbers. Run from the repository root:
+
+    python bench/bus_candidates.py rtt --rounds 4 --n 2000
+    python bench/bus_candidates.py pin --pairs 6
+
+``rtt``: bare zenoh round trips (an observation of the ``bench`` scenario's size out, a command back,
+the lock-step's own session configuration, :class:`orchestrator.bench.round_trips.ZenohPing`) in
+interleaved rounds over a loopback TCP endpoint, over a unix-socket endpoint, and over TCP with
+each observation put from zenoh's shared memory (a buffer of its ``ShmProvider``; below zenoh's
+3 kB threshold a message is otherwise sent inline). Median per round [us].
+
+``pin``: interleaved ``cosim run --scenario bench`` episodes as they are and with the plant pinned
+to CPU 0 and the controller to CPU 1 once both run (the orchestrator left free), each beside a
+``--inprocess`` run of the same seed; step times from the observations' log times in run.mcap, as
+``cosim bench`` takes them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import psutil  # distributed's
+
+from orchestrator.bench.bus_runs import obs_times_by_run
+from orchestrator.bench.reference import scenario
+from orchestrator.bench.round_trips import ZenohPing, payloads
+
+
+def shm_times(ping: ZenohPing, n: int, provider, policy) -> list[float]:
+    """n round trips [s] with each observation put from a shared-memory buffer."""
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        buf = provider.alloc(len(ping.obs), policy)
+        buf[:] = ping.obs
+        ping.pub.put(buf)
+        if ping.inbox.get(10.0) is None:
+            raise SystemExit("the echo process stopped answering")
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def rtt(rounds: int, n: int) -> None:
+    import zenoh.shm as zshm
+
+    obs, cmd = payloads(scenario())
+    got: dict[str, list[float]] = {"tcp": [], "unix socket": [], "tcp + shm": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            with ZenohPing(obs, cmd) as ping:
+                got["tcp"].append(statistics.median(ping.times(n)) * 1e6)
+                provider = zshm.ShmProvider.default_backend(1 << 20)
+                policy = zshm.BlockOn(zshm.GarbageCollect())
+                got["tcp + shm"].append(statistics.median(shm_times(ping, n, provider, policy)) * 1e6)
+            with ZenohPing(obs, cmd, endpoint=f"unixsock-stream/{tmp}/bus-{r}.sock") as ping:
+                got["unix socket"].append(statistics.median(ping.times(n)) * 1e6)
+            print(" | ".join(f"{k} {v[-1]:.0f} us" for k, v in got.items()), flush=True)
+    for k, v in got.items():
+        print(f"{k}: median {statistics.median(v):.0f} us ({min(v):.0f} to {max(v):.0f} over {rounds} rounds of {n})")
+
+
+def step_us(seed: int, out: Path, *, pin: bool = False, inprocess: bool = False) -> float:
+    """Mean wall time per step [us] of one episode of ``bench``; ``pin``: plant on CPU 0, controller on 1."""
+    cmd = [sys.executable, "-m", "orchestrator", "run", "--scenario", "bench", "--seed", str(seed),
+           "--out", str(out), "--quiet", "--force", *(["--inprocess"] if inprocess else [])]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if pin:
+        orchestrator = psutil.Process(proc.pid)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and len(orchestrator.children()) < 2:
+            time.sleep(0.01)
+        for child in orchestrator.children():
+            line = " ".join(child.cmdline())
+            if "-m plant" in line:
+                child.cpu_affinity([0])
+            elif "-m controller" in line:
+                child.cpu_affinity([1])
+    _, err = proc.communicate()
+    if proc.returncode != 0:
+        raise SystemExit(f"cosim run exited {proc.returncode}: {err.strip().splitlines()[-1:]}")
+    _, times = obs_times_by_run(out / "run.mcap")
+    return (times[-1] - times[0]) / 1e3 / (len(times) - 1)
+
+
+def pin(pairs: int) -> None:
+    plain, pinned, inproc = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(pairs):
+            seed = 1 + i
+            inproc.append(step_us(seed, Path(tmp, "in"), inprocess=True))
+            for p in ((False, True) if i % 2 == 0 else (True, False)):  # alternate which goes first
+                (pinned if p else plain).append(step_us(seed, Path(tmp, str(p)), pin=p))
+            print(f"seed {seed}: in process {inproc[-1]:.0f} us, as is {plain[-1]:.0f} us, pinned {pinned[-1]:.0f} us",
+                  flush=True)
+    ratios = [b / a for a, b in zip(plain, pinned, strict=True)]
+    print(f"pinned / as is {statistics.median(ratios):.3f} ({min(ratios):.3f} to {max(ratios):.3f}); extra over in "
+          f"process: as is {statistics.median([a - z for a, z in zip(plain, inproc, strict=True)]):.0f} us, pinned "
+          f"{statistics.median([a - z for a, z in zip(pinned, inproc, strict=True)]):.0f} us")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="what", required=True)
+    r = sub.add_parser("rtt")
+    r.add_argument("--rounds", type=int, default=4)
+    r.add_argument("--n", type=int, default=2000)
+    p = sub.add_parser("pin")
+    p.add_argument("--pairs", type=int, default=6)
+    args = parser.parse_args()
+    if args.what == "rtt":
+        rtt(args.rounds, args.n)
+    else:
+        pin(args.pairs)
+
+
+if __name__ == "__main__":
+    main()
