@@ -55,6 +55,9 @@ from controller.parts.path_geometry import PathLine
 # The plan's search stops at a cost of the robot's distance to the goal times the larger of _REACH and
 # _REACH_GROW x the last plan's ratio of the two, plus _REACH_PLUS_M (cost-metres): it speeds, never changes
 _REACH, _REACH_GROW, _REACH_PLUS_M = 2.0, 1.5, 1.0
+_PLAIN_INT = 2.0**62  # a cell coordinate below this in size truncates to the same int in Python as in numpy
+_LINE_T = np.linspace(0.0, 1.0, 12)[None, :]  # the carrot's line of sight, sampled from the robot to each point
+_LINE_T.setflags(write=False)
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1), (0, -1), (-1, 0), (-1, -1), (-1, 1))
 
 
@@ -143,6 +146,8 @@ class RouteMap:
         self.cell_m, self.origin = cell, (x0, y0)
         self.nx, self.ny = max(3, math.ceil((x1 - x0) / cell)), max(3, math.ceil((y1 - y0) / cell))
         self.radius_m = float(radius_m)
+        self._origin_col = np.array([[x0], [y0]], dtype=float)  # origin and last column and row, as (2, 1)
+        self._last_col = np.array([[self.nx - 1], [self.ny - 1]])
         self.margin_m = max(c.margin_m, 0.71 * cell)  # more than half a cell's diagonal, however coarse the cells
         self.evidence = np.zeros((self.ny, self.nx), dtype=np.int16)
         self.walls = np.zeros((self.ny, self.nx), dtype=bool)
@@ -189,14 +194,35 @@ class RouteMap:
         i, j = self._rows_cols(x, y)
         return i * self.nx + j
 
+    def _row_col(self, x: float, y: float) -> tuple[int, int] | None:
+        """Row and column of one point, clipped into the grid: :meth:`_rows_cols`'s operations in plain
+        floats (the same IEEE arithmetic, and int() truncates as numpy's cast does), without numpy's
+        cost per call; None where that cast is no plain truncation (not finite, or too large)."""
+        fx, fy = (x - self.origin[0]) / self.cell_m, (y - self.origin[1]) / self.cell_m
+        if not (abs(fx) < _PLAIN_INT and abs(fy) < _PLAIN_INT):
+            return None
+        return min(max(int(fy), 0), self.ny - 1), min(max(int(fx), 0), self.nx - 1)
+
+    def _flat_xy(self, xy: np.ndarray) -> np.ndarray:
+        """:meth:`_flat` of points stacked as (2, n) x and y: the same operations, one numpy call for both."""
+        q = ((xy - self._origin_col) / self.cell_m).astype(int)
+        np.maximum(q, 0, out=q)
+        np.minimum(q, self._last_col, out=q)
+        return q[1] * self.nx + q[0]
+
     def _cell_of(self, x: float, y: float) -> int:
         """The flat cell index of one point."""
-        return int(self._flat(np.array([x]), np.array([y]))[0])
+        rc = self._row_col(x, y)
+        if rc is None:
+            return int(self._flat(np.array([x]), np.array([y]))[0])
+        return rc[0] * self.nx + rc[1]
 
     def _centres(self, ids: np.ndarray) -> np.ndarray:
         """(n, 2) centres of the cells of flat indices ``ids`` [m]."""
-        return np.stack([self.origin[0] + (ids % self.nx + 0.5) * self.cell_m,
-                         self.origin[1] + (ids // self.nx + 0.5) * self.cell_m], axis=-1)
+        out = np.empty((len(ids), 2))  # np.stack(..., axis=-1) without its checks
+        out[:, 0] = self.origin[0] + (ids % self.nx + 0.5) * self.cell_m
+        out[:, 1] = self.origin[1] + (ids // self.nx + 0.5) * self.cell_m
+        return out
 
     def covers(self, x: float, y: float) -> bool:
         """Whether (x, y) lies on the grid."""
@@ -234,11 +260,14 @@ class RouteMap:
         so a track that moves away from where it stood is a mover again within a cell."""
         if not len(points):
             return np.zeros(0, dtype=bool)
-        z = np.asarray(points, dtype=complex)
-        i, j = self._cells(np.stack([z.real, z.imag], axis=-1))
-        np.clip(i, 1, self.ny - 2, out=i)  # a cell's eight neighbours lie on the grid (the border is known)
-        np.clip(j, 1, self.nx - 2, out=j)
-        around = (i * self.nx + j)[:, None] + self._around[None, :]  # (n, 9): each cell and its neighbours
+        cells = [self._row_col(p.real, p.imag) for p in points]  # a few tracks: plain floats, not numpy
+        if any(rc is None for rc in cells):
+            z = np.asarray(points, dtype=complex)
+            i, j = self._cells(np.stack([z.real, z.imag], axis=-1))
+            cells = list(zip(i.tolist(), j.tolist(), strict=True))
+        ny, nx = self.ny, self.nx  # a cell's eight neighbours lie on the grid (the border is known)
+        flat = np.array([min(max(i, 1), ny - 2) * nx + min(max(j, 1), nx - 2) for i, j in cells])
+        around = flat[:, None] + self._around[None, :]  # (n, 9): each cell and its neighbours
         near = ((self.evidence.reshape(-1)[around] >= self.config.established) | self.walls.reshape(-1)[around]
                 ).any(axis=1)
         return near
@@ -262,14 +291,17 @@ class RouteMap:
         r = np.where(np.isfinite(r), r, max_range_m)
         hit = r < max_range_m - 1e-6
         a = theta + angles_rad
-        ca, sa = np.cos(a), np.sin(a)
+        heading = np.empty((2, len(a)))  # x and y stacked: each step below is one numpy call for both
+        heading[0], heading[1] = np.cos(a), np.sin(a)
+        base = np.array([[x], [y]])
         steps = self._steps(max_range_m)
         along = steps[None, :] < np.where(hit, r - c.clear_before_m, r)[:, None]
         ev = self.evidence.reshape(-1)  # a view: the grid's cells in flat order
-        free = self._flat((x + steps[None, :] * ca[:, None])[along], (y + steps[None, :] * sa[:, None])[along])
+        free = self._flat_xy((base[:, :, None] + steps[None, None, :] * heading[:, :, None])[:, along])
         if free.size:
             ev[free] = np.maximum(ev[free] - c.miss, c.bottom)
-        hx, hy = x + r * ca, y + r * sa
+        h = base + r * heading  # the hits, (2, n)
+        hx, hy = h[0], h[1]
         static = hit.copy()
         movers = np.asarray([p for p, v in zip(points, velocities, strict=True) if abs(v) >= c.still_mps],
                             dtype=complex)
@@ -279,9 +311,9 @@ class RouteMap:
         nxt = self._next_ray(len(r))
         join = static & static[nxt] & (np.hypot(hx[nxt] - hx, hy[nxt] - hy) < self._join_m)
         k = np.flatnonzero(join)  # each joined pair as a line of points half a cell apart (or closer)
-        t = self._join_t[None, :]
-        cells = self._flat(np.concatenate([hx[static], (hx[k, None] + t * (hx[nxt[k], None] - hx[k, None])).ravel()]),
-                           np.concatenate([hy[static], (hy[k, None] + t * (hy[nxt[k], None] - hy[k, None])).ravel()]))
+        t = self._join_t[None, None, :]
+        lines = (h[:, k, None] + t * (h[:, nxt[k], None] - h[:, k, None])).reshape(2, -1)
+        cells = self._flat_xy(np.concatenate([h[:, static], lines], axis=1))
         if not cells.size:
             return
         was = ev[cells] >= c.occupied
@@ -484,13 +516,15 @@ class RouteMap:
         assert self._clear is not None
         c = self.config
         dist = np.hypot(points[:, 0] - pose[0], points[:, 1] - pose[1])
-        ahead = np.flatnonzero((dist <= c.lookahead_m) & (np.arange(len(points)) > 0))
+        within = dist <= c.lookahead_m
+        within[0] = False  # the robot's own cell is no carrot
+        ahead = np.flatnonzero(within)
         clear = self._clear.reshape(-1)
         here = clear[self._cell_of(pose[0], pose[1])]
         need = min(self.radius_m + self.margin_m, float(here)) - 1e-9
         if not ahead.size:
             return float(points[1, 0]), float(points[1, 1])
-        t = np.linspace(0.0, 1.0, 12)[None, :]  # every candidate's line at once: (K, 12)
+        t = _LINE_T  # every candidate's line at once: (K, 12)
         seen = clear[self._flat(pose[0] + t * (points[ahead, :1] - pose[0]),
                                 pose[1] + t * (points[ahead, 1:] - pose[1]))].min(axis=1) >= need
         k = int(ahead[np.flatnonzero(seen)[-1]]) if seen.any() else 1

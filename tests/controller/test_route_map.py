@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from controller.base import ControllerError
 from controller.parts.route_map import RouteConfig, RouteMap
@@ -188,3 +190,11 @@ def test_the_local_goal_lies_past_every_obstacle_that_starts_within_check_m():
         m.observe(pose, cast(pose, two), ANGLES, MAX_RANGE)
     x, y = m._local_goal(1.2)
     assert x > 3.4 + RADIUS and y == 0.0, (x, y)  # past the second box, not between the two
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(allow_nan=True, allow_infinity=True, width=64), st.floats(allow_nan=True, allow_infinity=True, width=64))
+def test_one_point_s_cell_in_plain_floats_is_numpy_s(x, y):
+    m = RouteMap([(0.0, 0.0), (6.0, 0.0)], (-1.0, -3.0, 7.0, 3.0), RADIUS, 0.1)
+    with np.errstate(all="ignore"):  # numpy warns of what it casts from huge and non-finite values
+        assert m._cell_of(x, y) == int(m._flat(np.array([x]), np.array([y]))[0])
