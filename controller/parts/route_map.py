@@ -53,7 +53,8 @@ from controller.base import ControllerError
 from controller.parts.path_geometry import PathLine
 
 # The plan's search stops at a cost of the robot's distance to the goal times the larger of _REACH and
-# _REACH_GROW x the last plan's ratio of the two, plus _REACH_PLUS_M (cost-metres): it speeds, never changes
+# _REACH_GROW x the ratio of the two last seen at a plan, plus _REACH_PLUS_M (cost-metres): it speeds the
+# search and changes nothing it finds
 _REACH, _REACH_GROW, _REACH_PLUS_M = 2.0, 1.5, 1.0
 _PLAIN_INT = 2.0**62  # a cell coordinate below this in size truncates to the same int in Python as in numpy
 _LINE_T = np.linspace(0.0, 1.0, 12)[None, :]  # the carrot's line of sight, sampled from the robot to each point
@@ -429,11 +430,12 @@ class RouteMap:
         self._source = gi * self.nx + gj
         # The search stops at a cost a little past the robot's (every edge costs at least its length, so
         # the robot's cost is at least its distance to the goal; mostly less than twice that, more on a
-        # detour, whose ratio the last plan tells): cells beyond are left unreached, and the search costs
-        # a few ms instead of the whole grid's ~14. Where it reaches, it pops the same cells in the same
-        # order as the whole search, so its costs and tree are the same (only an exact tie of two costs
-        # could be broken otherwise by the heap; none was in 3,135 plans compared cell by cell, and the
-        # tests compare one); a look-up of a cell it did not reach runs the whole search.
+        # detour, as the ratio last seen tells): cells beyond are left unreached, and the search costs
+        # a few ms instead of the whole grid's ~14. Where it reaches, it takes the same cells from its
+        # queue in the same order as the whole search, so its costs and tree are the same: scipy's
+        # Dijkstra (since 1.14, a priority queue) takes equal costs in an order of the cells alone, not
+        # of what else is queued (checked cell by cell in 3,135 plans, and in the tests). A look-up of a
+        # cell it did not reach runs the whole search.
         gx, gy = self.origin[0] + (gj + 0.5) * self.cell_m, self.origin[1] + (gi + 0.5) * self.cell_m
         self._robot = self._cell_of(pose[0], pose[1]), max(math.hypot(pose[0] - gx, pose[1] - gy), self.cell_m)
         self._limit = max(_REACH, _REACH_GROW * self._ratio) * self._robot[1] + _REACH_PLUS_M

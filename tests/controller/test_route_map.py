@@ -192,9 +192,31 @@ def test_the_local_goal_lies_past_every_obstacle_that_starts_within_check_m():
     assert x > 3.4 + RADIUS and y == 0.0, (x, y)  # past the second box, not between the two
 
 
-@settings(max_examples=300, deadline=None)
-@given(st.floats(allow_nan=True, allow_infinity=True, width=64), st.floats(allow_nan=True, allow_infinity=True, width=64))
-def test_one_point_s_cell_in_plain_floats_is_numpy_s(x, y):
-    m = RouteMap([(0.0, 0.0), (6.0, 0.0)], (-1.0, -3.0, 7.0, 3.0), RADIUS, 0.1)
+ARENA_MAP = RouteMap([(0.0, 0.0), (6.0, 0.0)], (-1.0, -3.0, 7.0, 3.0), RADIUS, 0.1)
+OPEN_MAP = RouteMap([(0.3, -0.7), (6.1, 1.9)], (), RADIUS, 0.1)  # no arena: a numpy origin off the cell grid
+for _m in (ARENA_MAP, OPEN_MAP):  # walls seen again and again, in 3 % of the cells
+    _m.evidence[np.random.default_rng(5).random(_m.evidence.shape) < 0.03] = _m.config.top
+NEAR = st.floats(-12.0, 12.0) | st.floats(allow_nan=True, allow_infinity=True, width=64)
+ON_EDGE = st.builds(lambda k, e: -1.0 + k * 0.05 + e, st.integers(-10, 200),  # cell edges, and a hair off them
+                    st.sampled_from([0.0, 1e-15, -1e-15, 5e-324]))
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from([ARENA_MAP, OPEN_MAP]), NEAR | ON_EDGE, NEAR | ON_EDGE)
+def test_one_point_s_cell_in_plain_floats_is_numpy_s(m, x, y):
     with np.errstate(all="ignore"):  # numpy warns of what it casts from huge and non-finite values
         assert m._cell_of(x, y) == int(m._flat(np.array([x]), np.array([y]))[0])
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.sampled_from([ARENA_MAP, OPEN_MAP]), st.lists(st.tuples(NEAR | ON_EDGE, NEAR | ON_EDGE), max_size=12))
+def test_stacked_cells_and_the_tracks_cells_are_numpy_s(m, points):
+    xy = np.array(points, dtype=float).reshape(-1, 2)
+    with np.errstate(all="ignore"):
+        assert np.array_equal(m._flat_xy(xy.T.copy()), m._flat(xy[:, 0], xy[:, 1]))
+        finite = [complex(x, y) for x, y in points if math.isfinite(x) and math.isfinite(y)]
+        i, j = m._cells(np.array([[z.real, z.imag] for z in finite]).reshape(-1, 2))
+        flat = np.clip(i, 1, m.ny - 2) * m.nx + np.clip(j, 1, m.nx - 2)  # the old way: numpy's clip of numpy's cells
+        expected = ((m.evidence.reshape(-1)[flat[:, None] + m._around] >= m.config.established)
+                    | m.walls.reshape(-1)[flat[:, None] + m._around]).any(axis=1)
+        assert np.array_equal(m.mapped(finite), expected)
