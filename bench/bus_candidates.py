@@ -8,7 +8,8 @@ numbers. Run from the repository root:
 the lock-step's own session configuration, :class:`orchestrator.bench.round_trips.ZenohPing`) in
 interleaved rounds over a loopback TCP endpoint, over a unix-socket endpoint, and over TCP with
 each observation put from zenoh's shared memory (a buffer of its ``ShmProvider``; below zenoh's
-3 kB threshold a message is otherwise sent inline). Median per round [us].
+3 kB threshold a message is otherwise sent inline), each in a fresh session, in an order that
+rotates round by round. Median per round [us].
 
 ``pin``: interleaved ``cosim run --scenario bench`` episodes as they are and with the plant pinned
 to CPU 0 and the controller to CPU 1 once both run (the orchestrator left free), each beside a
@@ -53,14 +54,16 @@ def rtt(rounds: int, n: int) -> None:
     obs, cmd = payloads(scenario())
     got: dict[str, list[float]] = {"tcp": [], "unix socket": [], "tcp + shm": []}
     with tempfile.TemporaryDirectory() as tmp:
+        provider = zshm.ShmProvider.default_backend(1 << 20)
+        policy = zshm.BlockOn(zshm.GarbageCollect())
         for r in range(rounds):
-            with ZenohPing(obs, cmd) as ping:
-                got["tcp"].append(statistics.median(ping.times(n)) * 1e6)
-                provider = zshm.ShmProvider.default_backend(1 << 20)
-                policy = zshm.BlockOn(zshm.GarbageCollect())
-                got["tcp + shm"].append(statistics.median(shm_times(ping, n, provider, policy)) * 1e6)
-            with ZenohPing(obs, cmd, endpoint=f"unixsock-stream/{tmp}/bus-{r}.sock") as ping:
-                got["unix socket"].append(statistics.median(ping.times(n)) * 1e6)
+            # each kind in a fresh session of its own, in an order that rotates round by round
+            kinds = ["tcp", "tcp + shm", "unix socket"]
+            for kind in kinds[r % 3:] + kinds[:r % 3]:
+                endpoint = f"unixsock-stream/{tmp}/bus-{r}.sock" if kind == "unix socket" else None
+                with ZenohPing(obs, cmd, endpoint=endpoint) as ping:
+                    times = shm_times(ping, n, provider, policy) if kind == "tcp + shm" else ping.times(n)
+                got[kind].append(statistics.median(times) * 1e6)
             print(" | ".join(f"{k} {v[-1]:.0f} us" for k, v in got.items()), flush=True)
     for k, v in got.items():
         print(f"{k}: median {statistics.median(v):.0f} us ({min(v):.0f} to {max(v):.0f} over {rounds} rounds of {n})")
@@ -72,21 +75,35 @@ def step_us(seed: int, out: Path, *, pin: bool = False, inprocess: bool = False)
            "--out", str(out), "--quiet", "--force", *(["--inprocess"] if inprocess else [])]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     if pin:
-        orchestrator = psutil.Process(proc.pid)
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline and len(orchestrator.children()) < 2:
-            time.sleep(0.01)
-        for child in orchestrator.children():
-            line = " ".join(child.cmdline())
-            if "-m plant" in line:
-                child.cpu_affinity([0])
-            elif "-m controller" in line:
-                child.cpu_affinity([1])
+        pinned = _pin(proc.pid)
+        if pinned != 2:
+            proc.kill()
+            proc.wait()
+            raise SystemExit(f"pinned {pinned} of the plant and the controller of seed {seed}: not a pinned run")
     _, err = proc.communicate()
     if proc.returncode != 0:
         raise SystemExit(f"cosim run exited {proc.returncode}: {err.strip().splitlines()[-1:]}")
     _, times = obs_times_by_run(out / "run.mcap")
     return (times[-1] - times[0]) / 1e3 / (len(times) - 1)
+
+
+def _pin(pid: int) -> int:
+    """Pin the plant (CPU 0) and the controller (CPU 1) of the ``cosim run`` of ``pid`` once both run;
+    how many were pinned."""
+    orchestrator = psutil.Process(pid)
+    deadline, pinned = time.monotonic() + 10.0, set()
+    while time.monotonic() < deadline and len(pinned) < 2:
+        for child in orchestrator.children():
+            try:
+                line = " ".join(child.cmdline())
+                for role, cpu in (("-m plant", 0), ("-m controller", 1)):
+                    if role in line and role not in pinned:
+                        child.cpu_affinity([cpu])
+                        pinned.add(role)
+            except psutil.NoSuchProcess:
+                continue
+        time.sleep(0.01)
+    return len(pinned)
 
 
 def pin(pairs: int) -> None:
