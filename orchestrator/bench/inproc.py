@@ -119,19 +119,21 @@ class _Samples:
                 s[name].append(d[name])
 
 
-def inproc(sc, steps: int | None = None, seed: int = 0, split: bool = True) -> dict[str, float]:
+def inproc(sc, steps: int | None = None, seed: int = 0, split: bool = True,
+           options: dict[str, Any] | None = None) -> dict[str, float]:
     """Means [us] of one control step of the plant and the controller through the in-process master:
     the plant's part (step record, referee, observation; then ``apply``: movers, physics substeps),
     ``act`` on the decoded observation, and the codec (with the rest of the master's step).
 
     ``steps`` None: the whole episode of ``seed``, the steps a ``cosim run`` of that seed takes (one
     block of the bench's interleaved series); else episodes of seeds seed, seed + 1, ... until
-    ``steps`` steps were measured. Means, not medians: the co-simulation's step is a mean too."""
+    ``steps`` steps were measured. Means, not medians: the co-simulation's step is a mean too.
+    ``options``: the controller's options (default none: the default preset)."""
     from orchestrator.episode.inprocess import make, run_inprocess
 
     total = [0.0] * len(NAMES)
     samples = _Samples(total)
-    controller = _TimedController(make(CONTROLLER, {}), total)
+    controller = _TimedController(make(CONTROLLER, options or {}), total)
     with _instrumented_plant(total, split) as plant:
         episode = 0
         while episode == 0 or (steps is not None and len(samples.s["plant"]) < steps):

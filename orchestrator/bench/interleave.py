@@ -22,10 +22,13 @@ from pathlib import Path
 from orchestrator.bench.bus_runs import cosim_batch, cosim_run
 from orchestrator.bench.inproc import inproc
 
+PAPER = {"preset": "paper"}  # the paper's system alone, whose act has its own aim
+
 
 def step_series(sc, sc_arg: str, blocks: int, base: Path, ping=None, rtt_n: int = 0, bus: bool = True,
                 max_steps: int | None = None, split: bool = True) -> list[dict[str, float]]:
-    """One dict per block: the in-process parts [us] (means over the episode), and with ``bus``
+    """One dict per block: the in-process parts [us] (means over the episode; with ``split``, also
+    ``act_paper_us`` and its CPU time, the ``paper`` preset's act in its own episode), and with ``bus``
     ``cosim_step_us``, ``startup_s``, ``cosim_over_inproc`` (in-process step over co-simulation
     step: the co-simulation's rate over the in-process one), and with ``ping`` ``zenoh_rtt_us`` (the
     block's median) and ``bus_overhead_ratio`` ((co-sim step - in-process step) / round trip)."""
@@ -35,6 +38,9 @@ def step_series(sc, sc_arg: str, blocks: int, base: Path, ping=None, rtt_n: int 
 
         def in_process(b=b, row=row) -> None:
             row.update(inproc(sc, max_steps, seed=b, split=split))
+            if split:  # the paper's system alone, in its own episode of the same seed: its act
+                paper = inproc(sc, max_steps, seed=b, split=False, options=PAPER)
+                row.update(act_paper_us=paper["act_us"], act_paper_cpu_us=paper["act_cpu_us"])
 
         def bus_run(b=b, row=row) -> None:
             span, n, startup, _ = cosim_run(sc_arg, b, base / f"{sc.name}-{b}")

@@ -44,6 +44,9 @@ def table(r: dict[str, Any]) -> str:
     row("act (fnn_flc) [us]", "act_us", ".0f", "< 100")
     if "act_cpu_us" in r:
         row("- its CPU time [us]", "act_cpu_us", ".0f")
+    if "act_paper_us" in r:
+        row("act (fnn_flc preset paper, an episode of its own) [us]", "act_paper_us", ".0f", "< 40")
+        row("- its CPU time [us]", "act_paper_cpu_us", ".0f")
     row("codec obs + cmd, rest of the master [us]", "codec_us", ".0f")
     row("co-simulation step (cosim run) [us]", "cosim_step_us", ".0f")
     row("co-sim rate / in-process rate", "cosim_over_inproc", ".2f")

@@ -17,7 +17,7 @@ from orchestrator.bench import bus_runs, inproc, reference, round_trips, suite
 KEYS = ("zenoh_rtt_us", "zenoh_rtt_p99_us", "tcp_rtt_us", "inproc_step_us", "plant_step_us", "act_us", "codec_us",
         "ray_batch_us", "cosim_step_us", "cosim_over_inproc", "bus_overhead_ratio", "startup_s",
         "episode_overhead_ms", "batch_speedup_2", "inproc_batch_eps_per_s", "inproc_batch_speedup_2",
-        "inproc_over_cosim_batch", "inproc_over_cosim_batch_cpu", "act_cpu_us")
+        "inproc_over_cosim_batch", "inproc_over_cosim_batch_cpu", "act_cpu_us", "act_paper_us", "act_paper_cpu_us")
 SPREAD = ("cosim_over_inproc", "bus_overhead_ratio", "batch_speedup_2", "inproc_batch_speedup_2",
           "inproc_over_cosim_batch")  # ratios from interleaved blocks: with their min and max
 PARTS = ("plant_step_us", "act_us", "act_cpu_us", "codec_us", "ray_batch_us", "rays_us", "physics_us", "movers_us",
