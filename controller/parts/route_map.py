@@ -472,13 +472,30 @@ class RouteMap:
 
     def _start(self, pose: tuple[float, float, float]) -> int | None:
         """The robot's cell, or the best reachable one within its radius (in a tight gap its own cell may
-        not leave the margin); None when nothing near the robot reaches the goal."""
-        assert self._dist is not None
+        not leave the margin); None when nothing near the robot reaches the goal.
+
+        After a bounded search the answer is the whole search's: a free cell it did not reach (beyond
+        its limit, or cut off) runs the whole search. A cell that is not free is reached by neither, so
+        the window decides; its best score there is the whole search's when it is at most the limit,
+        as every cell beyond the limit scores more than the limit; otherwise the whole search runs."""
+        assert self._dist is not None and self._clear is not None
         i, j = divmod(self._cell_of(pose[0], pose[1]), self.nx)
-        if not math.isfinite(self._dist[i * self.nx + j]) and math.isfinite(self._limit):
-            self._search_all()  # beyond the search's limit, or not reached at all: the whole search says
-        if math.isfinite(self._dist[i * self.nx + j]):
-            return i * self.nx + j
+        cell = i * self.nx + j
+        if (not math.isfinite(self._dist[cell]) and math.isfinite(self._limit)
+                and self._clear.reshape(-1)[cell] >= self.radius_m + self.margin_m):
+            self._search_all()
+        if math.isfinite(self._dist[cell]):
+            return cell
+        found = self._window(i, j)
+        if math.isfinite(self._limit) and not (found is not None and found[1] <= self._limit):
+            self._search_all()
+            found = self._window(i, j)
+        return None if found is None else found[0]
+
+    def _window(self, i: int, j: int) -> tuple[int, float] | None:
+        """The reached cell within the robot's radius of cell (i, j) of least cost plus 3 x its distance
+        from (i, j), with that score; None when no cell there is reached."""
+        assert self._dist is not None
         k = max(1, round(self.radius_m / self.cell_m))
         i0, j0 = max(0, i - k), max(0, j - k)
         win = self._dist.reshape(self.ny, self.nx)[i0:i + k + 1, j0:j + k + 1]
@@ -486,8 +503,9 @@ class RouteMap:
             return None
         ii, jj = np.meshgrid(np.arange(win.shape[0]) + i0, np.arange(win.shape[1]) + j0, indexing="ij")
         score = win + np.hypot(ii - i, jj - j) * self.cell_m * 3.0
-        di, dj = np.unravel_index(int(np.argmin(score)), win.shape)
-        return (i0 + int(di)) * self.nx + j0 + int(dj)
+        best = int(np.argmin(score))
+        di, dj = np.unravel_index(best, win.shape)
+        return (i0 + int(di)) * self.nx + j0 + int(dj), float(score.reshape(-1)[best])
 
     def _walk(self, pose: tuple[float, float, float]) -> np.ndarray | None:
         """The last plan's route from the robot, check_m long (cell centres), or None."""

@@ -141,6 +141,29 @@ def test_the_plan_searches_only_as_far_as_a_little_past_the_robot_and_agrees_the
     assert walked is not None and np.array_equal(m._dist, dist) and np.array_equal(m._pred, pred)
 
 
+def test_a_robot_on_a_cell_that_is_not_free_gets_the_whole_search_s_start_from_the_bounded_one():
+    from scipy.sparse.csgraph import dijkstra
+
+    m = RouteMap([(0.0, 0.0), (14.0, 0.0)], (-1.0, -6.0, 15.0, 6.0), RADIUS, 0.1)
+    for pose in APPROACH:
+        m.observe(pose, cast(pose, WALL), ANGLES, MAX_RANGE)
+    m.route((2.0, 0.0, 0.0))
+    for pose in [(2.2, 0.2, 0.5)] * 25:
+        m.observe(pose, cast(pose, WALL), ANGLES, MAX_RANGE)
+    assert m.route((2.2, 0.2, 0.5)) is not None and math.isfinite(m._limit)  # a bounded plan
+    tight = (2.86, 0.5, 0.0)  # 14 cm from the wall: its cell leaves the disc no margin
+    cell = m._cell_of(tight[0], tight[1])
+    assert m._clear.reshape(-1)[cell] < RADIUS + m.margin_m
+    full, _ = dijkstra(m._graph, directed=True, indices=m._source, return_predecessors=True)
+    i, j = divmod(cell, m.nx)
+    k = max(1, round(RADIUS / m.cell_m))
+    win = full.reshape(m.ny, m.nx)[i - k:i + k + 1, j - k:j + k + 1]
+    ii, jj = np.meshgrid(np.arange(i - k, i + k + 1), np.arange(j - k, j + k + 1), indexing="ij")
+    di, dj = np.unravel_index(int(np.argmin(win + np.hypot(ii - i, jj - j) * m.cell_m * 3.0)), win.shape)
+    assert m._start(tight) == (i - k + int(di)) * m.nx + j - k + int(dj)  # the whole search's answer ...
+    assert math.isfinite(m._limit)  # ... without running it
+
+
 def test_a_plan_is_never_older_than_replan_s_and_never_runs_into_what_was_seen_since():
     m = seen(APPROACH[:1], segments=[])  # nothing seen yet
     assert m.route((0.5, 0.0, 0.0)) is not None and m.plans == 1
