@@ -475,7 +475,7 @@ class RouteMap:
         not leave the margin); None when nothing near the robot reaches the goal.
 
         After a bounded search the answer is the whole search's: a free cell it did not reach (beyond
-        its limit, or cut off) runs the whole search. A cell that is not free is reached by neither, so
+        its limit, or cut off) runs the whole search. A cell that is not free (but the goal's) is reached by neither, so
         the window decides; its best score there is the whole search's when it is at most the limit,
         as every cell beyond the limit scores more than the limit; otherwise the whole search runs."""
         assert self._dist is not None and self._clear is not None

@@ -151,17 +151,24 @@ def test_a_robot_on_a_cell_that_is_not_free_gets_the_whole_search_s_start_from_t
     for pose in [(2.2, 0.2, 0.5)] * 25:
         m.observe(pose, cast(pose, WALL), ANGLES, MAX_RANGE)
     assert m.route((2.2, 0.2, 0.5)) is not None and math.isfinite(m._limit)  # a bounded plan
-    tight = (2.86, 0.5, 0.0)  # 14 cm from the wall: its cell leaves the disc no margin
-    cell = m._cell_of(tight[0], tight[1])
-    assert m._clear.reshape(-1)[cell] < RADIUS + m.margin_m
     full, _ = dijkstra(m._graph, directed=True, indices=m._source, return_predecessors=True)
-    i, j = divmod(cell, m.nx)
-    k = max(1, round(RADIUS / m.cell_m))
-    win = full.reshape(m.ny, m.nx)[i - k:i + k + 1, j - k:j + k + 1]
-    ii, jj = np.meshgrid(np.arange(i - k, i + k + 1), np.arange(j - k, j + k + 1), indexing="ij")
-    di, dj = np.unravel_index(int(np.argmin(win + np.hypot(ii - i, jj - j) * m.cell_m * 3.0)), win.shape)
-    assert m._start(tight) == (i - k + int(di)) * m.nx + j - k + int(dj)  # the whole search's answer ...
+
+    def whole_search_start(x, y):  # the start the whole search's costs give
+        i, j = divmod(m._cell_of(x, y), m.nx)
+        k = max(1, round(RADIUS / m.cell_m))
+        i0, j0 = max(0, i - k), max(0, j - k)
+        win = full.reshape(m.ny, m.nx)[i0:i + k + 1, j0:j + k + 1]
+        ii, jj = np.meshgrid(np.arange(win.shape[0]) + i0, np.arange(win.shape[1]) + j0, indexing="ij")
+        di, dj = np.unravel_index(int(np.argmin(win + np.hypot(ii - i, jj - j) * m.cell_m * 3.0)), win.shape)
+        return (i0 + int(di)) * m.nx + j0 + int(dj)
+
+    tight = (2.86, 0.5, 0.0)  # 14 cm from the wall: its cell leaves the disc no margin
+    assert m._clear.reshape(-1)[m._cell_of(tight[0], tight[1])] < RADIUS + m.margin_m
+    assert m._start(tight) == whole_search_start(*tight[:2])  # the whole search's answer ...
     assert math.isfinite(m._limit)  # ... without running it
+    corner = (-0.9, 5.9, 0.0)  # against the arena's corner, far beyond the limit: nothing near it reached
+    assert m._clear.reshape(-1)[m._cell_of(corner[0], corner[1])] < RADIUS + m.margin_m
+    assert m._start(corner) == whole_search_start(*corner[:2]) and not math.isfinite(m._limit)  # the whole search ran
 
 
 def test_a_plan_is_never_older_than_replan_s_and_never_runs_into_what_was_seen_since():
