@@ -14,22 +14,19 @@ rotates round by round. Median per round [us].
 ``pin``: interleaved ``cosim run --scenario bench`` episodes as they are and with the plant pinned
 to CPU 0 and the controller to CPU 1 once both run (the orchestrator left free), each beside a
 ``--inprocess`` run of the same seed; step times from the observations' log times in run.mcap, as
-``cosim bench`` takes them.
+``cosim bench`` takes them (the harness of ``bench/orchestrator_priority.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
-from pathlib import Path
 
 import psutil  # distributed's
+from orchestrator_priority import interleaved_pairs  # bench/: the interleaved cosim run pairs
 
-from orchestrator.bench.bus_runs import obs_times_by_run
 from orchestrator.bench.reference import scenario
 from orchestrator.bench.round_trips import ZenohPing, payloads
 
@@ -69,27 +66,9 @@ def rtt(rounds: int, n: int) -> None:
         print(f"{k}: median {statistics.median(v):.0f} us ({min(v):.0f} to {max(v):.0f} over {rounds} rounds of {n})")
 
 
-def step_us(seed: int, out: Path, *, pin: bool = False, inprocess: bool = False) -> float:
-    """Mean wall time per step [us] of one episode of ``bench``; ``pin``: plant on CPU 0, controller on 1."""
-    cmd = [sys.executable, "-m", "orchestrator", "run", "--scenario", "bench", "--seed", str(seed),
-           "--out", str(out), "--quiet", "--force", *(["--inprocess"] if inprocess else [])]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    if pin:
-        pinned = _pin(proc.pid)
-        if pinned != 2:
-            proc.kill()
-            proc.wait()
-            raise SystemExit(f"pinned {pinned} of the plant and the controller of seed {seed}: not a pinned run")
-    _, err = proc.communicate()
-    if proc.returncode != 0:
-        raise SystemExit(f"cosim run exited {proc.returncode}: {err.strip().splitlines()[-1:]}")
-    _, times = obs_times_by_run(out / "run.mcap")
-    return (times[-1] - times[0]) / 1e3 / (len(times) - 1)
-
-
-def _pin(pid: int) -> int:
+def pin_both(pid: int) -> None:
     """Pin the plant (CPU 0) and the controller (CPU 1) of the ``cosim run`` of ``pid`` once both run;
-    how many were pinned."""
+    SystemExit unless both were pinned (the run would not be a pinned one)."""
     orchestrator = psutil.Process(pid)
     deadline, pinned = time.monotonic() + 10.0, set()
     while time.monotonic() < deadline and len(pinned) < 2:
@@ -103,23 +82,8 @@ def _pin(pid: int) -> int:
             except psutil.NoSuchProcess:
                 continue
         time.sleep(0.01)
-    return len(pinned)
-
-
-def pin(pairs: int) -> None:
-    plain, pinned, inproc = [], [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        for i in range(pairs):
-            seed = 1 + i
-            inproc.append(step_us(seed, Path(tmp, "in"), inprocess=True))
-            for p in ((False, True) if i % 2 == 0 else (True, False)):  # alternate which goes first
-                (pinned if p else plain).append(step_us(seed, Path(tmp, str(p)), pin=p))
-            print(f"seed {seed}: in process {inproc[-1]:.0f} us, as is {plain[-1]:.0f} us, pinned {pinned[-1]:.0f} us",
-                  flush=True)
-    ratios = [b / a for a, b in zip(plain, pinned, strict=True)]
-    print(f"pinned / as is {statistics.median(ratios):.3f} ({min(ratios):.3f} to {max(ratios):.3f}); extra over in "
-          f"process: as is {statistics.median([a - z for a, z in zip(plain, inproc, strict=True)]):.0f} us, pinned "
-          f"{statistics.median([a - z for a, z in zip(pinned, inproc, strict=True)]):.0f} us")
+    if len(pinned) != 2:
+        raise SystemExit(f"pinned {len(pinned)} of the plant and the controller: not a pinned run")
 
 
 def main() -> None:
@@ -134,7 +98,7 @@ def main() -> None:
     if args.what == "rtt":
         rtt(args.rounds, args.n)
     else:
-        pin(args.pairs)
+        interleaved_pairs(args.pairs, pin_both, "pinned")
 
 
 if __name__ == "__main__":
